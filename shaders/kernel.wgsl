@@ -1,0 +1,160 @@
+// Entry point of the crate's compute kernel: one invocation per receiver.
+//
+// This file is appended to `reflection.wgsl` (the maths) and specialised by
+// the host before it is compiled: lines between `//#if FEATURE` and
+// `//#endif` (with an optional `//#else`) are kept only when the variant has
+// that feature, so a pipeline contains exactly the bindings, receiver
+// generator and outputs that its scene uses. See `src/shader.rs`.
+//
+// Features: receivers_points | receivers_plane | receivers_env (exactly one),
+// out_normal, out_mask, out_point, out_path_length, out_incidence,
+// out_irradiance (any subset), needs_solve (set by the host when any output
+// needs N), store_only (the timing floor: writes the outputs, solves nothing).
+
+// Keep in sync with `KernelParams` in src/kernel.rs.
+struct Params {
+    // Light in sphere-local homogeneous form: w = 1 point, w = 0 directional.
+    light: vec4<f32>,
+    // Grid origin (plane: centre of the first cell; env: centre of the map).
+    origin: vec4<f32>,
+    // Plane: step between columns. Env: map x axis times its radius.
+    axis_u: vec4<f32>,
+    // Plane: step between rows. Env: map y axis times its radius.
+    axis_v: vec4<f32>,
+    // Env: map z (up) axis times its radius. Unused by the plane grid.
+    axis_w: vec4<f32>,
+    // World sphere centre (xyz) and radius (w), for world-space outputs.
+    sphere: vec4<f32>,
+    // Receivers in this dispatch.
+    count: u32,
+    // Linear index of the first receiver of this dispatch within the grid.
+    first: u32,
+    // Grid columns.
+    width: u32,
+    // Light intensity (point) or beam irradiance (directional).
+    intensity: f32,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+//#if receivers_points
+@group(0) @binding(1) var<storage, read> receivers: array<vec4<f32>>;
+//#endif
+//#if receivers_env
+@group(0) @binding(1) var<storage, read> grid_table: array<vec2<f32>>;
+//#endif
+//#if out_normal
+@group(0) @binding(2) var<storage, read_write> out_normal: array<vec4<f32>>;
+//#endif
+//#if out_mask
+@group(0) @binding(3) var<storage, read_write> out_mask: array<u32>;
+//#endif
+//#if out_point
+@group(0) @binding(4) var<storage, read_write> out_point: array<vec4<f32>>;
+//#endif
+//#if out_path_length
+@group(0) @binding(5) var<storage, read_write> out_path_length: array<f32>;
+//#endif
+//#if out_incidence
+@group(0) @binding(6) var<storage, read_write> out_incidence: array<f32>;
+//#endif
+//#if out_irradiance
+@group(0) @binding(7) var<storage, read_write> out_irradiance: array<f32>;
+//#endif
+
+const WORKGROUP_SIZE: u32 = 64u;
+
+// Sphere-local position of receiver `i` of this dispatch.
+// Keep in sync with `Receivers::local_f32` in src/kernel.rs.
+fn receiver_position(i: u32) -> vec3<f32> {
+//#if receivers_points
+    return receivers[i].xyz;
+//#endif
+//#if receivers_plane
+    let g = params.first + i;
+    let col = f32(g % params.width) + 0.5;
+    let row = f32(g / params.width) + 0.5;
+    return params.origin.xyz + col * params.axis_u.xyz + row * params.axis_v.xyz;
+//#endif
+//#if receivers_env
+    let g = params.first + i;
+    // Per-column (cos, sin) of longitude, then per-row (cos, sin) of latitude.
+    let lon = grid_table[g % params.width];
+    let lat = grid_table[params.width + g / params.width];
+    let horizontal = lon.x * params.axis_u.xyz + lon.y * params.axis_v.xyz;
+    return params.origin.xyz + lat.x * horizontal + lat.y * params.axis_w.xyz;
+//#endif
+}
+
+@compute @workgroup_size(64)
+fn main(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) li: u32,
+) {
+    // Dispatches are 2-D so that more than 65535 workgroups fit in one.
+    let i = (wg.y * nwg.x + wg.x) * WORKGROUP_SIZE + li;
+    if i >= params.count {
+        return;
+    }
+    let s = receiver_position(i);
+//#if store_only
+    let status = select(STATUS_INSIDE, STATUS_LIT, s.x > 0.0);
+    let n = s;
+//#else
+//#if needs_solve
+    let r = reflection_point(s, params.light);
+    let status = r.status;
+    let n = r.normal;
+//#else
+    let status = receiver_status(s, params.light);
+//#endif
+//#endif
+//#if out_mask
+    out_mask[i] = status;
+//#endif
+//#if out_normal
+    out_normal[i] = vec4<f32>(n, 0.0);
+//#endif
+//#if needs_world
+    let nan = bitcast<f32>(0x7fc00000u);
+    let lit = status == STATUS_LIT;
+    let sphere_radius = params.sphere.w;
+    // Lengths in sphere-local units (radii).
+    let to_receiver = s - n;
+    let d2 = length_scaled(to_receiver);
+    var d1: f32;
+    var cos_incidence: f32;
+    if params.light.w == 0.0 {
+        let u = normalize(params.light.xyz);
+        // Distance from the plane through the centre normal to the beam.
+        d1 = -dot(n, u);
+        cos_incidence = dot(n, u);
+    } else {
+        let to_light = params.light.xyz - n;
+        d1 = length_scaled(to_light);
+        cos_incidence = dot(n, to_light) / d1;
+    }
+//#endif
+//#if out_point
+    out_point[i] = select(vec4<f32>(nan), vec4<f32>(params.sphere.xyz + sphere_radius * n, 1.0), lit);
+//#endif
+//#if out_path_length
+    out_path_length[i] = select(nan, sphere_radius * (d1 + d2), lit);
+//#endif
+//#if out_incidence
+    out_incidence[i] = select(nan, cos_incidence, lit);
+//#endif
+//#if out_irradiance
+    // Coddington: 1/rho_t = 1/d1 + 2/cos, 1/rho_s = 1/d1 + 2 cos (radius 1);
+    // E = E0 / ((1 + d2/rho_t) (1 + d2/rho_s)), E0 the irradiance arriving at
+    // the sphere, normal to the ray.
+    var e0 = params.intensity;
+    var inv_d1 = 0.0;
+    if params.light.w != 0.0 {
+        inv_d1 = 1.0 / d1;
+        e0 = params.intensity * inv_d1 * inv_d1 / (sphere_radius * sphere_radius);
+    }
+    let spread = (1.0 + d2 * (inv_d1 + 2.0 / cos_incidence)) * (1.0 + d2 * (inv_d1 + 2.0 * cos_incidence));
+    out_irradiance[i] = select(0.0, e0 / spread, lit);
+//#endif
+}

@@ -1,0 +1,299 @@
+// Point of reflection on the unit sphere: functions only, no bindings.
+//
+// This file is the single copy of the maths. The crate's entry shader
+// (`kernel.wgsl`) is appended to it, and engines can prepend it to their own
+// shaders: it is exported as `alhazen::shaders::REFLECTION_WGSL`.
+//
+// Keep in sync with `src/reference.rs`: every function here has a CPU twin of
+// the same name and the same stages, evaluated in f64.
+//
+// Everything is in sphere-local coordinates: the sphere is the unit sphere at
+// the origin. The host maps world coordinates with (X - C) / R in f64.
+//
+// Method. N lies in the plane of S and L. With u = L/|L| and v the unit
+// vector in that plane perpendicular to u on the side of S, write
+// N = cos(phi) u + sin(phi) v and S at angle sigma from u. Eberly's quartic is
+// the reflection law sin(theta_out - theta_in) = 0 written in tau = tan(phi/2)
+// and multiplied out. Here it is kept in factored form,
+//
+//   g(phi) = 4 sin(phi/2) sin((sigma-phi)/2) sin(sigma/2-phi)
+//          + (1-p) sin(sigma-phi) - (1-q) sin(phi),      p = 1/|L|, q = 1/|S|,
+//
+// which has O(1) coefficients for any |L| and |S| (a directional light is
+// p = 0), no difference of large terms, and a simple root even at grazing.
+// Only +, -, *, /, sqrt and exact bit operations are used: the accuracy does
+// not rest on transcendental builtins, and whether the compiler fuses
+// multiply-adds does not matter because every product that needs to be exact
+// is made of 12-bit halves.
+
+const STATUS_LIT: u32 = 0u;
+const STATUS_SHADOWED: u32 = 1u;
+const STATUS_INSIDE: u32 = 2u;
+
+// Newton steps after the initial guess. The root is bracketed, so a step that
+// would leave the bracket bisects instead; convergence to f32 precision takes
+// 2-4 steps on the stress suite, 8 is the hard cap.
+const MAX_NEWTON_STEPS: i32 = 8;
+
+// Result of `reflection_point`.
+struct Reflection {
+    // Unit outward normal N at the reflection point (sphere-local = world
+    // orientation). NaN unless status is STATUS_LIT.
+    normal: vec3<f32>,
+    // STATUS_LIT, STATUS_SHADOWED or STATUS_INSIDE.
+    status: u32,
+}
+
+// Distance terms of one body (light or receiver) at distance d from the centre.
+struct BodyTerms {
+    // 1/d; 0 for a light at infinity.
+    inv: f32,
+    // 1 - 1/d, accurate also when d is close to 1.
+    one_minus_inv: f32,
+    // tan(alpha/2) where cos(alpha) = 1/d: half the angular radius of the cap
+    // of the sphere visible from the body.
+    tan_half_cap: f32,
+    // 1 - tan_half_cap, accurate also for distant bodies.
+    one_minus_tan_half_cap: f32,
+    // |v|^2 - 1 < 0: the body is inside the sphere.
+    inside: bool,
+}
+
+// The plane of S and L with everything the 1-D solve needs.
+struct PlaneFrame {
+    // u: unit vector towards the light.
+    u: vec3<f32>,
+    // v: unit vector perpendicular to u, in the plane, towards S.
+    v: vec3<f32>,
+    // (cos(sigma/2), sin(sigma/2)), sigma = angle between S and L.
+    half_sigma: vec2<f32>,
+}
+
+// Exact split x = hi + lo with at most 12 significant bits in each half, so
+// that products of halves are exact in f32 (fused or not).
+fn split_f32(x: f32) -> vec2<f32> {
+    let hi = bitcast<f32>(bitcast<u32>(x) & 0xfffff000u);
+    return vec2<f32>(hi, x - hi);
+}
+
+// Error-free sum: s + e == a + b exactly.
+fn two_sum(a: f32, b: f32) -> vec2<f32> {
+    let s = a + b;
+    let bb = s - a;
+    return vec2<f32>(s, (a - (s - bb)) + (b - bb));
+}
+
+// a*b - c*d with the products split into exact partial products, so that the
+// result keeps its relative accuracy when the two products nearly cancel.
+fn difference_of_products(a: f32, b: f32, c: f32, d: f32) -> f32 {
+    let sa = split_f32(a);
+    let sb = split_f32(b);
+    let sc = split_f32(c);
+    let sd = split_f32(d);
+    let big = two_sum(sa.x * sb.x, -(sc.x * sd.x));
+    let mid = (sa.x * sb.y + sa.y * sb.x) - (sc.x * sd.y + sc.y * sd.x);
+    let small = sa.y * sb.y - sc.y * sd.y;
+    return big.x + (big.y + (mid + small));
+}
+
+// a x b, each component by `difference_of_products`. The plane of S and L is
+// set by this vector, which is tiny when S is nearly (anti)parallel to L.
+fn cross_accurate(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(
+        difference_of_products(a.y, b.z, a.z, b.y),
+        difference_of_products(a.z, b.x, a.x, b.z),
+        difference_of_products(a.x, b.y, a.y, b.x),
+    );
+}
+
+// |v|^2 - 1 without the cancellation of forming |v|^2 first: every square is
+// split into exact partial products and summed with a compensated sum.
+fn norm2_minus_one(v: vec3<f32>) -> f32 {
+    let x = split_f32(v.x);
+    let y = split_f32(v.y);
+    let z = split_f32(v.z);
+    var acc = two_sum(x.x * x.x, -1.0);
+    var t = two_sum(acc.x, y.x * y.x);
+    acc = vec2<f32>(t.x, acc.y + t.y);
+    t = two_sum(acc.x, z.x * z.x);
+    acc = vec2<f32>(t.x, acc.y + t.y);
+    let cross_terms = 2.0 * (x.x * x.y + y.x * y.y + z.x * z.y);
+    let low_terms = x.y * x.y + y.y * y.y + z.y * z.y;
+    return acc.x + (acc.y + (cross_terms + low_terms));
+}
+
+// Power of two that brings the largest component of v into [0.5, 1), so that
+// squares neither overflow nor underflow. Exact.
+fn pow2_exponent(v: vec3<f32>) -> i32 {
+    return frexp(max(abs(v.x), max(abs(v.y), abs(v.z)))).exp;
+}
+
+// |v| without overflow or underflow, for any finite v.
+fn length_scaled(v: vec3<f32>) -> f32 {
+    let e = pow2_exponent(v);
+    return ldexp(length(ldexp(v, vec3<i32>(-e))), e);
+}
+
+fn body_terms_from_inv(inv: f32, one_minus_inv: f32, inside: bool) -> BodyTerms {
+    // tan(alpha/2) = sqrt((1 - 1/d) / (1 + 1/d)); 1 - tan(alpha/2) from
+    // (1 - t^2) / (1 + t) so that it stays accurate as d grows.
+    let opi = 1.0 + inv;
+    let t = sqrt(max(one_minus_inv, 0.0) / opi);
+    let one_minus_t = (2.0 * inv / opi) / (1.0 + t);
+    return BodyTerms(inv, one_minus_inv, t, one_minus_t, inside);
+}
+
+// Distance terms of a point at v (a receiver, or a point light).
+fn body_terms(v: vec3<f32>) -> BodyTerms {
+    let d = length_scaled(v);
+    var one_minus_inv: f32;
+    var inside: bool;
+    if d < 2.0 {
+        // Near the surface d - 1 cancels; take it from the accurate |v|^2 - 1.
+        let d2m1 = norm2_minus_one(v);
+        inside = d2m1 <= 0.0;
+        one_minus_inv = (d2m1 / (d + 1.0)) / d;
+    } else {
+        inside = false;
+        one_minus_inv = 1.0 - 1.0 / d;
+    }
+    return body_terms_from_inv(1.0 / d, one_minus_inv, inside);
+}
+
+// Distance terms of a light given in homogeneous form: w = 1 for a point
+// light at xyz, w = 0 for a directional light towards xyz.
+fn light_terms(light: vec4<f32>) -> BodyTerms {
+    if light.w == 0.0 {
+        return body_terms_from_inv(0.0, 1.0, false);
+    }
+    return body_terms(light.xyz);
+}
+
+// The plane of S and the light direction `l` (any length), with the half
+// angle of sigma. When S is parallel to l the plane is arbitrary and v is 0.
+fn plane_frame(s: vec3<f32>, l: vec3<f32>) -> PlaneFrame {
+    let ls = ldexp(l, vec3<i32>(-pow2_exponent(l)));
+    let ss = ldexp(s, vec3<i32>(-pow2_exponent(s)));
+    let u = normalize(ls);
+    let w = cross_accurate(ss, ls);
+    let w_len = length(w);
+    var v = vec3<f32>(0.0);
+    if w_len > 0.0 {
+        v = cross(u, w / w_len);
+    }
+    // Sine and cosine of sigma, renormalised so they lie on the unit circle.
+    let sin_sigma = w_len / (length(ss) * length(ls));
+    let cos_sigma = dot(ss, ls) / (length(ss) * length(ls));
+    // 1 + cos(sigma) cancels near sigma = pi; use sin^2 / (1 - cos) there.
+    var one_plus_cos = 1.0 + cos_sigma;
+    if cos_sigma < 0.0 {
+        one_plus_cos = sin_sigma * sin_sigma / (1.0 - cos_sigma);
+    }
+    let h = vec2<f32>(one_plus_cos, sin_sigma);
+    let h_len = length(h);
+    // h is 0 only for S exactly behind the light: sigma = pi.
+    var half_sigma = vec2<f32>(0.0, 1.0);
+    if h_len > 0.0 {
+        half_sigma = h / h_len;
+    }
+    return PlaneFrame(u, v, half_sigma);
+}
+
+// True when S sees no point of the sphere that the light also sees: the
+// shadow cone of Eberly's figure 1.1. In half angles: sigma >= alpha_l +
+// alpha_s, i.e. tan(sigma/2) (1 - t_l t_s) >= t_l + t_s.
+fn is_shadowed(frame: PlaneFrame, light: BodyTerms, receiver: BodyTerms) -> bool {
+    let one_minus_tt = light.one_minus_tan_half_cap
+        + light.tan_half_cap * receiver.one_minus_tan_half_cap;
+    let tan_sum = light.tan_half_cap + receiver.tan_half_cap;
+    return frame.half_sigma.y * one_minus_tt >= frame.half_sigma.x * tan_sum;
+}
+
+// g(tau) / (2 cos^2(phi/2)) and its derivative in tau = tan(phi/2).
+// See the header for g; the factored form keeps every term a product.
+fn reflection_residual(tau: f32, h: vec2<f32>, light: BodyTerms, receiver: BodyTerms) -> vec2<f32> {
+    let a = h.y - h.x * tau;                          // sin((sigma-phi)/2) / cos(phi/2)
+    let b = h.y * (1.0 - tau * tau) - 2.0 * h.x * tau; // sin(sigma/2-phi) / cos^2(phi/2)
+    let c = h.x + h.y * tau;                          // cos((sigma-phi)/2) / cos(phi/2)
+    let k2 = 1.0 / (1.0 + tau * tau);
+    let k = tau * k2;
+    let dk = (1.0 - tau * tau) * k2 * k2;
+    let g = 2.0 * k * a * b + light.one_minus_inv * a * c - receiver.one_minus_inv * tau;
+    let dg = 2.0 * dk * a * b
+        + 2.0 * k * (-h.x * b + a * (-2.0 * h.y * tau - 2.0 * h.x))
+        + light.one_minus_inv * (-h.x * c + a * h.y)
+        - receiver.one_minus_inv;
+    return vec2<f32>(g, dg);
+}
+
+// Root of the residual for a lit receiver, as tau = tan(phi/2).
+// The root is bracketed by the arc that both the light and S can see.
+fn solve_in_plane(h: vec2<f32>, light: BodyTerms, receiver: BodyTerms) -> f32 {
+    // Upper end: min(sigma, alpha_l). Lower end: max(0, sigma - alpha_s).
+    var hi = light.tan_half_cap;
+    if h.y < light.tan_half_cap * h.x {
+        hi = h.y / h.x;
+    }
+    let ts = receiver.tan_half_cap;
+    var lo = max(0.0, (h.y - h.x * ts) / (h.x + h.y * ts));
+    // Initial guess: phi = w sigma with the flat-mirror split of the angle,
+    // interpolated along the chord of the half-angle circle (exact for w = 1/2).
+    let wl = light.one_minus_inv;
+    let ws = receiver.one_minus_inv;
+    let w = wl / (wl + ws);
+    var tau = clamp(w * h.y / ((1.0 - w) + w * h.x), lo, hi);
+    for (var i = 0; i < MAX_NEWTON_STEPS; i++) {
+        let r = reflection_residual(tau, h, light, receiver);
+        if r.x == 0.0 {
+            break;
+        }
+        if r.x > 0.0 {
+            lo = tau;
+        } else {
+            hi = tau;
+        }
+        var next = tau - r.x / r.y;
+        if !(next >= lo && next <= hi) {
+            next = 0.5 * (lo + hi);
+        }
+        let step = next - tau;
+        tau = next;
+        if abs(step) <= 1.2e-7 * tau {
+            break;
+        }
+    }
+    return tau;
+}
+
+// Status of a receiver without solving for N: what a mask-only pipeline runs.
+fn receiver_status(s: vec3<f32>, light: vec4<f32>) -> u32 {
+    let receiver = body_terms(s);
+    if receiver.inside {
+        return STATUS_INSIDE;
+    }
+    if is_shadowed(plane_frame(s, light.xyz), light_terms(light), receiver) {
+        return STATUS_SHADOWED;
+    }
+    return STATUS_LIT;
+}
+
+// Point of reflection on the unit sphere for a receiver at `s` and a light
+// in homogeneous form (w = 1: point light at xyz; w = 0: directional light
+// towards xyz). Both in sphere-local coordinates.
+fn reflection_point(s: vec3<f32>, light: vec4<f32>) -> Reflection {
+    let nan = bitcast<f32>(0x7fc00000u);
+    let none = vec3<f32>(nan);
+    let receiver = body_terms(s);
+    if receiver.inside {
+        return Reflection(none, STATUS_INSIDE);
+    }
+    let lt = light_terms(light);
+    let frame = plane_frame(s, light.xyz);
+    if is_shadowed(frame, lt, receiver) {
+        return Reflection(none, STATUS_SHADOWED);
+    }
+    let tau = solve_in_plane(frame.half_sigma, lt, receiver);
+    let k2 = 1.0 / (1.0 + tau * tau);
+    let n = ((1.0 - tau) * (1.0 + tau) * k2) * frame.u + (2.0 * tau * k2) * frame.v;
+    return Reflection(n, STATUS_LIT);
+}

@@ -1,0 +1,115 @@
+//! The library's error type: every fallible public function returns [`Error`].
+//!
+//! Variants name what was wrong with the input, so that the CLI can print one
+//! clear line and choose an exit code from [`Error::exit_code`].
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in the library.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A scene, sphere, light or receiver value is invalid; the message names the field.
+    #[error("invalid input: {0}")]
+    InvalidInput(String),
+
+    /// The light is inside or on the sphere, where no reflection is defined.
+    #[error(
+        "the light is inside or on the sphere (distance from the centre {distance} radii, must be > 1)"
+    )]
+    LightInsideSphere {
+        /// Distance of the light from the sphere centre, in radii.
+        distance: f64,
+    },
+
+    /// A receiver row of an input file is not finite.
+    #[error("{path}: row {row} is not finite: {values:?}")]
+    NonFiniteReceiver {
+        /// File the row came from.
+        path: PathBuf,
+        /// Zero-based row index.
+        row: usize,
+        /// The offending row.
+        values: [f64; 3],
+    },
+
+    /// An input file could not be read or parsed.
+    #[error("{path}: {message}")]
+    BadFile {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
+
+    /// An output could not be written.
+    #[error("cannot write {path}: {source}")]
+    Write {
+        /// The output file.
+        path: PathBuf,
+        /// The underlying I/O error.
+        source: std::io::Error,
+    },
+
+    /// The output path is also an input of this run.
+    #[error("refusing to overwrite the input file {0}")]
+    OverwritesInput(PathBuf),
+
+    /// No GPU adapter of the requested backend could be found.
+    #[error(
+        "no {backend} GPU adapter found. Install a Vulkan driver (on Debian/Ubuntu: \
+         `apt-get install libvulkan1 mesa-vulkan-drivers` for lavapipe), set \
+         ALHAZEN_BACKEND to another wgpu backend, or use `--backend cpu`"
+    )]
+    NoAdapter {
+        /// The backends that were asked for.
+        backend: String,
+    },
+
+    /// The adapter refused to create a device.
+    #[error("cannot create a GPU device: {0}")]
+    RequestDevice(#[from] wgpu::RequestDeviceError),
+
+    /// The adapter lacks a feature that the requested kernel needs.
+    #[error("the GPU adapter lacks {0}")]
+    MissingFeature(String),
+
+    /// The GPU did not finish in time, or the device was lost.
+    #[error("GPU wait failed: {0}")]
+    Poll(#[from] wgpu::PollError),
+
+    /// Reading a result buffer back from the GPU failed.
+    #[error("GPU readback failed: {0}")]
+    Readback(String),
+
+    /// wgpu reported a validation or out-of-memory error.
+    #[error("GPU error: {0}")]
+    Gpu(String),
+
+    /// A generated shader variant failed to parse or validate (a bug in the crate).
+    #[error("shader variant {variant}: {message}")]
+    Shader {
+        /// Name of the variant.
+        variant: String,
+        /// The naga diagnostic.
+        message: String,
+    },
+}
+
+impl Error {
+    /// Process exit code the CLI uses for this error: 2 for bad input, 3 when
+    /// no usable GPU is available, 1 for anything else.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Error::InvalidInput(_)
+            | Error::LightInsideSphere { .. }
+            | Error::NonFiniteReceiver { .. }
+            | Error::BadFile { .. }
+            | Error::OverwritesInput(_) => 2,
+            Error::NoAdapter { .. } | Error::RequestDevice(_) | Error::MissingFeature(_) => 3,
+            _ => 1,
+        }
+    }
+}
+
+/// Shorthand for results of this crate.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

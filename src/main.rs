@@ -1,0 +1,135 @@
+//! `alhazen` command line: a thin layer over the library.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+use glam::DVec3;
+
+use alhazen::gpu::GpuSolver;
+use alhazen::{Backend, Light, Setup, Sphere};
+
+/// Points of reflection on a sphere, on the GPU, checked against a CPU f64 reference.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Cli {
+    /// Print the adapter and other details.
+    #[arg(short, long, global = true)]
+    verbose: bool,
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Solve for receivers read from an (n, 3) .npy file; write normal and status to an .npz.
+    Solve(SolveArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct SolveArgs {
+    /// Light position X,Y,Z (or, with --directional, the direction towards the light).
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    light: DVec3,
+    /// The light is at infinity in the direction --light.
+    #[arg(long)]
+    directional: bool,
+    /// Sphere centre and radius CX,CY,CZ,R.
+    #[arg(long, value_parser = parse_sphere, allow_hyphen_values = true, default_value = "0,0,0,1")]
+    sphere: Sphere,
+    /// Receivers: float32 or float64 array of shape (n, 3), world coordinates.
+    #[arg(long)]
+    points: PathBuf,
+    /// Output .npz with `normal` (n, 3) and `status` (n,) uint8.
+    #[arg(long)]
+    out: PathBuf,
+    /// Where to solve.
+    #[arg(long, value_enum, default_value_t = Backend::Gpu)]
+    backend: Backend,
+}
+
+fn parse_numbers<const N: usize>(s: &str) -> Result<[f64; N], String> {
+    let values: Vec<f64> = s
+        .split(',')
+        .map(|v| v.trim().parse::<f64>().map_err(|e| format!("'{v}': {e}")))
+        .collect::<Result<_, _>>()?;
+    let array: [f64; N] = values
+        .try_into()
+        .map_err(|v: Vec<f64>| format!("expected {N} comma-separated numbers, got {}", v.len()))?;
+    if let Some(bad) = array.iter().find(|x| !x.is_finite()) {
+        return Err(format!("{bad} is not finite"));
+    }
+    Ok(array)
+}
+
+fn parse_vec3(s: &str) -> Result<DVec3, String> {
+    parse_numbers::<3>(s).map(DVec3::from_array)
+}
+
+fn parse_sphere(s: &str) -> Result<Sphere, String> {
+    let [x, y, z, r] = parse_numbers::<4>(s)?;
+    Sphere::new(DVec3::new(x, y, z), r).map_err(|e| e.to_string())
+}
+
+fn open_gpu(backend: Backend, verbose: bool) -> anyhow::Result<Option<GpuSolver>> {
+    if backend == Backend::Cpu {
+        return Ok(None);
+    }
+    match GpuSolver::open() {
+        Ok(gpu) => {
+            if verbose {
+                eprintln!("adapter: {}", gpu.context.describe());
+            }
+            Ok(Some(gpu))
+        }
+        Err(e) if backend == Backend::Auto => {
+            eprintln!("warning: {e}; falling back to the CPU reference");
+            Ok(None)
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+fn run_solve(args: &SolveArgs, verbose: bool) -> anyhow::Result<()> {
+    let light = if args.directional {
+        Light::Directional(args.light)
+    } else {
+        Light::Point(args.light)
+    };
+    let setup = Setup::new(args.sphere, light)?;
+    alhazen::io::refuse_overwrite(&args.out, &[&args.points])?;
+    let points = alhazen::io::read_points(&args.points)?;
+    let mut gpu = open_gpu(args.backend, verbose)?;
+    let solved = alhazen::solve(&setup, &points, args.backend, gpu.as_mut())?;
+    alhazen::io::write_solve_npz(&args.out, &solved.normals, &solved.status)
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    println!("{}", alhazen::solve::summary_line(&solved));
+    Ok(())
+}
+
+fn exit_code(error: &anyhow::Error) -> u8 {
+    error
+        .chain()
+        .find_map(|e| e.downcast_ref::<alhazen::Error>())
+        .map_or(1, |e| e.exit_code() as u8)
+}
+
+fn main() -> ExitCode {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Some(Command::Solve(args)) => run_solve(args, cli.verbose),
+        None => {
+            eprintln!("alhazen: no command given; see --help");
+            Ok(())
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(exit_code(&e))
+        }
+    }
+}

@@ -1,0 +1,139 @@
+//! GPU kernel against the CPU f64 reference, on lavapipe (or any Vulkan adapter).
+
+mod common;
+
+use alhazen::compare::Comparison;
+use alhazen::gpu::Job;
+use alhazen::kernel::{KernelParams, Output, ReceiverKind, Variant, pack_receivers};
+use alhazen::reference;
+use alhazen::scene::{LocalLight, Sphere, Status};
+use glam::{DVec3, DVec4};
+
+use common::{Rng, gpu};
+
+/// The GPU result must agree with the f64 reference to this angle on random scenes.
+const MAX_ANGULAR_ERROR_RANDOM: f64 = 1e-5;
+
+/// Receivers closer than this (in radians of σ − α_l − α_s) to the shadow
+/// boundary may legitimately get either status from f32 inputs.
+const SHADOW_BOUNDARY_BAND: f64 = 1e-4;
+
+fn shadow_margin(s: DVec3, l: DVec3) -> f64 {
+    let sigma = alhazen::compare::angle_between(s, l);
+    sigma - (1.0 / l.length()).acos() - (1.0 / s.length()).acos()
+}
+
+fn gpu_solve(
+    gpu: &mut alhazen::gpu::GpuSolver,
+    local: &[DVec3],
+    light: &LocalLight,
+) -> Vec<(DVec3, Status)> {
+    let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask]).unwrap();
+    let packed = pack_receivers(local);
+    let job = Job {
+        params: KernelParams::points(light, &Sphere::UNIT, 1.0, 0),
+        total: packed.len() as u64,
+        receivers: Some(&packed),
+        table: None,
+    };
+    let (data, _) = gpu.run_collect(&variant, &job).unwrap();
+    data.normal
+        .iter()
+        .zip(&data.mask)
+        .map(|(n, &m)| {
+            (
+                DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64),
+                Status::from_code(m).unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn random_scenes_agree_with_reference() {
+    let Some(mut gpu) = gpu("random_scenes_agree_with_reference") else {
+        return;
+    };
+    let mut rng = Rng(2);
+    let mut worst: f64 = 0.0;
+    for scene in 0..20 {
+        let l = rng.direction() * rng.range(1.5, 20.0);
+        let light = LocalLight(l.extend(1.0));
+        let local: Vec<DVec3> = (0..5000).map(|_| rng.in_cube(10.0)).collect();
+        let cpu: Vec<_> = reference::reflection_points(&local, &light)
+            .iter()
+            .map(|r| (r.normal, r.status))
+            .collect();
+        let gpu_result = gpu_solve(&mut gpu, &local, &light);
+        let cmp = Comparison::new(&gpu_result, &cpu);
+        for m in &cmp.mismatches {
+            let margin = shadow_margin(local[m.index], l);
+            assert!(
+                margin.abs() < SHADOW_BOUNDARY_BAND || local[m.index].length() - 1.0 < 1e-6,
+                "scene {scene}: receiver {} {:?} gpu {:?} cpu {:?}, {margin:e} rad from the shadow boundary",
+                m.index,
+                local[m.index],
+                m.status,
+                m.reference_status
+            );
+        }
+        assert!(
+            cmp.error.max <= MAX_ANGULAR_ERROR_RANDOM,
+            "scene {scene} (light {l}): max error {:e} rad at receiver {:?}",
+            cmp.error.max,
+            cmp.worst.first().map(|w| local[w.index])
+        );
+        worst = worst.max(cmp.error.max);
+    }
+    eprintln!("max GPU-vs-CPU angular error over random scenes: {worst:e} rad");
+}
+
+#[test]
+fn directional_light_agrees_with_reference() {
+    let Some(mut gpu) = gpu("directional_light_agrees_with_reference") else {
+        return;
+    };
+    let mut rng = Rng(3);
+    for _ in 0..5 {
+        let light = LocalLight(DVec4::from((rng.direction(), 0.0)));
+        let local: Vec<DVec3> = (0..4000).map(|_| rng.in_cube(10.0)).collect();
+        let cpu: Vec<_> = reference::reflection_points(&local, &light)
+            .iter()
+            .map(|r| (r.normal, r.status))
+            .collect();
+        let cmp = Comparison::new(&gpu_solve(&mut gpu, &local, &light), &cpu);
+        assert!(cmp.error.max <= MAX_ANGULAR_ERROR_RANDOM, "{:?}", cmp.error);
+        assert!(cmp.status_mismatches <= 2, "{:?}", cmp.mismatches);
+    }
+}
+
+#[test]
+fn tiling_gives_the_same_result_as_one_dispatch() {
+    let Some(mut gpu) = gpu("tiling_gives_the_same_result_as_one_dispatch") else {
+        return;
+    };
+    let mut rng = Rng(4);
+    let light = LocalLight(DVec4::new(3.0, 1.0, 2.0, 1.0));
+    let local: Vec<DVec3> = (0..10_000).map(|_| rng.in_cube(5.0)).collect();
+    let whole = gpu_solve(&mut gpu, &local, &light);
+    let saved = gpu.tile_receivers;
+    gpu.tile_receivers = 999;
+    let tiled = gpu_solve(&mut gpu, &local, &light);
+    gpu.tile_receivers = saved;
+    assert_eq!(whole.len(), tiled.len());
+    for (i, (a, b)) in whole.iter().zip(&tiled).enumerate() {
+        assert_eq!(a.1, b.1, "status of receiver {i}");
+        if a.1 == Status::Lit {
+            assert_eq!(a.0, b.0, "normal of receiver {i}");
+        }
+    }
+}
+
+#[test]
+fn empty_input_gives_empty_output() {
+    let Some(mut gpu) = gpu("empty_input_gives_empty_output") else {
+        return;
+    };
+    let light = LocalLight(DVec4::new(3.0, 0.0, 0.0, 1.0));
+    assert!(gpu_solve(&mut gpu, &[], &light).is_empty());
+}
