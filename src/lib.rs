@@ -27,6 +27,7 @@ pub mod error;
 pub mod gpu;
 pub mod io;
 pub mod kernel;
+pub mod plot;
 pub mod reference;
 pub mod scene;
 pub mod shader;
