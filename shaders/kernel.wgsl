@@ -8,8 +8,10 @@
 //
 // Features: receivers_points | receivers_plane | receivers_env (exactly one),
 // out_normal, out_mask, out_point, out_path_length, out_incidence,
-// out_irradiance (any subset), needs_solve (set by the host when any output
-// needs N), store_only (the timing floor: writes the outputs, solves nothing).
+// out_irradiance (any subset), light_directional (the light's w is the
+// constant 0 instead of 1, so the compiler drops the other light's code),
+// needs_solve and needs_world (set by the host from the outputs), store_only
+// (the timing floor: writes the same outputs, solves nothing).
 
 // Keep in sync with `KernelParams` in src/kernel.rs.
 struct Params {
@@ -63,6 +65,13 @@ struct Params {
 
 const WORKGROUP_SIZE: u32 = 64u;
 
+// The light's homogeneous w, fixed per variant rather than read from params.
+//#if light_directional
+const LIGHT_W: f32 = 0.0;
+//#else
+const LIGHT_W: f32 = 1.0;
+//#endif
+
 // Sphere-local position of receiver `i` of this dispatch.
 // Keep in sync with `Receivers::local_f32` in src/kernel.rs.
 fn receiver_position(i: u32) -> vec3<f32> {
@@ -97,16 +106,17 @@ fn main(
         return;
     }
     let s = receiver_position(i);
+    let light = vec4<f32>(params.light.xyz, LIGHT_W);
 //#if store_only
     let status = select(STATUS_INSIDE, STATUS_LIT, s.x > 0.0);
     let n = s;
 //#else
 //#if needs_solve
-    let r = reflection_point(s, params.light);
+    let r = reflection_point(s, light);
     let status = r.status;
     let n = r.normal;
 //#else
-    let status = receiver_status(s, params.light);
+    let status = receiver_status(s, light);
 //#endif
 //#endif
 //#if out_mask
@@ -124,13 +134,13 @@ fn main(
     let d2 = length_scaled(to_receiver);
     var d1: f32;
     var cos_incidence: f32;
-    if params.light.w == 0.0 {
-        let u = normalize(params.light.xyz);
+    if LIGHT_W == 0.0 {
+        let u = normalize(light.xyz);
         // Distance from the plane through the centre normal to the beam.
         d1 = -dot(n, u);
         cos_incidence = dot(n, u);
     } else {
-        let to_light = params.light.xyz - n;
+        let to_light = light.xyz - n;
         d1 = length_scaled(to_light);
         cos_incidence = dot(n, to_light) / d1;
     }
@@ -150,7 +160,7 @@ fn main(
     // the sphere, normal to the ray.
     var e0 = params.intensity;
     var inv_d1 = 0.0;
-    if params.light.w != 0.0 {
+    if LIGHT_W != 0.0 {
         inv_d1 = 1.0 / d1;
         e0 = params.intensity * inv_d1 * inv_d1 / (sphere_radius * sphere_radius);
     }

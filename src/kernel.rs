@@ -195,6 +195,28 @@ impl Output {
     }
 }
 
+/// Which kind of light a variant is compiled for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LightKind {
+    /// A point light at a finite position.
+    #[default]
+    Point,
+    /// A light at infinity.
+    Directional,
+}
+
+impl LightKind {
+    /// The kind of a sphere-local light.
+    pub fn of(light: &LocalLight) -> LightKind {
+        if light.is_directional() {
+            LightKind::Directional
+        } else {
+            LightKind::Point
+        }
+    }
+}
+
 /// How the kernel finds the root.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -223,6 +245,8 @@ pub struct Variant {
     pub receivers: ReceiverKind,
     /// Outputs, sorted and without duplicates.
     pub outputs: Vec<Output>,
+    /// Point or directional light.
+    pub light: LightKind,
     /// Root finder.
     pub solver: Solver,
 }
@@ -241,8 +265,15 @@ impl Variant {
         Ok(Variant {
             receivers,
             outputs,
+            light: LightKind::default(),
             solver: Solver::default(),
         })
+    }
+
+    /// The same variant for another kind of light.
+    pub fn with_light(mut self, light: LightKind) -> Variant {
+        self.light = light;
+        self
     }
 
     /// The same variant with another solver.
@@ -270,6 +301,9 @@ impl Variant {
         {
             features.push("needs_world");
         }
+        if self.light == LightKind::Directional {
+            features.push("light_directional");
+        }
         if self.solver == Solver::StoreOnly {
             features.push("store_only");
         }
@@ -280,8 +314,9 @@ impl Variant {
     pub fn name(&self) -> String {
         let outputs: Vec<_> = self.outputs.iter().map(|o| o.name()).collect();
         format!(
-            "{:?}/{}/{}",
+            "{:?}/{:?}/{}/{}",
             self.receivers,
+            self.light,
             outputs.join("+"),
             self.solver.name()
         )
@@ -457,6 +492,13 @@ impl Kernel {
         timestamp_writes: Option<wgpu::ComputePassTimestampWrites<'_>>,
     ) -> Result<()> {
         let label = format!("alhazen {}", self.variant.name());
+        let directional = params.light[3] == 0.0;
+        if directional != (self.variant.light == LightKind::Directional) {
+            return Err(Error::InvalidInput(format!(
+                "{label}: compiled for a {:?} light, given light w = {}",
+                self.variant.light, params.light[3]
+            )));
+        }
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some(&label),
             contents: bytemuck::bytes_of(params),

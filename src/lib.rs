@@ -35,6 +35,6 @@ pub mod solve;
 
 pub use device::GpuContext;
 pub use error::{Error, Result};
-pub use kernel::{Kernel, KernelParams, Output, ReceiverKind, Solver, Variant};
+pub use kernel::{Kernel, KernelParams, LightKind, Output, ReceiverKind, Solver, Variant};
 pub use scene::{Light, LocalLight, Setup, Sphere, Status};
 pub use solve::{Backend, solve};

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::gpu::{GpuSolver, Job};
 use crate::io::Normals;
-use crate::kernel::{KernelParams, Output, ReceiverKind, Variant, pack_receivers};
+use crate::kernel::{KernelParams, LightKind, Output, ReceiverKind, Variant, pack_receivers};
 use crate::reference;
 use crate::scene::{Setup, Status};
 
@@ -75,7 +75,8 @@ pub fn solve(
     let start = Instant::now();
     match (backend, gpu) {
         (Backend::Gpu | Backend::Auto, Some(gpu)) => {
-            let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])?;
+            let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])?
+                .with_light(LightKind::of(&light));
             let packed = pack_receivers(&local);
             let job = Job {
                 params: KernelParams::points(&light, &setup.sphere, 1.0, 0),

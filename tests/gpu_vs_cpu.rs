@@ -4,7 +4,7 @@ mod common;
 
 use alhazen::compare::Comparison;
 use alhazen::gpu::Job;
-use alhazen::kernel::{KernelParams, Output, ReceiverKind, Variant, pack_receivers};
+use alhazen::kernel::{KernelParams, LightKind, Output, ReceiverKind, Variant, pack_receivers};
 use alhazen::reference;
 use alhazen::scene::{LocalLight, Sphere, Status};
 use glam::{DVec3, DVec4};
@@ -28,7 +28,9 @@ fn gpu_solve(
     local: &[DVec3],
     light: &LocalLight,
 ) -> Vec<(DVec3, Status)> {
-    let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask]).unwrap();
+    let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])
+        .unwrap()
+        .with_light(LightKind::of(light));
     let packed = pack_receivers(local);
     let job = Job {
         params: KernelParams::points(light, &Sphere::UNIT, 1.0, 0),

@@ -1,7 +1,7 @@
 //! Every WGSL file and every generated kernel variant parses and validates
 //! with naga. Needs no GPU.
 
-use alhazen::kernel::{Output, ReceiverKind, Solver, Variant};
+use alhazen::kernel::{LightKind, Output, ReceiverKind, Solver, Variant};
 use alhazen::shader::{REFLECTION_WGSL, preprocess, validate_wgsl};
 
 #[test]
@@ -66,4 +66,59 @@ fn preprocessor_selects_branches_and_rejects_unbalanced_directives() {
     assert_eq!(preprocess(src, &[]).unwrap(), "a\ne\nf\n");
     assert!(preprocess("//#if x\n", &[]).is_err());
     assert!(preprocess("//#endif\n", &[]).is_err());
+}
+
+/// Names of the functions left in a variant's module once everything the
+/// entry point cannot reach is compacted away.
+fn reachable_functions(variant: &Variant) -> Vec<String> {
+    let source = variant.wgsl().unwrap();
+    let mut module = validate_wgsl(&variant.name(), &source).unwrap();
+    naga::compact::compact(&mut module, naga::compact::KeepUnused::No);
+    module
+        .functions
+        .iter()
+        .filter_map(|(_, f)| f.name.clone())
+        .collect()
+}
+
+#[test]
+fn mask_only_variant_contains_no_solver() {
+    for receivers in [
+        ReceiverKind::Points,
+        ReceiverKind::PlaneGrid,
+        ReceiverKind::EnvGrid,
+    ] {
+        let mask = Variant::new(receivers, &[Output::Mask]).unwrap();
+        let functions = reachable_functions(&mask);
+        for solver_fn in ["solve_in_plane", "reflection_residual", "reflection_point"] {
+            assert!(
+                !functions.iter().any(|f| f == solver_fn),
+                "{}: {solver_fn} is reachable: {functions:?}",
+                mask.name()
+            );
+        }
+        assert!(
+            functions.iter().any(|f| f == "is_shadowed"),
+            "{functions:?}"
+        );
+        // The same check on the full variant must find the solver, or it proves nothing.
+        let full = Variant::new(receivers, &Output::ALL).unwrap();
+        let functions = reachable_functions(&full);
+        assert!(
+            functions.iter().any(|f| f == "solve_in_plane"),
+            "{functions:?}"
+        );
+    }
+}
+
+#[test]
+fn variants_declare_only_the_bindings_they_use() {
+    let variant = Variant::new(ReceiverKind::PlaneGrid, &[Output::Normal]).unwrap();
+    let module = validate_wgsl(&variant.name(), &variant.wgsl().unwrap()).unwrap();
+    let bindings: Vec<u32> = module
+        .global_variables
+        .iter()
+        .filter_map(|(_, g)| g.binding.as_ref().map(|b| b.binding))
+        .collect();
+    assert_eq!(bindings, [0, 2]);
 }
