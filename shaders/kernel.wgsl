@@ -17,7 +17,7 @@
 struct Params {
     // Light in sphere-local homogeneous form: w = 1 point, w = 0 directional.
     light: vec4<f32>,
-    // Grid origin (plane: centre of the first cell; env: centre of the map).
+    // Grid origin, sphere-local (plane: corner of the first cell; env: map centre).
     origin: vec4<f32>,
     // Plane: step between columns. Env: map x axis times its radius.
     axis_u: vec4<f32>,

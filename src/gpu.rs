@@ -357,3 +357,19 @@ fn read_buffer(ctx: &GpuContext, buffer: &wgpu::Buffer, len: u64) -> Result<Vec<
     buffer.unmap();
     Ok(bytes)
 }
+
+/// Copies a whole `COPY_SRC` buffer back to the host: one submit and a
+/// blocking wait. A convenience for examples and tests; [`Kernel::record`]
+/// itself never reads back.
+pub fn download(context: &GpuContext, buffer: &wgpu::Buffer) -> Result<Vec<u8>> {
+    let size = buffer.size();
+    let stage = staging(&context.device, "alhazen download", size);
+    let mut encoder = context
+        .device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("alhazen download"),
+        });
+    encoder.copy_buffer_to_buffer(buffer, 0, &stage, 0, size);
+    context.queue.submit([encoder.finish()]);
+    read_buffer(context, &stage, size)
+}

@@ -343,6 +343,14 @@ pub struct KernelBindings<'a> {
 }
 
 impl<'a> KernelBindings<'a> {
+    /// Bindings whose receivers (binding 1) are the whole of `receivers`.
+    pub fn points(receivers: &'a wgpu::Buffer) -> Self {
+        KernelBindings {
+            receivers: Some(receivers.as_entire_buffer_binding()),
+            ..Default::default()
+        }
+    }
+
     /// Sets the buffer of one output.
     pub fn with_output(mut self, output: Output, binding: wgpu::BufferBinding<'a>) -> Self {
         self.outputs[output_index(output)] = Some(binding);
@@ -580,4 +588,31 @@ pub fn pack_receivers(local: &[DVec3]) -> Vec<[f32; 4]> {
             [v.x, v.y, v.z, 0.0]
         })
         .collect()
+}
+
+/// A storage buffer of receivers for binding 1, in the layout of
+/// [`pack_receivers`]. Usage: `STORAGE | COPY_DST`.
+pub fn receivers_buffer(device: &wgpu::Device, receivers: &[[f32; 4]]) -> wgpu::Buffer {
+    // A zero-sized binding is invalid; keep one element for empty input.
+    let contents: &[u8] = if receivers.is_empty() {
+        &[0; 16]
+    } else {
+        bytemuck::cast_slice(receivers)
+    };
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("alhazen receivers"),
+        contents,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+    })
+}
+
+/// A storage buffer for `count` receivers of `output`. Usage:
+/// `STORAGE | COPY_SRC`, so that it can be read back or copied on.
+pub fn output_buffer(device: &wgpu::Device, output: Output, count: u32) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(&format!("alhazen {} output", output.name())),
+        size: count.max(1) as u64 * output.stride(),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    })
 }

@@ -37,11 +37,14 @@ fn all_variants() -> Vec<Variant> {
                 .map(|(_, &o)| o)
                 .collect();
             for solver in [Solver::Robust, Solver::StoreOnly] {
-                variants.push(
-                    Variant::new(receivers, &outputs)
-                        .unwrap()
-                        .with_solver(solver),
-                );
+                for light in [LightKind::Point, LightKind::Directional] {
+                    variants.push(
+                        Variant::new(receivers, &outputs)
+                            .unwrap()
+                            .with_solver(solver)
+                            .with_light(light),
+                    );
+                }
             }
         }
     }
