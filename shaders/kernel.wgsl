@@ -10,8 +10,10 @@
 // out_normal, out_mask, out_point, out_path_length, out_incidence,
 // out_irradiance (any subset), light_directional (the light's w is the
 // constant 0 instead of 1, so the compiler drops the other light's code),
-// needs_solve and needs_world (set by the host from the outputs), store_only
-// (the timing floor: writes the same outputs, solves nothing).
+// needs_solve and needs_world (set by the host from the outputs), and one
+// solver: solver_robust (default), solver_fixed, solver_closed_form,
+// solver_f64, or store_only (the timing floor: writes the same outputs,
+// solves nothing).
 
 // Keep in sync with `KernelParams` in src/kernel.rs.
 struct Params {
@@ -112,7 +114,19 @@ fn main(
     let n = s;
 //#else
 //#if needs_solve
+//#if solver_robust
     let r = reflection_point(s, light);
+//#endif
+//#if solver_fixed
+    let r = reflection_point_fixed(s, light);
+//#endif
+//#if solver_closed_form
+    let r = reflection_point_closed_form(s, light);
+//#endif
+//#if solver_f64
+    let r64 = reflection_point_f64(vec3<f64>(s), vec4<f64>(light));
+    let r = Reflection(vec3<f32>(r64.normal), r64.status);
+//#endif
     let status = r.status;
     let n = r.normal;
 //#else
@@ -126,7 +140,7 @@ fn main(
     out_normal[i] = vec4<f32>(n, 0.0);
 //#endif
 //#if needs_world
-    let nan = bitcast<f32>(0x7fc00000u);
+    let nan = nan_f32();
     let lit = status == STATUS_LIT;
     let sphere_radius = params.sphere.w;
     // Lengths in sphere-local units (radii).

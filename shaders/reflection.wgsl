@@ -34,6 +34,8 @@ const STATUS_INSIDE: u32 = 2u;
 // would leave the bracket bisects instead; convergence to f32 precision takes
 // 2-4 steps on the stress suite, 8 is the hard cap.
 const MAX_NEWTON_STEPS: i32 = 8;
+// Relative step below which Newton has converged (about one f32 ulp).
+const NEWTON_TOLERANCE: f32 = 1.2e-7;
 
 // Result of `reflection_point`.
 struct Reflection {
@@ -67,6 +69,15 @@ struct PlaneFrame {
     v: vec3<f32>,
     // (cos(sigma/2), sin(sigma/2)), sigma = angle between S and L.
     half_sigma: vec2<f32>,
+}
+
+// #region exact-arithmetic
+// The f64 kernel variant replaces this region with plain f64 arithmetic
+// (see `src/shader.rs`); keep every bit trick inside it.
+
+// A quiet NaN, for "no reflection".
+fn nan_f32() -> f32 {
+    return bitcast<f32>(0x7fc00000u);
 }
 
 // Exact split x = hi + lo with at most 12 significant bits in each half, so
@@ -125,8 +136,11 @@ fn norm2_minus_one(v: vec3<f32>) -> f32 {
 // Power of two that brings the largest component of v into [0.5, 1), so that
 // squares neither overflow nor underflow. Exact.
 fn pow2_exponent(v: vec3<f32>) -> i32 {
-    return frexp(max(abs(v.x), max(abs(v.y), abs(v.z)))).exp;
+    // i32(...) because naga types the exponent of an f64 frexp as i64.
+    return i32(frexp(max(abs(v.x), max(abs(v.y), abs(v.z)))).exp);
 }
+
+// #endregion exact-arithmetic
 
 // |v| without overflow or underflow, for any finite v.
 fn length_scaled(v: vec3<f32>) -> f32 {
@@ -226,22 +240,35 @@ fn reflection_residual(tau: f32, h: vec2<f32>, light: BodyTerms, receiver: BodyT
     return vec2<f32>(g, dg);
 }
 
-// Root of the residual for a lit receiver, as tau = tan(phi/2).
-// The root is bracketed by the arc that both the light and S can see.
-fn solve_in_plane(h: vec2<f32>, light: BodyTerms, receiver: BodyTerms) -> f32 {
-    // Upper end: min(sigma, alpha_l). Lower end: max(0, sigma - alpha_s).
+// The arc of the plane that both the light and S see, as a tau bracket:
+// upper end min(sigma, alpha_l), lower end max(0, sigma - alpha_s).
+fn visible_bracket(h: vec2<f32>, light: BodyTerms, receiver: BodyTerms) -> vec2<f32> {
     var hi = light.tan_half_cap;
     if h.y < light.tan_half_cap * h.x {
         hi = h.y / h.x;
     }
     let ts = receiver.tan_half_cap;
-    var lo = max(0.0, (h.y - h.x * ts) / (h.x + h.y * ts));
-    // Initial guess: phi = w sigma with the flat-mirror split of the angle,
-    // interpolated along the chord of the half-angle circle (exact for w = 1/2).
+    let lo = max(0.0, (h.y - h.x * ts) / (h.x + h.y * ts));
+    return vec2<f32>(lo, hi);
+}
+
+// Initial guess: phi = w sigma with the flat-mirror split of the angle,
+// interpolated along the chord of the half-angle circle (exact for w = 1/2,
+// which is the exact root when |L| = |S|).
+fn initial_guess(h: vec2<f32>, light: BodyTerms, receiver: BodyTerms, bracket: vec2<f32>) -> f32 {
     let wl = light.one_minus_inv;
     let ws = receiver.one_minus_inv;
     let w = wl / (wl + ws);
-    var tau = clamp(w * h.y / ((1.0 - w) + w * h.x), lo, hi);
+    return clamp(w * h.y / ((1.0 - w) + w * h.x), bracket.x, bracket.y);
+}
+
+// Root of the residual for a lit receiver, as tau = tan(phi/2).
+// The root is bracketed by the arc that both the light and S can see.
+fn solve_in_plane(h: vec2<f32>, light: BodyTerms, receiver: BodyTerms) -> f32 {
+    let bracket = visible_bracket(h, light, receiver);
+    var lo = bracket.x;
+    var hi = bracket.y;
+    var tau = initial_guess(h, light, receiver, bracket);
     for (var i = 0; i < MAX_NEWTON_STEPS; i++) {
         let r = reflection_residual(tau, h, light, receiver);
         if r.x == 0.0 {
@@ -258,11 +285,17 @@ fn solve_in_plane(h: vec2<f32>, light: BodyTerms, receiver: BodyTerms) -> f32 {
         }
         let step = next - tau;
         tau = next;
-        if abs(step) <= 1.2e-7 * tau {
+        if abs(step) <= NEWTON_TOLERANCE * tau {
             break;
         }
     }
     return tau;
+}
+
+// N = cos(phi) u + sin(phi) v from tau = tan(phi/2), without trigonometry.
+fn normal_from_tau(frame: PlaneFrame, tau: f32) -> vec3<f32> {
+    let k2 = 1.0 / (1.0 + tau * tau);
+    return ((1.0 - tau) * (1.0 + tau) * k2) * frame.u + (2.0 * tau * k2) * frame.v;
 }
 
 // Status of a receiver without solving for N: what a mask-only pipeline runs.
@@ -281,8 +314,7 @@ fn receiver_status(s: vec3<f32>, light: vec4<f32>) -> u32 {
 // in homogeneous form (w = 1: point light at xyz; w = 0: directional light
 // towards xyz). Both in sphere-local coordinates.
 fn reflection_point(s: vec3<f32>, light: vec4<f32>) -> Reflection {
-    let nan = bitcast<f32>(0x7fc00000u);
-    let none = vec3<f32>(nan);
+    let none = vec3<f32>(nan_f32());
     let receiver = body_terms(s);
     if receiver.inside {
         return Reflection(none, STATUS_INSIDE);
@@ -293,7 +325,5 @@ fn reflection_point(s: vec3<f32>, light: vec4<f32>) -> Reflection {
         return Reflection(none, STATUS_SHADOWED);
     }
     let tau = solve_in_plane(frame.half_sigma, lt, receiver);
-    let k2 = 1.0 / (1.0 + tau * tau);
-    let n = ((1.0 - tau) * (1.0 + tau) * k2) * frame.u + (2.0 * tau * k2) * frame.v;
-    return Reflection(n, STATUS_LIT);
+    return Reflection(normal_from_tau(frame, tau), STATUS_LIT);
 }

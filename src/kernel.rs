@@ -36,7 +36,7 @@ use wgpu::util::DeviceExt;
 
 use crate::error::{Error, Result};
 use crate::scene::{LocalLight, Sphere};
-use crate::shader::{KERNEL_WGSL, REFLECTION_WGSL, preprocess};
+use crate::shader::{KERNEL_WGSL, REFLECTION_WGSL, VARIANTS_WGSL, preprocess, reflection_wgsl_f64};
 
 /// Invocations per workgroup. Keep in sync with `WORKGROUP_SIZE` in `shaders/kernel.wgsl`.
 pub const WORKGROUP_SIZE: u32 = 64;
@@ -217,23 +217,59 @@ impl LightKind {
     }
 }
 
-/// How the kernel finds the root.
+/// How the kernel finds the root. All but the default exist for the
+/// error-against-run-time report.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Solver {
-    /// The default: factored residual, bracketed Newton, f32.
+    /// The default: factored residual, bracketed Newton to convergence, f32.
     #[default]
     Robust,
+    /// The same residual and guess with exactly this many Newton steps,
+    /// clamped to the bracket, no convergence test.
+    FixedNewton(u8),
+    /// Eberly's scaled quartic solved in closed form (Ferrari) in f32.
+    ClosedForm,
+    /// The robust method in f64 (needs `Features::SHADER_F64`); f32 in and out.
+    F64,
     /// Writes the same outputs without solving anything: the timing floor.
     StoreOnly,
 }
 
 impl Solver {
     /// Name, as used on the command line and in reports.
-    pub fn name(self) -> &'static str {
+    pub fn name(self) -> String {
         match self {
-            Solver::Robust => "robust",
-            Solver::StoreOnly => "store-only",
+            Solver::Robust => "robust".into(),
+            Solver::FixedNewton(k) => format!("newton-{k}"),
+            Solver::ClosedForm => "closed-form".into(),
+            Solver::F64 => "f64".into(),
+            Solver::StoreOnly => "store-only".into(),
+        }
+    }
+
+    /// Parses a [`Solver::name`].
+    pub fn from_name(name: &str) -> Option<Solver> {
+        match name {
+            "robust" => Some(Solver::Robust),
+            "closed-form" => Some(Solver::ClosedForm),
+            "f64" => Some(Solver::F64),
+            "store-only" => Some(Solver::StoreOnly),
+            _ => name
+                .strip_prefix("newton-")
+                .and_then(|k| k.parse().ok())
+                .filter(|&k| (1..=16).contains(&k))
+                .map(Solver::FixedNewton),
+        }
+    }
+
+    fn feature(self) -> &'static str {
+        match self {
+            Solver::Robust => "solver_robust",
+            Solver::FixedNewton(_) => "solver_fixed",
+            Solver::ClosedForm => "solver_closed_form",
+            Solver::F64 => "solver_f64",
+            Solver::StoreOnly => "store_only",
         }
     }
 }
@@ -304,9 +340,7 @@ impl Variant {
         if self.light == LightKind::Directional {
             features.push("light_directional");
         }
-        if self.solver == Solver::StoreOnly {
-            features.push("store_only");
-        }
+        features.push(self.solver.feature());
         features
     }
 
@@ -326,9 +360,19 @@ impl Variant {
     /// specialised entry shader.
     pub fn wgsl(&self) -> Result<String> {
         let features = self.features();
-        let maths = preprocess(REFLECTION_WGSL, &features)?;
-        let entry = preprocess(KERNEL_WGSL, &features)?;
-        Ok(format!("{maths}\n{entry}"))
+        let mut source = preprocess(REFLECTION_WGSL, &features)?;
+        match self.solver {
+            Solver::FixedNewton(k) => {
+                source.push_str(&format!("\nconst FIXED_NEWTON_STEPS: i32 = {k};\n"));
+                source.push_str(&preprocess(VARIANTS_WGSL, &features)?);
+            }
+            Solver::ClosedForm => source.push_str(&preprocess(VARIANTS_WGSL, &features)?),
+            Solver::F64 => source.push_str(&reflection_wgsl_f64()?),
+            Solver::Robust | Solver::StoreOnly => {}
+        }
+        source.push('\n');
+        source.push_str(&preprocess(KERNEL_WGSL, &features)?);
+        Ok(source)
     }
 }
 
@@ -387,6 +431,12 @@ impl Kernel {
     /// Compiles `variant` on `device`. Validation errors are returned, not
     /// sent to the device's uncaptured-error handler.
     pub fn new(device: &wgpu::Device, variant: &Variant) -> Result<Kernel> {
+        if variant.solver == Solver::F64 && !device.features().contains(wgpu::Features::SHADER_F64)
+        {
+            return Err(Error::MissingFeature(
+                "SHADER_F64 (for the f64 kernel)".into(),
+            ));
+        }
         let source = variant.wgsl()?;
         // Validate with naga first: a clear message naming the variant,
         // rather than a device error.

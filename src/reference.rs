@@ -276,6 +276,12 @@ pub fn solve_in_plane(h: DVec2, light: &BodyTerms, receiver: &BodyTerms) -> f64 
     tau
 }
 
+/// N = cos φ u + sin φ v from τ = tan(φ/2), without trigonometry.
+pub fn normal_from_tau(frame: &PlaneFrame, tau: f64) -> DVec3 {
+    let k2 = 1.0 / (1.0 + tau * tau);
+    ((1.0 - tau) * (1.0 + tau) * k2) * frame.u + (2.0 * tau * k2) * frame.v
+}
+
 /// Status of a receiver without solving for N.
 pub fn receiver_status(s: DVec3, light: &LocalLight) -> Status {
     let receiver = body_terms(s);
@@ -300,10 +306,8 @@ pub fn reflection_point(s: DVec3, light: &LocalLight) -> Reflection {
         return Reflection::none(Status::Shadowed);
     }
     let tau = solve_in_plane(frame.half_sigma, &lt, &receiver);
-    let k2 = 1.0 / (1.0 + tau * tau);
-    let n = ((1.0 - tau) * (1.0 + tau) * k2) * frame.u + (2.0 * tau * k2) * frame.v;
     Reflection {
-        normal: n,
+        normal: normal_from_tau(&frame, tau),
         status: Status::Lit,
     }
 }

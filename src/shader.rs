@@ -85,3 +85,105 @@ pub fn validate_wgsl(name: &str, source: &str) -> Result<naga::Module> {
     })?;
     Ok(module)
 }
+
+/// Alternative root finders for the report (`shaders/variants.wgsl`).
+pub const VARIANTS_WGSL: &str = include_str!("../shaders/variants.wgsl");
+
+const REGION_START: &str = "// #region exact-arithmetic";
+const REGION_END: &str = "// #endregion exact-arithmetic";
+
+/// The exact-arithmetic region of the f64 kernel: f64 has ample precision
+/// for plain products here, and WGSL has no bit casts of f64.
+const F64_EXACT_REGION: &str = "\
+fn nan_f32_f64() -> f64 {
+    return f64(bitcast<f32>(0x7fc00000u));
+}
+
+fn cross_accurate_f64(a: vec3<f64>, b: vec3<f64>) -> vec3<f64> {
+    return cross(a, b);
+}
+
+fn norm2_minus_one_f64(v: vec3<f64>) -> f64 {
+    return dot(v, v) - 1.0;
+}
+
+// f64 squares cannot overflow for f32 inputs: no scaling needed.
+fn pow2_exponent_f64(v: vec3<f64>) -> i32 {
+    return 0;
+}
+";
+
+fn is_ident_char(c: char) -> bool {
+    c.is_ascii_alphanumeric() || c == '_'
+}
+
+/// Replaces whole-word identifiers of `source` found in `rename`.
+fn rename_words(source: &str, rename: &dyn Fn(&str) -> Option<String>) -> String {
+    let mut out = String::with_capacity(source.len() + source.len() / 8);
+    let mut word = String::new();
+    for c in source.chars().chain(std::iter::once('\0')) {
+        if is_ident_char(c) {
+            word.push(c);
+            continue;
+        }
+        if !word.is_empty() {
+            match rename(&word) {
+                Some(new) => out.push_str(&new),
+                None => out.push_str(&word),
+            }
+            word.clear();
+        }
+        if c != '\0' {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// The f64 twin of `reflection.wgsl`, generated from it: every function,
+/// struct and constant gets the suffix `_f64` and every `f32` becomes `f64`,
+/// so both copies can live in one module; the exact-arithmetic region is
+/// replaced by plain f64 arithmetic. Needs `Features::SHADER_F64`.
+pub fn reflection_wgsl_f64() -> Result<String> {
+    let err = |message: &str| Error::Shader {
+        variant: "f64".into(),
+        message: message.into(),
+    };
+    let start = REFLECTION_WGSL
+        .find(REGION_START)
+        .ok_or_else(|| err("no exact-arithmetic region"))?;
+    let end = REFLECTION_WGSL
+        .find(REGION_END)
+        .ok_or_else(|| err("no end of the exact-arithmetic region"))?;
+    let rest = format!(
+        "{}{}",
+        &REFLECTION_WGSL[..start],
+        &REFLECTION_WGSL[end + REGION_END.len()..]
+    );
+    let mut defined: Vec<String> = Vec::new();
+    for line in REFLECTION_WGSL.lines() {
+        let line = line.trim_start();
+        for keyword in ["fn ", "struct ", "const "] {
+            if let Some(tail) = line.strip_prefix(keyword) {
+                let name: String = tail.chars().take_while(|&c| is_ident_char(c)).collect();
+                if !name.is_empty() {
+                    defined.push(name);
+                }
+            }
+        }
+    }
+    let renamed = rename_words(&rest, &|w| {
+        if w == "f32" {
+            Some("f64".into())
+        } else if defined.iter().any(|d| d == w) {
+            Some(format!("{w}_f64"))
+        } else {
+            None
+        }
+    });
+    let renamed = renamed.replace(
+        "NEWTON_TOLERANCE_f64: f64 = 1.2e-7",
+        "NEWTON_TOLERANCE_f64: f64 = 4.4e-16",
+    );
+    Ok(format!("{F64_EXACT_REGION}\n{renamed}"))
+}

@@ -4,7 +4,9 @@ mod common;
 
 use alhazen::compare::Comparison;
 use alhazen::gpu::Job;
-use alhazen::kernel::{KernelParams, LightKind, Output, ReceiverKind, Variant, pack_receivers};
+use alhazen::kernel::{
+    KernelParams, LightKind, Output, ReceiverKind, Solver, Variant, pack_receivers,
+};
 use alhazen::reference;
 use alhazen::scene::{LocalLight, Sphere, Status};
 use glam::{DVec3, DVec4};
@@ -28,9 +30,19 @@ fn gpu_solve(
     local: &[DVec3],
     light: &LocalLight,
 ) -> Vec<(DVec3, Status)> {
+    gpu_solve_with(gpu, local, light, Solver::Robust)
+}
+
+fn gpu_solve_with(
+    gpu: &mut alhazen::gpu::GpuSolver,
+    local: &[DVec3],
+    light: &LocalLight,
+    solver: Solver,
+) -> Vec<(DVec3, Status)> {
     let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])
         .unwrap()
-        .with_light(LightKind::of(light));
+        .with_light(LightKind::of(light))
+        .with_solver(solver);
     let packed = pack_receivers(local);
     let job = Job {
         params: KernelParams::points(light, &Sphere::UNIT, 1.0, 0),
@@ -138,4 +150,58 @@ fn empty_input_gives_empty_output() {
     };
     let light = LocalLight(DVec4::new(3.0, 0.0, 0.0, 1.0));
     assert!(gpu_solve(&mut gpu, &[], &light).is_empty());
+}
+
+#[test]
+fn solver_variants_run_and_converging_ones_agree_with_reference() {
+    let Some(mut gpu) = gpu("solver_variants_run_and_converging_ones_agree_with_reference") else {
+        return;
+    };
+    let mut rng = Rng(5);
+    let light = LocalLight(DVec4::new(2.0, -3.0, 1.5, 1.0));
+    let local: Vec<DVec3> = (0..4000).map(|_| rng.in_cube(10.0)).collect();
+    let cpu: Vec<_> = reference::reflection_points(&local, &light)
+        .iter()
+        .map(|r| (r.normal, r.status))
+        .collect();
+    let has_f64 = gpu
+        .context
+        .device
+        .features()
+        .contains(wgpu::Features::SHADER_F64);
+    for solver in [
+        Solver::FixedNewton(1),
+        Solver::FixedNewton(3),
+        Solver::FixedNewton(6),
+        Solver::ClosedForm,
+        Solver::F64,
+    ] {
+        if solver == Solver::F64 && !has_f64 {
+            eprintln!("adapter has no SHADER_F64: f64 kernel not tested");
+            continue;
+        }
+        let cmp = Comparison::new(&gpu_solve_with(&mut gpu, &local, &light, solver), &cpu);
+        eprintln!(
+            "{}: {:?}, {} mismatches",
+            solver.name(),
+            cmp.error,
+            cmp.status_mismatches
+        );
+        assert_eq!(
+            cmp.status_mismatches,
+            0,
+            "{}: status is classified as in the default",
+            solver.name()
+        );
+        assert!(cmp.error.max.is_finite(), "{}", solver.name());
+        // Converged solvers are limited only by f32 input and output rounding.
+        if matches!(solver, Solver::FixedNewton(6) | Solver::F64) {
+            assert!(
+                cmp.error.max <= MAX_ANGULAR_ERROR_RANDOM,
+                "{}: {:?}",
+                solver.name(),
+                cmp.error
+            );
+        }
+    }
 }

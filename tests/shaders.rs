@@ -10,6 +10,15 @@ fn functions_file_validates_on_its_own() {
 }
 
 #[test]
+fn f64_twin_validates_next_to_the_f32_file() {
+    let source = format!(
+        "{REFLECTION_WGSL}\n{}",
+        alhazen::shader::reflection_wgsl_f64().unwrap()
+    );
+    validate_wgsl("reflection f32 + f64", &source).unwrap();
+}
+
+#[test]
 fn every_wgsl_file_in_shaders_dir_is_covered() {
     // A new shader file must be added to this test (and to the crate).
     let mut files: Vec<String> = std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders"))
@@ -18,7 +27,7 @@ fn every_wgsl_file_in_shaders_dir_is_covered() {
         .filter(|n| n.ends_with(".wgsl"))
         .collect();
     files.sort();
-    assert_eq!(files, ["kernel.wgsl", "reflection.wgsl"]);
+    assert_eq!(files, ["kernel.wgsl", "reflection.wgsl", "variants.wgsl"]);
 }
 
 fn all_variants() -> Vec<Variant> {
@@ -28,7 +37,7 @@ fn all_variants() -> Vec<Variant> {
         ReceiverKind::PlaneGrid,
         ReceiverKind::EnvGrid,
     ] {
-        // Every subset of outputs.
+        // Every subset of outputs, with the default solver and both lights.
         for mask in 1u32..(1 << Output::ALL.len()) {
             let outputs: Vec<Output> = Output::ALL
                 .iter()
@@ -36,15 +45,23 @@ fn all_variants() -> Vec<Variant> {
                 .filter(|(i, _)| mask & (1 << i) != 0)
                 .map(|(_, &o)| o)
                 .collect();
-            for solver in [Solver::Robust, Solver::StoreOnly] {
-                for light in [LightKind::Point, LightKind::Directional] {
-                    variants.push(
-                        Variant::new(receivers, &outputs)
-                            .unwrap()
-                            .with_solver(solver)
-                            .with_light(light),
-                    );
-                }
+            for light in [LightKind::Point, LightKind::Directional] {
+                variants.push(Variant::new(receivers, &outputs).unwrap().with_light(light));
+            }
+        }
+        // Every other solver, with the fewest and the most outputs.
+        for solver in [
+            Solver::StoreOnly,
+            Solver::FixedNewton(2),
+            Solver::ClosedForm,
+            Solver::F64,
+        ] {
+            for outputs in [&[Output::Normal][..], &Output::ALL[..]] {
+                variants.push(
+                    Variant::new(receivers, outputs)
+                        .unwrap()
+                        .with_solver(solver),
+                );
             }
         }
     }
