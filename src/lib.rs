@@ -67,6 +67,7 @@
 //! the light a mirrored ball reflects onto the floor, and calls
 //! `reflection_point` from its own camera shader for the exact glint).
 
+pub mod baseline;
 pub mod compare;
 pub mod device;
 pub mod error;
@@ -75,6 +76,7 @@ pub mod io;
 pub mod kernel;
 pub mod plot;
 pub mod reference;
+pub mod report;
 pub mod scene;
 pub mod shader;
 pub mod solve;

@@ -25,6 +25,21 @@ struct Cli {
 enum Command {
     /// Solve for receivers read from an (n, 3) .npy file; write normal and status to an .npz.
     Solve(SolveArgs),
+    /// Time and check every solver variant; write report.md, report.json and error_vs_time.png.
+    Report(ReportArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct ReportArgs {
+    /// Small sizes only: under a minute on lavapipe.
+    #[arg(long)]
+    quick: bool,
+    /// Output directory.
+    #[arg(long, default_value = "report")]
+    out: PathBuf,
+    /// Grid sides to time instead of the defaults, e.g. 1024,4096.
+    #[arg(long, value_delimiter = ',')]
+    sizes: Option<Vec<u32>>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -108,6 +123,37 @@ fn run_solve(args: &SolveArgs, verbose: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn run_report(args: &ReportArgs, verbose: bool) -> anyhow::Result<()> {
+    let mut gpu = GpuSolver::open()?;
+    eprintln!("adapter: {}", gpu.context.describe());
+    let options = if args.quick {
+        alhazen::report::ReportOptions::quick()
+    } else {
+        alhazen::report::ReportOptions::full()
+    };
+    let options = match &args.sizes {
+        Some(sizes) => alhazen::report::ReportOptions {
+            sizes: sizes.clone(),
+            ..options
+        },
+        None => options,
+    };
+    let report = alhazen::report::run_report(&mut gpu, &options, &[], |line| {
+        if verbose || std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+            eprintln!("{line}");
+        }
+    })?;
+    report
+        .write(&args.out)
+        .with_context(|| format!("writing the report to {}", args.out.display()))?;
+    println!("{}", report.to_markdown());
+    println!(
+        "wrote {}/report.md, report.json, error_vs_time.png",
+        args.out.display()
+    );
+    Ok(())
+}
+
 fn exit_code(error: &anyhow::Error) -> u8 {
     error
         .chain()
@@ -120,6 +166,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Some(Command::Solve(args)) => run_solve(args, cli.verbose),
+        Some(Command::Report(args)) => run_report(args, cli.verbose),
         None => {
             eprintln!("alhazen: no command given; see --help");
             Ok(())

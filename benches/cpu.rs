@@ -1,0 +1,30 @@
+//! CPU paths: the f64 reference on one thread and on all cores, and the
+//! `roots` baseline, on the report scene's environment grid.
+
+use alhazen::baseline::roots_baseline;
+use alhazen::reference;
+use alhazen::report::{REPORT_MAP_RADIUS, env_grid, report_setup};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use glam::DVec3;
+
+fn cpu(c: &mut Criterion) {
+    let setup = report_setup().expect("report scene");
+    let light = setup.local_light().expect("report light");
+    let (_, _, points) = env_grid(&setup, 64, REPORT_MAP_RADIUS).expect("grid");
+    let local: Vec<DVec3> = points.iter().map(|p| p.as_dvec3()).collect();
+    let mut group = c.benchmark_group("cpu 128x64 environment grid");
+    group.throughput(Throughput::Elements(local.len() as u64));
+    group.bench_function("f64 reference, 1 thread", |b| {
+        b.iter(|| reference::reflection_points_serial(&local, &light))
+    });
+    group.bench_function("f64 reference, rayon", |b| {
+        b.iter(|| reference::reflection_points(&local, &light))
+    });
+    group.bench_function("roots baseline, rayon", |b| {
+        b.iter(|| roots_baseline(&local, &light))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, cpu);
+criterion_main!(benches);
