@@ -31,7 +31,8 @@ struct Params {
     sphere: vec4<f32>,
     // Receivers in this dispatch.
     count: u32,
-    // Linear index of the first receiver of this dispatch within the grid.
+    // Grids: the grid row of this dispatch's first receiver (dispatches
+    // cover whole rows). Points: unused.
     first: u32,
     // Grid columns.
     width: u32,
@@ -74,23 +75,22 @@ const LIGHT_W: f32 = 0.0;
 const LIGHT_W: f32 = 1.0;
 //#endif
 
-// Sphere-local position of receiver `i` of this dispatch.
-// Keep in sync with `Receivers::local_f32` in src/kernel.rs.
-fn receiver_position(i: u32) -> vec3<f32> {
+// Sphere-local position of receiver `i` of this dispatch, at grid column
+// `col` and grid row `row` (grids only).
+// Keep in sync with `env_grid` in src/report.rs (CPU twin of the env grid).
+fn receiver_position(i: u32, col: u32, row: u32) -> vec3<f32> {
 //#if receivers_points
     return receivers[i].xyz;
 //#endif
 //#if receivers_plane
-    let g = params.first + i;
-    let col = f32(g % params.width) + 0.5;
-    let row = f32(g / params.width) + 0.5;
-    return params.origin.xyz + col * params.axis_u.xyz + row * params.axis_v.xyz;
+    let fc = f32(col) + 0.5;
+    let fr = f32(row) + 0.5;
+    return params.origin.xyz + fc * params.axis_u.xyz + fr * params.axis_v.xyz;
 //#endif
 //#if receivers_env
-    let g = params.first + i;
     // Per-column (cos, sin) of longitude, then per-row (cos, sin) of latitude.
-    let lon = grid_table[g % params.width];
-    let lat = grid_table[params.width + g / params.width];
+    let lon = grid_table[col];
+    let lat = grid_table[params.width + row];
     let horizontal = lon.x * params.axis_u.xyz + lon.y * params.axis_v.xyz;
     return params.origin.xyz + lat.x * horizontal + lat.y * params.axis_w.xyz;
 //#endif
@@ -102,12 +102,24 @@ fn main(
     @builtin(num_workgroups) nwg: vec3<u32>,
     @builtin(local_invocation_index) li: u32,
 ) {
-    // Dispatches are 2-D so that more than 65535 workgroups fit in one.
+//#if receivers_points
+    // Points: a 2-D dispatch so that more than 65535 workgroups fit in one.
     let i = (wg.y * nwg.x + wg.x) * WORKGROUP_SIZE + li;
     if i >= params.count {
         return;
     }
-    let s = receiver_position(i);
+    let col = 0u;
+    let row = 0u;
+//#else
+    // Grids: x runs along a row, y over rows, so no integer division is needed.
+    let col = wg.x * WORKGROUP_SIZE + li;
+    if col >= params.width {
+        return;
+    }
+    let i = wg.y * params.width + col;
+    let row = params.first + wg.y;
+//#endif
+    let s = receiver_position(i, col, row);
     let light = vec4<f32>(params.light.xyz, LIGHT_W);
 //#if store_only
     let status = select(STATUS_INSIDE, STATUS_LIT, s.x > 0.0);

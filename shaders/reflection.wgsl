@@ -133,19 +133,23 @@ fn norm2_minus_one(v: vec3<f32>) -> f32 {
     return acc.x + (acc.y + (cross_terms + low_terms));
 }
 
-// Power of two that brings the largest component of v into [0.5, 1), so that
-// squares neither overflow nor underflow. Exact.
-fn pow2_exponent(v: vec3<f32>) -> i32 {
-    // i32(...) because naga types the exponent of an f64 frexp as i64.
-    return i32(frexp(max(abs(v.x), max(abs(v.y), abs(v.z)))).exp);
+// Power of two 2^-e that brings the largest component of v into [0.5, 1), so
+// that squares neither overflow nor underflow; the scaling is exact. Read
+// off the exponent bits: frexp and ldexp are slow on some drivers.
+fn pow2_scale(v: vec3<f32>) -> f32 {
+    let m = max(abs(v.x), max(abs(v.y), abs(v.z)));
+    // m in [2^(b-127), 2^(b-126)) for biased exponent b; 2^(126-b) has
+    // biased exponent 253 - b. Clamped so the factor stays a normal number.
+    let b = clamp((bitcast<u32>(m) >> 23u) & 0xffu, 1u, 252u);
+    return bitcast<f32>((253u - b) << 23u);
 }
 
 // #endregion exact-arithmetic
 
 // |v| without overflow or underflow, for any finite v.
 fn length_scaled(v: vec3<f32>) -> f32 {
-    let e = pow2_exponent(v);
-    return ldexp(length(ldexp(v, vec3<i32>(-e))), e);
+    let k = pow2_scale(v);
+    return length(v * k) / k;
 }
 
 fn body_terms_from_inv(inv: f32, one_minus_inv: f32, inside: bool) -> BodyTerms {
@@ -186,10 +190,16 @@ fn light_terms(light: vec4<f32>) -> BodyTerms {
 // The plane of S and the light direction `l` (any length), with the half
 // angle of sigma. When S is parallel to l the plane is arbitrary and v is 0.
 fn plane_frame(s: vec3<f32>, l: vec3<f32>) -> PlaneFrame {
-    let ls = ldexp(l, vec3<i32>(-pow2_exponent(l)));
-    let ss = ldexp(s, vec3<i32>(-pow2_exponent(s)));
+    let ls = l * pow2_scale(l);
+    let ss = s * pow2_scale(s);
     let u = normalize(ls);
-    let w = cross_accurate(ss, ls);
+    // The plane is set by S x L. Its naive f32 form tilts the plane by about
+    // 1 ulp / sin(sigma); below sin(sigma) = 0.1 that could reach the 1e-6
+    // rad accuracy floor, so there the exact cross product is used instead.
+    var w = cross(ss, ls);
+    if dot(w, w) < 0.01 * dot(ss, ss) * dot(ls, ls) {
+        w = cross_accurate(ss, ls);
+    }
     let w_len = length(w);
     var v = vec3<f32>(0.0);
     if w_len > 0.0 {

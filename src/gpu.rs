@@ -156,7 +156,14 @@ impl GpuSolver {
     ) -> Result<RunStats> {
         let start = Instant::now();
         check_job(variant, job)?;
-        let tile_len = self.tile_receivers.max(1) as u64;
+        let mut tile_len = self.tile_receivers.max(1) as u64;
+        if variant.receivers != ReceiverKind::Points {
+            // Grid tiles are whole rows, at most 65535 of them.
+            let width = job.params.width.max(1) as u64;
+            let rows =
+                (tile_len / width).clamp(1, crate::kernel::MAX_WORKGROUPS_PER_DIMENSION as u64);
+            tile_len = rows * width;
+        }
         let timestamps = self.context.has_timestamps();
         self.kernel(variant)?;
         let kernel = &self.kernels[variant];
@@ -220,7 +227,10 @@ impl GpuSolver {
             }
             let mut params = job.params;
             params.count = count as u32;
-            params.first = first as u32;
+            params.first = match variant.receivers {
+                ReceiverKind::Points => 0,
+                _ => (first / job.params.width.max(1) as u64) as u32,
+            };
             let mut bindings = KernelBindings {
                 receivers: input.as_ref().map(|b| b.as_entire_buffer_binding()),
                 ..Default::default()

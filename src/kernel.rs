@@ -64,7 +64,8 @@ pub struct KernelParams {
     pub sphere: [f32; 4],
     /// Receivers in this dispatch.
     pub count: u32,
-    /// Linear grid index of the dispatch's first receiver.
+    /// Grids: the grid row of the dispatch's first receiver (grid dispatches
+    /// cover whole rows: `count` is a multiple of `width`). Points: unused.
     pub first: u32,
     /// Grid columns.
     pub width: u32,
@@ -601,7 +602,11 @@ impl Kernel {
             layout: &self.layout,
             entries: &entries,
         });
-        let (x, y) = workgroup_grid(params.count)?;
+        let (x, y) = if self.variant.receivers == ReceiverKind::Points {
+            workgroup_grid(params.count)?
+        } else {
+            grid_workgroups(params)?
+        };
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some(&label),
             timestamp_writes,
@@ -623,6 +628,25 @@ pub fn workgroup_grid(count: u32) -> Result<(u32, u32)> {
     if y > MAX_WORKGROUPS_PER_DIMENSION {
         return Err(Error::InvalidInput(format!(
             "{count} receivers exceed one dispatch"
+        )));
+    }
+    Ok((x, y))
+}
+
+/// The workgroup grid of a grid dispatch: x along a row, y over rows.
+pub fn grid_workgroups(params: &KernelParams) -> Result<(u32, u32)> {
+    if params.width == 0 || params.count % params.width != 0 {
+        return Err(Error::InvalidInput(format!(
+            "a grid dispatch covers whole rows: count {} is not a multiple of width {}",
+            params.count, params.width
+        )));
+    }
+    let x = params.width.div_ceil(WORKGROUP_SIZE);
+    let y = params.count / params.width;
+    if x > MAX_WORKGROUPS_PER_DIMENSION || y > MAX_WORKGROUPS_PER_DIMENSION {
+        return Err(Error::InvalidInput(format!(
+            "a grid dispatch of {} × {y} exceeds 65535 workgroups per dimension",
+            params.width
         )));
     }
     Ok((x, y))

@@ -108,8 +108,8 @@ fn norm2_minus_one_f64(v: vec3<f64>) -> f64 {
 }
 
 // f64 squares cannot overflow for f32 inputs: no scaling needed.
-fn pow2_exponent_f64(v: vec3<f64>) -> i32 {
-    return 0;
+fn pow2_scale_f64(v: vec3<f64>) -> f64 {
+    return 1.0;
 }
 ";
 

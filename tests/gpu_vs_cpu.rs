@@ -205,3 +205,49 @@ fn solver_variants_run_and_converging_ones_agree_with_reference() {
         }
     }
 }
+
+#[test]
+fn environment_grid_generated_in_the_shader_matches_its_cpu_twin() {
+    let Some(mut gpu) = gpu("environment_grid_generated_in_the_shader_matches_its_cpu_twin") else {
+        return;
+    };
+    let setup = alhazen::report::report_setup().unwrap();
+    let light = setup.local_light().unwrap();
+    let (params, table, points) =
+        alhazen::report::env_grid(&setup, 96, alhazen::report::REPORT_MAP_RADIUS).unwrap();
+    let variant = Variant::new(ReceiverKind::EnvGrid, &[Output::Normal, Output::Mask]).unwrap();
+    let job = Job {
+        params,
+        total: points.len() as u64,
+        receivers: None,
+        table: Some(&table),
+    };
+    // Small tiles, so that rows are split over several dispatches.
+    let saved = gpu.tile_receivers;
+    gpu.tile_receivers = 192 * 7 + 5;
+    let (grid, stats) = gpu.run_collect(&variant, &job).unwrap();
+    gpu.tile_receivers = saved;
+    assert!(stats.tiles > 1);
+    let local: Vec<DVec3> = points.iter().map(|p| p.as_dvec3()).collect();
+    let via_points = gpu_solve(&mut gpu, &local, &light);
+    let mut lit = 0;
+    for (i, ((n, &m), (pn, ps))) in grid
+        .normal
+        .iter()
+        .zip(&grid.mask)
+        .zip(&via_points)
+        .enumerate()
+    {
+        assert_eq!(Status::from_code(m), Some(*ps), "receiver {i}");
+        if *ps == Status::Lit {
+            lit += 1;
+            let gn = DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64);
+            // Equal up to a possibly fused multiply-add in the generator.
+            assert!(
+                alhazen::compare::angle_between(gn, *pn) < 1e-6,
+                "receiver {i}"
+            );
+        }
+    }
+    assert!(lit > 1000);
+}
