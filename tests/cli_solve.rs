@@ -110,6 +110,7 @@ fn solve_accepts_empty_input_and_directional_light() {
     assert!(stdout.contains("0 receivers"));
     assert_eq!(read_npz_f64(&out, "normal").unwrap().0, [0, 3]);
     assert_eq!(read_npz_f64(&out, "status").unwrap().0, [0]);
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -250,4 +251,5 @@ fn bad_input_gets_a_clear_error_and_exit_code_2() {
         );
     }
     assert!(!out.exists(), "no output on failure");
+    let _ = std::fs::remove_dir_all(&dir);
 }
