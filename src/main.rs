@@ -8,7 +8,7 @@ use clap::{Parser, Subcommand};
 use glam::DVec3;
 
 use alhazen::gpu::GpuSolver;
-use alhazen::{Backend, Light, Setup, Sphere};
+use alhazen::{Backend, Light, Setup, Solver, Sphere};
 
 /// Points of reflection on a sphere, on the GPU, checked against a CPU f64 reference.
 #[derive(Debug, Parser)]
@@ -62,6 +62,17 @@ struct SolveArgs {
     /// Where to solve.
     #[arg(long, value_enum, default_value_t = Backend::Gpu)]
     backend: Backend,
+    /// GPU solver: robust (default), newton-K (K fixed Newton steps), closed-form, f64, store-only.
+    #[arg(long, value_parser = parse_solver, default_value = "robust")]
+    solver: Solver,
+}
+
+fn parse_solver(s: &str) -> Result<Solver, String> {
+    Solver::from_name(s).ok_or_else(|| {
+        format!(
+            "unknown solver '{s}': robust, newton-1 … newton-16, closed-form, f64 or store-only"
+        )
+    })
 }
 
 fn parse_numbers<const N: usize>(s: &str) -> Result<[f64; N], String> {
@@ -116,7 +127,8 @@ fn run_solve(args: &SolveArgs, verbose: bool) -> anyhow::Result<()> {
     alhazen::io::refuse_overwrite(&args.out, &[&args.points])?;
     let points = alhazen::io::read_points(&args.points)?;
     let mut gpu = open_gpu(args.backend, verbose)?;
-    let solved = alhazen::solve(&setup, &points, args.backend, gpu.as_mut())?;
+    let solved =
+        alhazen::solve::solve_with(&setup, &points, args.backend, gpu.as_mut(), args.solver)?;
     alhazen::io::write_solve_npz(&args.out, &solved.normals, &solved.status)
         .with_context(|| format!("writing {}", args.out.display()))?;
     println!("{}", alhazen::solve::summary_line(&solved));

@@ -9,7 +9,9 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::gpu::{GpuSolver, Job};
 use crate::io::Normals;
-use crate::kernel::{KernelParams, LightKind, Output, ReceiverKind, Variant, pack_receivers};
+use crate::kernel::{
+    KernelParams, LightKind, Output, ReceiverKind, Solver, Variant, pack_receivers,
+};
 use crate::reference;
 use crate::scene::{Setup, Status};
 
@@ -60,6 +62,17 @@ pub fn solve(
     backend: Backend,
     gpu: Option<&mut GpuSolver>,
 ) -> Result<Solved> {
+    solve_with(setup, points, backend, gpu, Solver::default())
+}
+
+/// [`solve`] with a chosen GPU solver variant (the CPU always runs the f64 reference).
+pub fn solve_with(
+    setup: &Setup,
+    points: &[DVec3],
+    backend: Backend,
+    gpu: Option<&mut GpuSolver>,
+    solver: Solver,
+) -> Result<Solved> {
     let light = setup.local_light()?;
     let local: Vec<DVec3> = points.iter().map(|&p| setup.sphere.to_local(p)).collect();
     if let Some((row, p)) = local
@@ -76,7 +89,8 @@ pub fn solve(
     match (backend, gpu) {
         (Backend::Gpu | Backend::Auto, Some(gpu)) => {
             let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])?
-                .with_light(LightKind::of(&light));
+                .with_light(LightKind::of(&light))
+                .with_solver(solver);
             let packed = pack_receivers(&local);
             let job = Job {
                 params: KernelParams::points(&light, &setup.sphere, 1.0, 0),
