@@ -635,7 +635,7 @@ pub fn workgroup_grid(count: u32) -> Result<(u32, u32)> {
 
 /// The workgroup grid of a grid dispatch: x along a row, y over rows.
 pub fn grid_workgroups(params: &KernelParams) -> Result<(u32, u32)> {
-    if params.width == 0 || params.count % params.width != 0 {
+    if params.width == 0 || !params.count.is_multiple_of(params.width) {
         return Err(Error::InvalidInput(format!(
             "a grid dispatch covers whole rows: count {} is not a multiple of width {}",
             params.count, params.width
