@@ -20,6 +20,9 @@
 //! * [`gpu::GpuSolver`]: uploads, tiles, dispatches and reads back.
 //! * [`reference`]: the CPU f64 reference, the source of truth.
 //! * [`solve()`]: world-space receivers in, normals and statuses out.
+//! * [`truth`]: a double-double ground truth that shares nothing with the
+//!   solvers, and [`stress`]: the stress suite that measures both solvers
+//!   against it, relative to the conditioning of each case.
 
 pub mod compare;
 pub mod device;
@@ -32,6 +35,8 @@ pub mod reference;
 pub mod scene;
 pub mod shader;
 pub mod solve;
+pub mod stress;
+pub mod truth;
 
 pub use device::GpuContext;
 pub use error::{Error, Result};
