@@ -18,7 +18,8 @@
 //! * [`Kernel`]: a compiled pipeline on the caller's `wgpu::Device`,
 //!   recording into the caller's command encoder with the caller's buffers.
 //! * [`gpu::GpuSolver`]: uploads, tiles, dispatches and reads back.
-//! * [`reference`]: the CPU f64 reference, the source of truth.
+//! * [`mod@reference`]: the CPU f64 reference, the source of truth for the
+//!   GPU results in everyday use.
 //! * [`solve()`]: world-space receivers in, normals and statuses out.
 //! * [`truth`]: a double-double ground truth that shares nothing with the
 //!   solvers, and [`stress`]: the stress suite that measures both solvers

@@ -25,6 +25,21 @@ struct Cli {
 enum Command {
     /// Solve for receivers read from an (n, 3) .npy file; write normal and status to an .npz.
     Solve(SolveArgs),
+    /// Measure the GPU kernel and the f64 reference against a double-double
+    /// ground truth on stiff and extreme cases; fail if any point is out of
+    /// tolerance.
+    Stress(StressArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct StressArgs {
+    /// Directory for the error-against-conditioning chart and stress.json.
+    #[arg(long, default_value = ".")]
+    out: PathBuf,
+    /// gpu: the kernel and the reference; cpu: the reference only; auto:
+    /// the kernel too if a GPU adapter opens.
+    #[arg(long, value_enum, default_value_t = Backend::Gpu)]
+    backend: Backend,
 }
 
 #[derive(Debug, clap::Args)]
@@ -108,6 +123,46 @@ fn run_solve(args: &SolveArgs, verbose: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Failing points printed before the error.
+const LISTED_FAILURES: usize = 10;
+
+fn run_stress(args: &StressArgs, verbose: bool) -> anyhow::Result<()> {
+    let mut gpu = open_gpu(args.backend, verbose)?;
+    let report = alhazen::stress::run(gpu.as_mut())?;
+    println!(
+        "alhazen stress, {}, {}",
+        report.date,
+        report
+            .adapter
+            .as_deref()
+            .unwrap_or("no GPU (reference only)")
+    );
+    println!("{}", alhazen::stress::TOLERANCE_NOTE);
+    print!("{}", report.table());
+    let t = report.times;
+    println!(
+        "truth and conditioning {:.2} s, reference {:.3} s, gpu {:.3} s",
+        t.truth.as_secs_f64(),
+        t.reference.as_secs_f64(),
+        t.gpu.as_secs_f64()
+    );
+    for path in report.write_outputs(&args.out)? {
+        println!("wrote {}", path.display());
+    }
+    let failures = report.failures();
+    if failures.is_empty() {
+        return Ok(());
+    }
+    for p in failures.iter().take(LISTED_FAILURES) {
+        eprintln!("{}", p.describe());
+    }
+    anyhow::bail!(
+        "stress suite failed at {} of {} points",
+        failures.len(),
+        report.points.len()
+    )
+}
+
 fn exit_code(error: &anyhow::Error) -> u8 {
     error
         .chain()
@@ -120,6 +175,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Some(Command::Solve(args)) => run_solve(args, cli.verbose),
+        Some(Command::Stress(args)) => run_stress(args, cli.verbose),
         None => {
             eprintln!("alhazen: no command given; see --help");
             Ok(())

@@ -162,7 +162,11 @@ fn div(a: Dd, b: Dd) -> Dd {
 }
 
 fn sqrt(x: Dd) -> Dd {
-    if x.hi() <= 0.0 { Dd::from(0.0) } else { x.sqrt() }
+    if x.hi() <= 0.0 {
+        Dd::from(0.0)
+    } else {
+        x.sqrt()
+    }
 }
 
 /// The plane of S and the light, in double-double.

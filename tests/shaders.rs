@@ -2,7 +2,7 @@
 //! with naga. Needs no GPU.
 
 use alhazen::kernel::{Output, ReceiverKind, Solver, Variant};
-use alhazen::shader::{REFLECTION_WGSL, preprocess, validate_wgsl};
+use alhazen::shader::{KERNEL_WGSL, REFLECTION_WGSL, preprocess, validate_wgsl};
 
 #[test]
 fn functions_file_validates_on_its_own() {
@@ -66,4 +66,82 @@ fn preprocessor_selects_branches_and_rejects_unbalanced_directives() {
     assert_eq!(preprocess(src, &[]).unwrap(), "a\ne\nf\n");
     assert!(preprocess("//#if x\n", &[]).is_err());
     assert!(preprocess("//#endif\n", &[]).is_err());
+}
+
+/// WGSL builtins whose accuracy the spec leaves loose (absolute error bounds,
+/// or bounds inherited from exp/log): the solve must not rest on them.
+const TRANSCENDENTAL_BUILTINS: [&str; 19] = [
+    "sin",
+    "cos",
+    "tan",
+    "asin",
+    "acos",
+    "atan",
+    "atan2",
+    "sinh",
+    "cosh",
+    "tanh",
+    "asinh",
+    "acosh",
+    "atanh",
+    "exp",
+    "exp2",
+    "log",
+    "log2",
+    "pow",
+    "inverseSqrt",
+];
+
+/// Names of the transcendental builtins called in `source`, comments ignored.
+fn transcendental_calls(source: &str) -> Vec<String> {
+    let mut found = Vec::new();
+    for line in source.lines() {
+        let code = line.split("//").next().unwrap_or("");
+        let chars: Vec<char> = code.chars().collect();
+        let mut i = 0;
+        while i < chars.len() {
+            if chars[i].is_alphabetic() || chars[i] == '_' {
+                let start = i;
+                while i < chars.len() && (chars[i].is_alphanumeric() || chars[i] == '_') {
+                    i += 1;
+                }
+                let name: String = chars[start..i].iter().collect();
+                let next = chars[i..].iter().find(|c| !c.is_whitespace());
+                let is_field = start > 0 && chars[start - 1] == '.';
+                if next == Some(&'(')
+                    && !is_field
+                    && TRANSCENDENTAL_BUILTINS.contains(&name.as_str())
+                {
+                    found.push(name);
+                }
+            } else {
+                i += 1;
+            }
+        }
+    }
+    found
+}
+
+#[test]
+fn scanner_finds_transcendental_calls_and_ignores_comments_and_names() {
+    assert_eq!(
+        transcendental_calls("let x = sin(y) + atan2 (a, b);"),
+        ["sin", "atan2"]
+    );
+    assert!(transcendental_calls("// cos(x) in a comment\nlet sin_sigma = sinh_ok(x);").is_empty());
+    assert_eq!(
+        transcendental_calls("let z = pow(x, 2.0); // sqrt"),
+        ["pow"]
+    );
+}
+
+#[test]
+fn kernel_uses_no_transcendental_builtins() {
+    for (name, source) in [
+        ("reflection.wgsl", REFLECTION_WGSL),
+        ("kernel.wgsl", KERNEL_WGSL),
+    ] {
+        let calls = transcendental_calls(source);
+        assert!(calls.is_empty(), "{name} calls {calls:?}");
+    }
 }

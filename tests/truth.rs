@@ -169,7 +169,10 @@ fn status_resolves_exact_boundaries() {
     );
     // 2⁻⁶⁰ above the surface, under a light overhead: lit.
     let s = DVec3::new(1.0, 0.0, 2f64.powi(-30));
-    assert_eq!(truth::status(s, &point(3.0 * DVec3::X)).unwrap(), Status::Lit);
+    assert_eq!(
+        truth::status(s, &point(3.0 * DVec3::X)).unwrap(),
+        Status::Lit
+    );
 }
 
 #[test]
