@@ -22,9 +22,13 @@
 // which has O(1) coefficients for any |L| and |S| (a directional light is
 // p = 0), no difference of large terms, and a simple root even at grazing.
 // Only +, -, *, /, sqrt and exact bit operations are used: the accuracy does
-// not rest on transcendental builtins, and whether the compiler fuses
-// multiply-adds does not matter because every product that needs to be exact
-// is made of 12-bit halves.
+// not rest on transcendental builtins. Whether the compiler fuses
+// multiply-adds does not matter: the products meant to be exact are made of
+// 12-bit halves. Nor does the accuracy that `alhazen stress` measures
+// (relative to each case's conditioning) rest on those exact products: WGSL
+// cannot mark arithmetic exact, and lavapipe (Mesa 22.3) was seen to fold
+// `two_sum` and the split products back into plain f32 arithmetic. The suite
+// passes there, and also with plain products and every multiply-add fused.
 
 const STATUS_LIT: u32 = 0u;
 const STATUS_SHADOWED: u32 = 1u;
@@ -76,7 +80,8 @@ fn split_f32(x: f32) -> vec2<f32> {
     return vec2<f32>(hi, x - hi);
 }
 
-// Error-free sum: s + e == a + b exactly.
+// Error-free sum: s + e == a + b exactly, unless the compiler reassociates
+// (see the header).
 fn two_sum(a: f32, b: f32) -> vec2<f32> {
     let s = a + b;
     let bb = s - a;

@@ -75,7 +75,7 @@ pub const F64_PER_F32_ROUNDING: f64 = 1.862_645_149_230_957e-9;
 pub const STATUS_BAND_ROUNDING_UNITS: f64 = 64.0;
 
 /// One line on what the table's columns measure, printed above it.
-pub const TOLERANCE_NOTE: &str = "error: angle to the double-double truth; tolerance \
+pub const TOLERANCE_NOTE: &str = "columns: error = angle to the double-double truth; tol = \
 max(1e-6, 8 kappa) for gpu f32, max(1e-12, 8 kappa 2^-29) for cpu f64; mismatches: \
 status differs from the truth (allowed only in the 64-ulp boundary band, else counted in '!')";
 
@@ -225,6 +225,8 @@ pub struct PointResult {
     pub terminator_margin: f64,
     /// Conditioning κ; NaN unless lit.
     pub kappa: f64,
+    /// Relative width of the truth's certified τ bracket; NaN unless lit.
+    pub truth_bracket: f64,
     /// In the boundary band.
     pub in_status_band: bool,
     /// The GPU kernel, when it ran.
@@ -363,15 +365,21 @@ impl StressReport {
             } else {
                 r.mismatches.to_string()
             };
+            // Three decimals say nothing about the f64 reference's ratios.
+            let ratio = if r.max_ratio < 1e-3 {
+                format!("{:.1e}", r.max_ratio)
+            } else {
+                format!("{:.3}", r.max_ratio)
+            };
             let _ = writeln!(
                 out,
-                "{:<22} {:<8} {:>6} {:>5} {:>10.2e} {:>8.3} {:>10.2e} {:>11} {:>4}",
+                "{:<22} {:<8} {:>6} {:>5} {:>10.2e} {:>8} {:>10.2e} {:>11} {:>4}",
                 r.category.map_or("all", Category::name),
                 r.candidate.name(),
                 r.points,
                 r.lit,
                 r.max_error,
-                r.max_ratio,
+                ratio,
                 r.p99_error,
                 mismatches,
                 if r.passed { "ok" } else { "FAIL" }
@@ -430,14 +438,17 @@ impl StressReport {
             }
         }
         LogLogChart {
-            title: "alhazen stress: error against conditioning".into(),
+            title: "alhazen stress: angular error against conditioning".into(),
             subtitle: format!(
-                "{} | {} | errors below {CHART_ERROR_FLOOR_RAD:e} rad drawn at it",
+                "{}, {}",
                 self.date,
                 self.adapter.as_deref().unwrap_or("no GPU")
             ),
-            x_label: "conditioning kappa (rad per 2^-24 input perturbation)".into(),
-            y_label: "angular error (rad)".into(),
+            x_label: format!(
+                "kappa (rad per 2^-24 input move); errors below {CHART_ERROR_FLOOR_RAD:e} drawn at it"
+            ),
+            // Short: the label shares the top left corner with the subtitle.
+            y_label: "rad".into(),
             series,
         }
     }
@@ -1078,6 +1089,7 @@ pub fn run_scenes(scenes: &[Scene], gpu: Option<&mut GpuSolver>) -> Result<Stres
                 status: c.truth.status,
                 terminator_margin: terminator_margin(s, light),
                 kappa: c.kappa,
+                truth_bracket: c.truth.bracket,
                 in_status_band: c.in_status_band,
                 gpu: gpu_results
                     .as_ref()

@@ -21,6 +21,9 @@ use common::Rng;
 /// built over the lit range must have points on both sides (radians).
 const TERMINATOR_NEIGHBOURHOOD_RAD: f64 = 2e-2;
 
+/// Relative width of the truth's certified τ bracket at every lit point.
+const MAX_TRUTH_BRACKET: f64 = 1e-28;
+
 /// Points of each category the suite must have at least.
 const MIN_POINTS_PER_CATEGORY: usize = 100;
 
@@ -50,6 +53,10 @@ fn suite_meets_its_tolerances_on_the_gpu_and_the_reference() {
         listed.join("\n")
     );
     assert!(report.passed());
+    // The truth certified every root it was measured against.
+    for p in report.points.iter().filter(|p| p.status == Status::Lit) {
+        assert!(p.truth_bracket <= MAX_TRUTH_BRACKET, "{}", p.describe());
+    }
     let candidates: &[Candidate] = if gpu.is_some() {
         &[Candidate::Gpu, Candidate::Reference]
     } else {
