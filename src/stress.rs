@@ -990,7 +990,7 @@ pub fn gpu_solve(
         .collect()
 }
 
-fn rows_for(
+fn row_for(
     points: &[&PointResult],
     category: Option<Category>,
     candidate: Candidate,
@@ -1107,10 +1107,10 @@ pub fn run_scenes(scenes: &[Scene], gpu: Option<&mut GpuSolver>) -> Result<Stres
         for &category in &categories {
             let in_category: Vec<&PointResult> =
                 points.iter().filter(|p| p.category == category).collect();
-            rows.extend(rows_for(&in_category, Some(category), candidate));
+            rows.extend(row_for(&in_category, Some(category), candidate));
         }
         let all: Vec<&PointResult> = points.iter().collect();
-        rows.extend(rows_for(&all, None, candidate));
+        rows.extend(row_for(&all, None, candidate));
     }
     Ok(StressReport {
         adapter,

@@ -394,7 +394,8 @@ fn solve_tau(plane: &Plane) -> (Dd, f64) {
         if width.hi() <= CERTIFIED_RELATIVE_WIDTH * hi.hi() {
             break;
         }
-        // Secant through the bracket ends, kept strictly inside; after a
+        // Secant through the bracket ends (its quotient only steers, so
+        // twofloat's division is good enough), kept strictly inside; after a
         // step that failed to certify, bisect once so that a lopsided
         // bracket cannot stall the secant.
         let mut x = lo + width * (f_lo / (f_lo - f_hi));
@@ -441,8 +442,9 @@ fn clamp_dd(x: Dd, lo: Dd, hi: Dd) -> Dd {
     }
 }
 
-/// Status of a receiver at sphere-local `s`: the sign of exact-to-2⁻¹⁰⁰
-/// algebraic expressions of the inputs (see the module docs).
+/// Status of a receiver at sphere-local `s`: the signs of algebraic
+/// expressions of the inputs, evaluated in double-double (see the module
+/// docs).
 pub fn status(s: DVec3, light: &LocalLight) -> Result<Status> {
     Ok(Inputs::new(s, light)?.status())
 }
