@@ -19,6 +19,12 @@
 struct Params {
     // Light in sphere-local homogeneous form: w = 1 point, w = 0 directional.
     light: vec4<f32>,
+    // The light prepared by the host in f64 (see `PreparedLight`): the
+    // scaled direction, the unit direction, and the distance terms
+    // (1/d, 1 - 1/d, tan(alpha/2), 1 - tan(alpha/2)).
+    light_dir: vec4<f32>,
+    light_u: vec4<f32>,
+    light_terms: vec4<f32>,
     // Grid origin, sphere-local (plane: corner of the first cell; env: map centre).
     origin: vec4<f32>,
     // Plane: step between columns. Env: map x axis times its radius.
@@ -121,19 +127,25 @@ fn main(
 //#endif
     let s = receiver_position(i, col, row);
     let light = vec4<f32>(params.light.xyz, LIGHT_W);
+    let terms = params.light_terms;
+    let prepared = PreparedLight(
+        params.light_dir.xyz,
+        params.light_u.xyz,
+        BodyTerms(terms.x, terms.y, terms.z, terms.w, false),
+    );
 //#if store_only
     let status = select(STATUS_INSIDE, STATUS_LIT, s.x > 0.0);
     let n = s;
 //#else
 //#if needs_solve
 //#if solver_robust
-    let r = reflection_point(s, light);
+    let r = reflection_point_prepared(s, prepared);
 //#endif
 //#if solver_fixed
-    let r = reflection_point_fixed(s, light);
+    let r = reflection_point_fixed(s, prepared);
 //#endif
 //#if solver_closed_form
-    let r = reflection_point_closed_form(s, light);
+    let r = reflection_point_closed_form(s, prepared);
 //#endif
 //#if solver_f64
     let r64 = reflection_point_f64(vec3<f64>(s), vec4<f64>(light));
@@ -142,7 +154,7 @@ fn main(
     let status = r.status;
     let n = r.normal;
 //#else
-    let status = receiver_status(s, light);
+    let status = receiver_status_prepared(s, prepared);
 //#endif
 //#endif
 //#if out_mask

@@ -138,15 +138,17 @@ fn norm2_minus_one(v: vec3<f32>) -> f32 {
     return acc.x + (acc.y + (cross_terms + low_terms));
 }
 
-// Power of two 2^-e that brings the largest component of v into [0.5, 1), so
-// that squares neither overflow nor underflow; the scaling is exact. Read
-// off the exponent bits: frexp and ldexp are slow on some drivers.
-fn pow2_scale(v: vec3<f32>) -> f32 {
+// Power of two k = 2^-e that brings the largest component of v into
+// [0.5, 1), so that squares neither overflow nor underflow, and 1/k; the
+// scaling is exact. Read off the exponent bits: frexp and ldexp are slow on
+// some drivers.
+fn pow2_scale(v: vec3<f32>) -> vec2<f32> {
     let m = max(abs(v.x), max(abs(v.y), abs(v.z)));
-    // m in [2^(b-127), 2^(b-126)) for biased exponent b; 2^(126-b) has
-    // biased exponent 253 - b. Clamped so the factor stays a normal number.
+    // m in [2^(b-127), 2^(b-126)) for biased exponent b: k = 2^(126-b) has
+    // biased exponent 253 - b and 1/k has b + 1. Clamped so that both stay
+    // normal numbers.
     let b = clamp((bitcast<u32>(m) >> 23u) & 0xffu, 1u, 252u);
-    return bitcast<f32>((253u - b) << 23u);
+    return vec2<f32>(bitcast<f32>((253u - b) << 23u), bitcast<f32>((b + 1u) << 23u));
 }
 
 // #endregion exact-arithmetic
@@ -154,33 +156,28 @@ fn pow2_scale(v: vec3<f32>) -> f32 {
 // |v| without overflow or underflow, for any finite v.
 fn length_scaled(v: vec3<f32>) -> f32 {
     let k = pow2_scale(v);
-    return length(v * k) / k;
+    return length(v * k.x) * k.y;
 }
 
 fn body_terms_from_inv(inv: f32, one_minus_inv: f32, inside: bool) -> BodyTerms {
     // tan(alpha/2) = sqrt((1 - 1/d) / (1 + 1/d)); 1 - tan(alpha/2) from
     // (1 - t^2) / (1 + t) so that it stays accurate as d grows.
-    let opi = 1.0 + inv;
-    let t = sqrt(max(one_minus_inv, 0.0) / opi);
-    let one_minus_t = (2.0 * inv / opi) / (1.0 + t);
+    let r = 1.0 / (1.0 + inv);
+    let t = sqrt(max(one_minus_inv, 0.0) * r);
+    let one_minus_t = 2.0 * inv * r / (1.0 + t);
     return BodyTerms(inv, one_minus_inv, t, one_minus_t, inside);
 }
 
 // Distance terms of a point at v (a receiver, or a point light).
 fn body_terms(v: vec3<f32>) -> BodyTerms {
     let d = length_scaled(v);
-    var one_minus_inv: f32;
-    var inside: bool;
+    let inv = 1.0 / d;
     if d < 2.0 {
         // Near the surface d - 1 cancels; take it from the accurate |v|^2 - 1.
         let d2m1 = norm2_minus_one(v);
-        inside = d2m1 <= 0.0;
-        one_minus_inv = (d2m1 / (d + 1.0)) / d;
-    } else {
-        inside = false;
-        one_minus_inv = 1.0 - 1.0 / d;
+        return body_terms_from_inv(inv, d2m1 * inv / (d + 1.0), d2m1 <= 0.0);
     }
-    return body_terms_from_inv(1.0 / d, one_minus_inv, inside);
+    return body_terms_from_inv(inv, 1.0 - inv, false);
 }
 
 // Distance terms of a light given in homogeneous form: w = 1 for a point
@@ -192,40 +189,62 @@ fn light_terms(light: vec4<f32>) -> BodyTerms {
     return body_terms(light.xyz);
 }
 
-// The plane of S and the light direction `l` (any length), with the half
-// angle of sigma. When S is parallel to l the plane is arbitrary and v is 0.
-fn plane_frame(s: vec3<f32>, l: vec3<f32>) -> PlaneFrame {
-    let ls = l * pow2_scale(l);
-    let ss = s * pow2_scale(s);
-    let u = normalize(ls);
+// Everything that depends on the light alone, computed once rather than
+// per receiver: by `prepare_light`, or by the host (in f64) for the crate's
+// kernel. Keep in sync with `PreparedLight` in src/kernel.rs.
+struct PreparedLight {
+    // The light's xyz times a power of two, largest component in [0.5, 1).
+    dir: vec3<f32>,
+    // Unit vector towards the light.
+    u: vec3<f32>,
+    // Distance terms; 1/d = 0 for a directional light.
+    terms: BodyTerms,
+}
+
+// A homogeneous light (w = 1 point, w = 0 directional) prepared for
+// `reflection_point_prepared` and `receiver_status_prepared`.
+fn prepare_light(light: vec4<f32>) -> PreparedLight {
+    let dir = light.xyz * pow2_scale(light.xyz).x;
+    return PreparedLight(dir, normalize(dir), light_terms(light));
+}
+
+// The plane of S and the light, with the half angle of sigma. When S is
+// parallel to the light the plane is arbitrary and v is 0.
+fn plane_frame(s: vec3<f32>, light: PreparedLight) -> PlaneFrame {
+    let ss = s * pow2_scale(s).x;
+    let ls = light.dir;
+    let norms2 = dot(ss, ss) * dot(ls, ls);
     // The plane is set by S x L. Its naive f32 form tilts the plane by about
     // 1 ulp / sin(sigma); below sin(sigma) = 0.1 that could reach the 1e-6
     // rad accuracy floor, so there the exact cross product is used instead.
     var w = cross(ss, ls);
-    if dot(w, w) < 0.01 * dot(ss, ss) * dot(ls, ls) {
+    var w2 = dot(w, w);
+    if w2 < 0.01 * norms2 {
         w = cross_accurate(ss, ls);
+        w2 = dot(w, w);
     }
-    let w_len = length(w);
+    let inv_norms = inverseSqrt(norms2);
     var v = vec3<f32>(0.0);
-    if w_len > 0.0 {
-        v = cross(u, w / w_len);
+    var sin_sigma: f32 = 0.0;
+    if w2 > 0.0 {
+        let inv_w = inverseSqrt(w2);
+        v = cross(light.u, w * inv_w);
+        sin_sigma = w2 * inv_w * inv_norms;
     }
-    // Sine and cosine of sigma, renormalised so they lie on the unit circle.
-    let sin_sigma = w_len / (length(ss) * length(ls));
-    let cos_sigma = dot(ss, ls) / (length(ss) * length(ls));
+    let cos_sigma = dot(ss, ls) * inv_norms;
     // 1 + cos(sigma) cancels near sigma = pi; use sin^2 / (1 - cos) there.
     var one_plus_cos = 1.0 + cos_sigma;
     if cos_sigma < 0.0 {
         one_plus_cos = sin_sigma * sin_sigma / (1.0 - cos_sigma);
     }
     let h = vec2<f32>(one_plus_cos, sin_sigma);
-    let h_len = length(h);
+    let h2 = dot(h, h);
     // h is 0 only for S exactly behind the light: sigma = pi.
     var half_sigma = vec2<f32>(0.0, 1.0);
-    if h_len > 0.0 {
-        half_sigma = h / h_len;
+    if h2 > 0.0 {
+        half_sigma = h * inverseSqrt(h2);
     }
-    return PlaneFrame(u, v, half_sigma);
+    return PlaneFrame(light.u, v, half_sigma);
 }
 
 // True when S sees no point of the sphere that the light also sees: the
@@ -238,20 +257,19 @@ fn is_shadowed(frame: PlaneFrame, light: BodyTerms, receiver: BodyTerms) -> bool
     return frame.half_sigma.y * one_minus_tt >= frame.half_sigma.x * tan_sum;
 }
 
-// g(tau) / (2 cos^2(phi/2)) and its derivative in tau = tan(phi/2).
-// See the header for g; the factored form keeps every term a product.
+// g(tau) (1 + tau^2) / (2 cos^2(phi/2)) and its derivative in tau =
+// tan(phi/2): the reflection law with the same roots and sign as g (see the
+// header), free of divisions, every term a product of accurate factors.
 fn reflection_residual(tau: f32, h: vec2<f32>, light: BodyTerms, receiver: BodyTerms) -> vec2<f32> {
     let a = h.y - h.x * tau;                          // sin((sigma-phi)/2) / cos(phi/2)
     let b = h.y * (1.0 - tau * tau) - 2.0 * h.x * tau; // sin(sigma/2-phi) / cos^2(phi/2)
     let c = h.x + h.y * tau;                          // cos((sigma-phi)/2) / cos(phi/2)
-    let k2 = 1.0 / (1.0 + tau * tau);
-    let k = tau * k2;
-    let dk = (1.0 - tau * tau) * k2 * k2;
-    let g = 2.0 * k * a * b + light.one_minus_inv * a * c - receiver.one_minus_inv * tau;
-    let dg = 2.0 * dk * a * b
-        + 2.0 * k * (-h.x * b + a * (-2.0 * h.y * tau - 2.0 * h.x))
-        + light.one_minus_inv * (-h.x * c + a * h.y)
-        - receiver.one_minus_inv;
+    let opt = 1.0 + tau * tau;
+    let m = light.one_minus_inv * a * c - receiver.one_minus_inv * tau;
+    let g = 2.0 * tau * a * b + opt * m;
+    let dm = light.one_minus_inv * (a * h.y - h.x * c) - receiver.one_minus_inv;
+    let dab = -h.x * b - 2.0 * a * (h.y * tau + h.x);
+    let dg = 2.0 * (a * b + tau * dab) + 2.0 * tau * m + opt * dm;
     return vec2<f32>(g, dg);
 }
 
@@ -268,13 +286,12 @@ fn visible_bracket(h: vec2<f32>, light: BodyTerms, receiver: BodyTerms) -> vec2<
 }
 
 // Initial guess: phi = w sigma with the flat-mirror split of the angle,
-// interpolated along the chord of the half-angle circle (exact for w = 1/2,
-// which is the exact root when |L| = |S|).
+// w = (1-p) / ((1-p) + (1-q)), interpolated along the chord of the
+// half-angle circle (exact for w = 1/2, which is the root when |L| = |S|).
 fn initial_guess(h: vec2<f32>, light: BodyTerms, receiver: BodyTerms, bracket: vec2<f32>) -> f32 {
     let wl = light.one_minus_inv;
     let ws = receiver.one_minus_inv;
-    let w = wl / (wl + ws);
-    return clamp(w * h.y / ((1.0 - w) + w * h.x), bracket.x, bracket.y);
+    return clamp(wl * h.y / (ws + wl * h.x), bracket.x, bracket.y);
 }
 
 // Root of the residual for a lit receiver, as tau = tan(phi/2).
@@ -284,6 +301,8 @@ fn solve_in_plane(h: vec2<f32>, light: BodyTerms, receiver: BodyTerms) -> f32 {
     var lo = bracket.x;
     var hi = bracket.y;
     var tau = initial_guess(h, light, receiver, bracket);
+    // The last Newton step; 0 after a bisection, when it predicts nothing.
+    var previous: f32 = 0.0;
     for (var i = 0; i < MAX_NEWTON_STEPS; i++) {
         let r = reflection_residual(tau, h, light, receiver);
         if r.x == 0.0 {
@@ -295,14 +314,19 @@ fn solve_in_plane(h: vec2<f32>, light: BodyTerms, receiver: BodyTerms) -> f32 {
             hi = tau;
         }
         var next = tau - r.x / r.y;
-        if !(next >= lo && next <= hi) {
+        let newton = next >= lo && next <= hi;
+        if !newton {
             next = 0.5 * (lo + hi);
         }
         let step = next - tau;
         tau = next;
-        if abs(step) <= NEWTON_TOLERANCE * tau {
+        // Done when the step is below an ulp, or when quadratic convergence
+        // (error_next ~ step^3 / previous^2) predicts that the next one is.
+        let tolerance = NEWTON_TOLERANCE * tau;
+        if abs(step) <= tolerance || abs(step) * step * step <= tolerance * previous * previous {
             break;
         }
+        previous = select(0.0, step, newton);
     }
     return tau;
 }
@@ -314,31 +338,42 @@ fn normal_from_tau(frame: PlaneFrame, tau: f32) -> vec3<f32> {
 }
 
 // Status of a receiver without solving for N: what a mask-only pipeline runs.
-fn receiver_status(s: vec3<f32>, light: vec4<f32>) -> u32 {
+fn receiver_status_prepared(s: vec3<f32>, light: PreparedLight) -> u32 {
     let receiver = body_terms(s);
     if receiver.inside {
         return STATUS_INSIDE;
     }
-    if is_shadowed(plane_frame(s, light.xyz), light_terms(light), receiver) {
+    if is_shadowed(plane_frame(s, light), light.terms, receiver) {
         return STATUS_SHADOWED;
     }
     return STATUS_LIT;
 }
 
-// Point of reflection on the unit sphere for a receiver at `s` and a light
-// in homogeneous form (w = 1: point light at xyz; w = 0: directional light
-// towards xyz). Both in sphere-local coordinates.
-fn reflection_point(s: vec3<f32>, light: vec4<f32>) -> Reflection {
+// `receiver_status_prepared` for a homogeneous light.
+fn receiver_status(s: vec3<f32>, light: vec4<f32>) -> u32 {
+    return receiver_status_prepared(s, prepare_light(light));
+}
+
+// Point of reflection on the unit sphere for a receiver at `s` (sphere-
+// local) and a prepared light: N, or why there is none.
+fn reflection_point_prepared(s: vec3<f32>, light: PreparedLight) -> Reflection {
     let none = vec3<f32>(nan_f32());
     let receiver = body_terms(s);
     if receiver.inside {
         return Reflection(none, STATUS_INSIDE);
     }
-    let lt = light_terms(light);
-    let frame = plane_frame(s, light.xyz);
-    if is_shadowed(frame, lt, receiver) {
+    let frame = plane_frame(s, light);
+    if is_shadowed(frame, light.terms, receiver) {
         return Reflection(none, STATUS_SHADOWED);
     }
-    let tau = solve_in_plane(frame.half_sigma, lt, receiver);
+    let tau = solve_in_plane(frame.half_sigma, light.terms, receiver);
     return Reflection(normal_from_tau(frame, tau), STATUS_LIT);
+}
+
+// Point of reflection on the unit sphere for a receiver at `s` and a light
+// in homogeneous form (w = 1: point light at xyz; w = 0: directional light
+// towards xyz). Both in sphere-local coordinates. When many receivers share
+// a light, `prepare_light` once and call `reflection_point_prepared`.
+fn reflection_point(s: vec3<f32>, light: vec4<f32>) -> Reflection {
+    return reflection_point_prepared(s, prepare_light(light));
 }

@@ -20,17 +20,17 @@ fn solve_in_plane_fixed(h: vec2<f32>, light: BodyTerms, receiver: BodyTerms) -> 
     return tau;
 }
 
-fn reflection_point_fixed(s: vec3<f32>, light: vec4<f32>) -> Reflection {
+fn reflection_point_fixed(s: vec3<f32>, light: PreparedLight) -> Reflection {
     let receiver = body_terms(s);
     if receiver.inside {
         return Reflection(vec3<f32>(nan_f32()), STATUS_INSIDE);
     }
-    let lt = light_terms(light);
-    let frame = plane_frame(s, light.xyz);
-    if is_shadowed(frame, lt, receiver) {
+    let frame = plane_frame(s, light);
+    if is_shadowed(frame, light.terms, receiver) {
         return Reflection(vec3<f32>(nan_f32()), STATUS_SHADOWED);
     }
-    return Reflection(normal_from_tau(frame, solve_in_plane_fixed(frame.half_sigma, lt, receiver)), STATUS_LIT);
+    let tau = solve_in_plane_fixed(frame.half_sigma, light.terms, receiver);
+    return Reflection(normal_from_tau(frame, tau), STATUS_LIT);
 }
 
 //#endif
@@ -109,16 +109,16 @@ fn solve_closed_form(h: vec2<f32>, light: BodyTerms, receiver: BodyTerms) -> f32
     return clamp(best, bracket.x, bracket.y);
 }
 
-fn reflection_point_closed_form(s: vec3<f32>, light: vec4<f32>) -> Reflection {
+fn reflection_point_closed_form(s: vec3<f32>, light: PreparedLight) -> Reflection {
     let receiver = body_terms(s);
     if receiver.inside {
         return Reflection(vec3<f32>(nan_f32()), STATUS_INSIDE);
     }
-    let lt = light_terms(light);
-    let frame = plane_frame(s, light.xyz);
-    if is_shadowed(frame, lt, receiver) {
+    let frame = plane_frame(s, light);
+    if is_shadowed(frame, light.terms, receiver) {
         return Reflection(vec3<f32>(nan_f32()), STATUS_SHADOWED);
     }
-    return Reflection(normal_from_tau(frame, solve_closed_form(frame.half_sigma, lt, receiver)), STATUS_LIT);
+    let tau = solve_closed_form(frame.half_sigma, light.terms, receiver);
+    return Reflection(normal_from_tau(frame, tau), STATUS_LIT);
 }
 //#endif

@@ -15,7 +15,7 @@
 //!
 //! | binding | name            | element            | stride | content |
 //! |---------|-----------------|--------------------|--------|---------|
-//! | 0       | params          | [`KernelParams`]   | 112    | uniform |
+//! | 0       | params          | [`KernelParams`]   | 160    | uniform |
 //! | 1       | receivers       | `vec4<f32>`        | 16     | sphere-local S in xyz, w ignored (points mode) |
 //! | 1       | grid table      | `vec2<f32>`        | 8      | (cos, sin) of each column's longitude, then of each row's latitude (environment grid) |
 //! | 2       | normal          | `vec4<f32>`        | 16     | N in xyz (NaN unless lit), w = 0 |
@@ -52,6 +52,12 @@ pub const MAX_WORKGROUPS_PER_DIMENSION: u32 = 65535;
 pub struct KernelParams {
     /// Sphere-local light, homogeneous: w = 1 point, w = 0 directional.
     pub light: [f32; 4],
+    /// [`PreparedLight::dir`], w = 0. Set with [`KernelParams::set_light`].
+    pub light_dir: [f32; 4],
+    /// [`PreparedLight::u`], w = 0.
+    pub light_u: [f32; 4],
+    /// [`PreparedLight::terms`].
+    pub light_terms: [f32; 4],
     /// Grid origin (plane: first cell's corner; env: map centre), sphere-local.
     pub origin: [f32; 4],
     /// Plane: step between columns. Env: map x axis × map radius.
@@ -73,17 +79,68 @@ pub struct KernelParams {
     pub intensity: f32,
 }
 
-const _: () = assert!(std::mem::size_of::<KernelParams>() == 112);
+const _: () = assert!(std::mem::size_of::<KernelParams>() == 160);
 
 impl KernelParams {
-    /// Parameters for a points dispatch.
+    /// Parameters for a points dispatch; grids set their fields on top.
     pub fn points(light: &LocalLight, sphere: &Sphere, intensity: f32, count: u32) -> Self {
-        KernelParams {
-            light: light.to_f32(),
+        let mut params = KernelParams {
             sphere: sphere_f32(sphere),
             count,
             intensity,
             ..Zeroable::zeroed()
+        };
+        params.set_light(light);
+        params
+    }
+
+    /// Sets the light and its host-prepared terms together.
+    pub fn set_light(&mut self, light: &LocalLight) {
+        let prepared = PreparedLight::new(light);
+        self.light = light.to_f32();
+        self.light_dir = [prepared.dir[0], prepared.dir[1], prepared.dir[2], 0.0];
+        self.light_u = [prepared.u[0], prepared.u[1], prepared.u[2], 0.0];
+        self.light_terms = prepared.terms;
+    }
+}
+
+/// What the kernel needs of the light alone, computed once per dispatch on
+/// the host in f64 from the f32-rounded light instead of once per receiver.
+///
+/// Keep in sync with `struct PreparedLight` and `prepare_light` in
+/// `shaders/reflection.wgsl`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PreparedLight {
+    /// The f32 light xyz times the power of two that brings its largest
+    /// component into [0.5, 1) (exact: the same bits as the shader's).
+    pub dir: [f32; 3],
+    /// Unit vector towards the light.
+    pub u: [f32; 3],
+    /// 1/d, 1 − 1/d, tan(α/2), 1 − tan(α/2) (see `BodyTerms`).
+    pub terms: [f32; 4],
+}
+
+impl PreparedLight {
+    /// Prepares a sphere-local light as the kernel receives it (f32-rounded).
+    pub fn new(light: &LocalLight) -> PreparedLight {
+        let rounded = light.rounded_to_f32();
+        let xyz = rounded.xyz().as_vec3();
+        let m = xyz.abs().max_element();
+        // The shader's `pow2_scale`: k = 2^(126 - b) for biased exponent b.
+        let b = ((m.to_bits() >> 23) & 0xff).clamp(1, 252);
+        let k = f32::from_bits((253 - b) << 23);
+        let dir = xyz * k;
+        let u = dir.as_dvec3().normalize().as_vec3();
+        let t = crate::reference::light_terms(&rounded);
+        PreparedLight {
+            dir: dir.to_array(),
+            u: u.to_array(),
+            terms: [
+                t.inv as f32,
+                t.one_minus_inv as f32,
+                t.tan_half_cap as f32,
+                t.one_minus_tan_half_cap as f32,
+            ],
         }
     }
 }
@@ -508,7 +565,7 @@ impl Kernel {
 
     /// Records one dispatch over `params.count` receivers into `encoder`.
     ///
-    /// Creates one 112-byte uniform buffer for `params` (mapped at creation,
+    /// Creates one 160-byte uniform buffer for `params` (mapped at creation,
     /// so no queue write is needed) and one bind group. `count` may be up to
     /// 65535 × 65535 × 64; the bindings must be large enough and within the
     /// device's storage-binding limit, which [`crate::gpu`] ensures by tiling.

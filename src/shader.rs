@@ -108,8 +108,8 @@ fn norm2_minus_one_f64(v: vec3<f64>) -> f64 {
 }
 
 // f64 squares cannot overflow for f32 inputs: no scaling needed.
-fn pow2_scale_f64(v: vec3<f64>) -> f64 {
-    return 1.0;
+fn pow2_scale_f64(v: vec3<f64>) -> vec2<f64> {
+    return vec2<f64>(1.0, 1.0);
 }
 ";
 

@@ -144,26 +144,12 @@ fn variants_declare_only_the_bindings_they_use() {
 }
 /// WGSL builtins whose accuracy the spec leaves loose (absolute error bounds,
 /// or bounds inherited from exp/log): the solve must not rest on them.
-const TRANSCENDENTAL_BUILTINS: [&str; 19] = [
-    "sin",
-    "cos",
-    "tan",
-    "asin",
-    "acos",
-    "atan",
-    "atan2",
-    "sinh",
-    "cosh",
-    "tanh",
-    "asinh",
-    "acosh",
-    "atanh",
-    "exp",
-    "exp2",
-    "log",
-    "log2",
+const TRANSCENDENTAL_BUILTINS: [&str; 18] = [
+    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh", "acosh",
+    "atanh", "exp", "exp2", "log", "log2",
     "pow",
-    "inverseSqrt",
+    // Not inverseSqrt: WGSL bounds it to 2 ULP, and defines sqrt's accuracy
+    // as inherited from 1 / inverseSqrt, so it is no looser than sqrt.
 ];
 
 /// Names of the transcendental builtins called in `source`, comments ignored.
