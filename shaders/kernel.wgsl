@@ -142,10 +142,10 @@ fn main(
     let r = reflection_point_prepared(s, prepared);
 //#endif
 //#if solver_fixed
-    let r = reflection_point_fixed(s, prepared);
+    let r = reflection_point_variant(s, prepared);
 //#endif
 //#if solver_closed_form
-    let r = reflection_point_closed_form(s, prepared);
+    let r = reflection_point_variant(s, prepared);
 //#endif
 //#if solver_f64
     let r64 = reflection_point_f64(vec3<f64>(s), vec4<f64>(light));

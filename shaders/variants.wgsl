@@ -20,18 +20,6 @@ fn solve_in_plane_fixed(h: vec2<f32>, light: BodyTerms, receiver: BodyTerms) -> 
     return tau;
 }
 
-fn reflection_point_fixed(s: vec3<f32>, light: PreparedLight) -> Reflection {
-    let receiver = body_terms(s);
-    if receiver.inside {
-        return Reflection(vec3<f32>(nan_f32()), STATUS_INSIDE);
-    }
-    let frame = plane_frame(s, light);
-    if is_shadowed(frame, light.terms, receiver) {
-        return Reflection(vec3<f32>(nan_f32()), STATUS_SHADOWED);
-    }
-    let tau = solve_in_plane_fixed(frame.half_sigma, light.terms, receiver);
-    return Reflection(normal_from_tau(frame, tau), STATUS_LIT);
-}
 
 //#endif
 //#if solver_closed_form
@@ -109,7 +97,10 @@ fn solve_closed_form(h: vec2<f32>, light: BodyTerms, receiver: BodyTerms) -> f32
     return clamp(best, bracket.x, bracket.y);
 }
 
-fn reflection_point_closed_form(s: vec3<f32>, light: PreparedLight) -> Reflection {
+//#endif
+
+// The default stages around this variant's root finder.
+fn reflection_point_variant(s: vec3<f32>, light: PreparedLight) -> Reflection {
     let receiver = body_terms(s);
     if receiver.inside {
         return Reflection(vec3<f32>(nan_f32()), STATUS_INSIDE);
@@ -118,7 +109,11 @@ fn reflection_point_closed_form(s: vec3<f32>, light: PreparedLight) -> Reflectio
     if is_shadowed(frame, light.terms, receiver) {
         return Reflection(vec3<f32>(nan_f32()), STATUS_SHADOWED);
     }
+//#if solver_fixed
+    let tau = solve_in_plane_fixed(frame.half_sigma, light.terms, receiver);
+//#endif
+//#if solver_closed_form
     let tau = solve_closed_form(frame.half_sigma, light.terms, receiver);
+//#endif
     return Reflection(normal_from_tau(frame, tau), STATUS_LIT);
 }
-//#endif

@@ -575,11 +575,25 @@ fn targets(timing: &[TimingRow]) -> Vec<Target> {
 
 /// The current UTC time as `YYYY-MM-DD HH:MM UTC`, from the system clock.
 pub fn utc_now() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs()) as i64;
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
+    let now = std::time::SystemTime::now();
+    let secs = now
+        .duration_since(std::time::SystemTime::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let of_day = secs % 86_400;
+    format!(
+        "{} {:02}:{:02} UTC",
+        utc_date(now),
+        of_day / 3600,
+        (of_day % 3600) / 60
+    )
+}
+
+/// YYYY-MM-DD (UTC) of a time, without a calendar dependency.
+pub fn utc_date(t: std::time::SystemTime) -> String {
+    let days = t
+        .duration_since(std::time::SystemTime::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs() / 86_400) as i64;
+    // Howard Hinnant's civil_from_days.
     let z = days + 719_468;
     let era = z.div_euclid(146_097);
     let doe = z.rem_euclid(146_097);
@@ -589,11 +603,7 @@ pub fn utc_now() -> String {
     let day = doy - (153 * mp + 2) / 5 + 1;
     let month = if mp < 10 { mp + 3 } else { mp - 9 };
     let year = yoe + era * 400 + i64::from(month <= 2);
-    format!(
-        "{year:04}-{month:02}-{day:02} {:02}:{:02} UTC",
-        rem / 3600,
-        (rem % 3600) / 60
-    )
+    format!("{year:04}-{month:02}-{day:02}")
 }
 
 fn fmt_opt(v: Option<f64>, digits: usize) -> String {
@@ -738,5 +748,19 @@ impl Report {
         self.chart()
             .render(1000, 640)
             .save_png(&dir.join("error_vs_time.png"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::{Duration, SystemTime};
+
+    #[test]
+    fn utc_date_matches_known_days() {
+        let at = |secs: u64| utc_date(SystemTime::UNIX_EPOCH + Duration::from_secs(secs));
+        assert_eq!(at(0), "1970-01-01");
+        assert_eq!(at(951_782_400), "2000-02-29");
+        assert_eq!(at(1_796_947_200), "2026-12-11");
     }
 }

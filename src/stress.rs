@@ -1128,7 +1128,7 @@ pub fn run_scenes(scenes: &[Scene], gpu: Option<&mut GpuSolver>) -> Result<Stres
     }
     Ok(StressReport {
         adapter,
-        date: utc_date(SystemTime::now()),
+        date: crate::report::utc_date(SystemTime::now()),
         rows,
         points,
         times,
@@ -1184,35 +1184,9 @@ pub fn run(gpu: Option<&mut GpuSolver>) -> Result<StressReport> {
     run_scenes(&suite()?, gpu)
 }
 
-/// YYYY-MM-DD (UTC) of a time, without a calendar dependency.
-fn utc_date(t: SystemTime) -> String {
-    let days = t
-        .duration_since(SystemTime::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs() / 86_400) as i64;
-    // Howard Hinnant's civil_from_days.
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!("{year:04}-{month:02}-{day:02}")
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn utc_date_matches_known_days() {
-        let at = |secs: u64| utc_date(SystemTime::UNIX_EPOCH + Duration::from_secs(secs));
-        assert_eq!(at(0), "1970-01-01");
-        assert_eq!(at(951_782_400), "2000-02-29");
-        assert_eq!(at(1_796_947_200), "2026-12-11");
-    }
 
     #[test]
     fn tolerances_have_their_floors_and_slopes() {

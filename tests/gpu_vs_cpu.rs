@@ -4,11 +4,9 @@ mod common;
 
 use alhazen::compare::Comparison;
 use alhazen::gpu::Job;
-use alhazen::kernel::{
-    KernelParams, LightKind, Output, ReceiverKind, Solver, Variant, pack_receivers,
-};
+use alhazen::kernel::{Output, ReceiverKind, Solver, Variant};
 use alhazen::reference;
-use alhazen::scene::{LocalLight, Sphere, Status};
+use alhazen::scene::{LocalLight, Status};
 use glam::{DVec3, DVec4};
 
 use common::{Rng, gpu};
@@ -39,28 +37,7 @@ fn gpu_solve_with(
     light: &LocalLight,
     solver: Solver,
 ) -> Vec<(DVec3, Status)> {
-    let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])
-        .unwrap()
-        .with_light(LightKind::of(light))
-        .with_solver(solver);
-    let packed = pack_receivers(local);
-    let job = Job {
-        params: KernelParams::points(light, &Sphere::UNIT, 1.0, 0),
-        total: packed.len() as u64,
-        receivers: Some(&packed),
-        table: None,
-    };
-    let (data, _) = gpu.run_collect(&variant, &job).unwrap();
-    data.normal
-        .iter()
-        .zip(&data.mask)
-        .map(|(n, &m)| {
-            (
-                DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64),
-                Status::from_code(m).unwrap(),
-            )
-        })
-        .collect()
+    alhazen::stress::gpu_solve_with(gpu, local, light, solver).unwrap()
 }
 
 #[test]
