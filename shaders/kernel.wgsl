@@ -15,7 +15,7 @@
 struct Params {
     // Light in sphere-local homogeneous form: w = 1 point, w = 0 directional.
     light: vec4<f32>,
-    // Grid origin (plane: centre of the first cell; env: centre of the map).
+    // Grid origin (plane: corner of the first cell; env: centre of the map).
     origin: vec4<f32>,
     // Plane: step between columns. Env: map x axis times its radius.
     axis_u: vec4<f32>,
@@ -64,7 +64,7 @@ struct Params {
 const WORKGROUP_SIZE: u32 = 64u;
 
 // Sphere-local position of receiver `i` of this dispatch.
-// Keep in sync with `Receivers::local_f32` in src/kernel.rs.
+// Keep in sync with `receiver_position` in src/maps.rs (its f32 twin).
 fn receiver_position(i: u32) -> vec3<f32> {
 //#if receivers_points
     return receivers[i].xyz;
@@ -116,6 +116,7 @@ fn main(
     out_normal[i] = vec4<f32>(n, 0.0);
 //#endif
 //#if needs_world
+    // Keep in sync with `optics` in src/optics.rs (its f64 twin).
     let nan = bitcast<f32>(0x7fc00000u);
     let lit = status == STATUS_LIT;
     let sphere_radius = params.sphere.w;

@@ -41,6 +41,18 @@ pub enum Error {
         message: String,
     },
 
+    /// A scene file has an invalid value; `field` names it as a TOML path
+    /// (e.g. `lights[0].position`).
+    #[error("{scene}: {field}: {message}")]
+    Scene {
+        /// The scene's file name (or `built-in default`).
+        scene: String,
+        /// The offending field.
+        field: String,
+        /// What is wrong with it.
+        message: String,
+    },
+
     /// An output could not be written.
     #[error("cannot write {path}: {source}")]
     Write {
@@ -104,6 +116,7 @@ impl Error {
             | Error::LightInsideSphere { .. }
             | Error::NonFiniteReceiver { .. }
             | Error::BadFile { .. }
+            | Error::Scene { .. }
             | Error::OverwritesInput(_) => 2,
             Error::NoAdapter { .. } | Error::RequestDevice(_) | Error::MissingFeature(_) => 3,
             _ => 1,

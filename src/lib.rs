@@ -20,6 +20,9 @@
 //! * [`gpu::GpuSolver`]: uploads, tiles, dispatches and reads back.
 //! * [`reference`]: the CPU f64 reference, the source of truth.
 //! * [`solve()`]: world-space receivers in, normals and statuses out.
+//! * [`render::render`]: a [`Scene`] (TOML) in, highlight maps (PNG), raw
+//!   arrays and a summary out; [`maps`] holds the grids and the drawing,
+//!   [`optics`] the CPU irradiance, [`summary`] the report.
 
 pub mod compare;
 pub mod device;
@@ -27,14 +30,18 @@ pub mod error;
 pub mod gpu;
 pub mod io;
 pub mod kernel;
+pub mod maps;
+pub mod optics;
 pub mod plot;
 pub mod reference;
+pub mod render;
 pub mod scene;
 pub mod shader;
 pub mod solve;
+pub mod summary;
 
 pub use device::GpuContext;
 pub use error::{Error, Result};
 pub use kernel::{Kernel, KernelParams, Output, ReceiverKind, Solver, Variant};
-pub use scene::{Light, LocalLight, Setup, Sphere, Status};
+pub use scene::{Light, LocalLight, Scene, Setup, Sphere, Status};
 pub use solve::{Backend, solve};

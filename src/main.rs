@@ -1,5 +1,7 @@
-//! `alhazen` command line: a thin layer over the library.
+//! `alhazen` command line: a thin layer over the library. Bare `alhazen`
+//! renders the built-in default scene into `out/`.
 
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -8,23 +10,60 @@ use clap::{Parser, Subcommand};
 use glam::DVec3;
 
 use alhazen::gpu::GpuSolver;
-use alhazen::{Backend, Light, Setup, Sphere};
+use alhazen::render::{RenderOptions, render};
+use alhazen::{Backend, Light, Scene, Setup, Sphere};
+
+/// Where bare `alhazen` and `alhazen render` write by default.
+const DEFAULT_OUT_DIR: &str = "out";
 
 /// Points of reflection on a sphere, on the GPU, checked against a CPU f64 reference.
+///
+/// Without a command, renders the built-in default scene into out/ (the
+/// render options below apply).
 #[derive(Debug, Parser)]
-#[command(version, about)]
+#[command(version, about, args_conflicts_with_subcommands = true)]
 struct Cli {
     /// Print the adapter and other details.
     #[arg(short, long, global = true)]
     verbose: bool,
     #[command(subcommand)]
     command: Option<Command>,
+    #[command(flatten)]
+    default: RenderFlags,
 }
 
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Solve for receivers read from an (n, 3) .npy file; write normal and status to an .npz.
     Solve(SolveArgs),
+    /// Render a scene's highlight maps (PNG) and summary.json; without SCENE, the built-in default.
+    Render(RenderArgs),
+    /// Print the built-in default scene (TOML), a starting point for your own.
+    DefaultScene,
+}
+
+#[derive(Debug, clap::Args)]
+struct RenderArgs {
+    /// Scene file (TOML); the built-in default scene when omitted.
+    scene: Option<PathBuf>,
+    #[command(flatten)]
+    flags: RenderFlags,
+}
+
+#[derive(Debug, clap::Args)]
+struct RenderFlags {
+    /// Output directory, created if missing.
+    #[arg(long, default_value = DEFAULT_OUT_DIR)]
+    out: PathBuf,
+    /// Also write the raw per-receiver arrays, one .npz per receiver set and light.
+    #[arg(long)]
+    npz: bool,
+    /// Override the resolution of every grid, e.g. 256x128.
+    #[arg(long, value_parser = parse_resolution)]
+    resolution: Option<[u32; 2]>,
+    /// Override the scene's backend.
+    #[arg(long, value_enum)]
+    backend: Option<Backend>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -72,6 +111,18 @@ fn parse_sphere(s: &str) -> Result<Sphere, String> {
     Sphere::new(DVec3::new(x, y, z), r).map_err(|e| e.to_string())
 }
 
+fn parse_resolution(s: &str) -> Result<[u32; 2], String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("'{s}': expected WIDTHxHEIGHT, e.g. 256x128"))?;
+    let side = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .map_err(|e| format!("'{v}' in '{s}': {e}"))
+    };
+    Ok([side(w)?, side(h)?])
+}
+
 fn open_gpu(backend: Backend, verbose: bool) -> anyhow::Result<Option<GpuSolver>> {
     if backend == Backend::Cpu {
         return Ok(None);
@@ -108,6 +159,46 @@ fn run_solve(args: &SolveArgs, verbose: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn run_render(scene: Option<&PathBuf>, args: &RenderFlags, verbose: bool) -> anyhow::Result<()> {
+    let mut scene = match scene {
+        Some(path) => {
+            Scene::load(path).with_context(|| format!("reading scene {}", path.display()))?
+        }
+        None => Scene::default_scene().context("the built-in default scene")?,
+    };
+    if let Some(resolution) = args.resolution {
+        scene
+            .set_grid_resolution(resolution)
+            .context("--resolution")?;
+    }
+    let backend = args.backend.unwrap_or(scene.backend);
+    let mut gpu = open_gpu(backend, verbose)?;
+    let out = &args.out;
+    let mut options = RenderOptions::new(out);
+    options.npz = args.npz;
+    options.backend = args.backend;
+    if std::io::stdout().is_terminal() {
+        options.progress = indicatif::ProgressBar::with_draw_target(
+            Some(0),
+            indicatif::ProgressDrawTarget::stdout(),
+        )
+        .with_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} {wide_bar} {percent:>3}% {human_pos}/{human_len} receivers, {eta} left",
+            )
+            .context("progress bar template")?,
+        );
+    }
+    let rendered = render(&scene, &options, gpu.as_mut())
+        .with_context(|| format!("rendering into {}", out.display()))?;
+    print!("{}", rendered.summary.report());
+    println!("wrote {} files to {}:", rendered.files.len(), out.display());
+    for file in &rendered.files {
+        println!("  {}", file.display());
+    }
+    Ok(())
+}
+
 fn exit_code(error: &anyhow::Error) -> u8 {
     error
         .chain()
@@ -120,10 +211,12 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Some(Command::Solve(args)) => run_solve(args, cli.verbose),
-        None => {
-            eprintln!("alhazen: no command given; see --help");
+        Some(Command::Render(args)) => run_render(args.scene.as_ref(), &args.flags, cli.verbose),
+        Some(Command::DefaultScene) => {
+            print!("{}", alhazen::scene::DEFAULT_SCENE_TOML);
             Ok(())
         }
+        None => run_render(None, &cli.default, cli.verbose),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
