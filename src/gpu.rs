@@ -73,7 +73,9 @@ pub struct Tile {
 /// What to run: the variant's receivers and the fixed parameters.
 #[derive(Debug, Clone, Copy)]
 pub struct Job<'a> {
-    /// Parameters shared by all tiles; `count` and `first` are set per tile.
+    /// Parameters shared by all tiles. `count` is set per tile; each tile's
+    /// offset within the job is added to `first`, so that a grid job with
+    /// `first` = k covers grid receivers k.. (0 for a whole grid or points).
     pub params: KernelParams,
     /// Total receivers.
     pub total: u64,
@@ -220,7 +222,7 @@ impl GpuSolver {
             }
             let mut params = job.params;
             params.count = count as u32;
-            params.first = first as u32;
+            params.first = job.params.first + first as u32;
             let mut bindings = KernelBindings {
                 receivers: input.as_ref().map(|b| b.as_entire_buffer_binding()),
                 ..Default::default()
@@ -297,10 +299,10 @@ fn check_job(variant: &Variant, job: &Job<'_>) -> Result<()> {
             }
         }
         ReceiverKind::PlaneGrid | ReceiverKind::EnvGrid => {
-            if job.total > u32::MAX as u64 {
+            if job.params.first as u64 + job.total > u32::MAX as u64 {
                 return Err(Error::InvalidInput(format!(
-                    "a grid of {} receivers exceeds 2^32",
-                    job.total
+                    "a grid of {} receivers from {} exceeds 2^32",
+                    job.total, job.params.first
                 )));
             }
             if variant.receivers == ReceiverKind::EnvGrid && job.table.is_none() {

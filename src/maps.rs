@@ -4,8 +4,8 @@
 //! * [`Grid`] turns a plane or environment receiver set of a scene into the
 //!   sphere-local f32 parameters of the kernel's grid modes, in f64 on the
 //!   host. A grid is processed in [`Band`]s of whole rows, so that memory is
-//!   bounded whatever the resolution; each band has its own origin (plane)
-//!   or latitude table (environment), and its receivers are numbered from 0.
+//!   bounded whatever the resolution; a band is the grid's dispatch
+//!   started at its first receiver, so banding changes no receiver.
 //! * [`receiver_position`] is the f32 CPU twin of the WGSL
 //!   `receiver_position`, with the same operations in the same order, so
 //!   that the CPU reference is evaluated at exactly the receivers the GPU
@@ -154,8 +154,10 @@ impl Grid {
         }
     }
 
-    /// The band of rows `rows`: its kernel geometry and table, in
-    /// sphere-local f32, its receivers numbered from 0.
+    /// The band of rows `rows`: the grid's kernel geometry and table, in
+    /// sphere-local f32, with `first` at the band's first receiver. The
+    /// receivers are those of a dispatch over the whole grid, bit for bit,
+    /// however the grid is cut into bands.
     pub fn band(&self, rows: Range<u32>) -> Band {
         let r = self.sphere.radius;
         let f32x4 = |v: DVec3, w: f32| {
@@ -164,27 +166,20 @@ impl Grid {
         };
         let mut geometry = KernelParams {
             width: self.width,
+            first: rows.start * self.width,
+            origin: f32x4(self.sphere.to_local(self.origin), 1.0),
+            axis_u: f32x4(self.axis_u / r, 0.0),
+            axis_v: f32x4(self.axis_v / r, 0.0),
             ..bytemuck::Zeroable::zeroed()
         };
         let mut table = Vec::new();
-        match self.kind {
-            ReceiverKind::EnvGrid => {
-                geometry.origin = f32x4(self.sphere.to_local(self.origin), 1.0);
-                geometry.axis_u = f32x4(self.axis_u / r, 0.0);
-                geometry.axis_v = f32x4(self.axis_v / r, 0.0);
-                geometry.axis_w = f32x4(self.axis_w / r, 0.0);
-                let cos_sin = |a: f64| [a.cos() as f32, a.sin() as f32];
-                table.extend((0..self.width).map(|c| cos_sin(self.longitude(c))));
-                table.extend(rows.clone().map(|row| cos_sin(self.latitude(row))));
-            }
-            _ => {
-                // The band's own top-left corner, in f64, so that a band's
-                // receivers are as accurate as the first band's.
-                let corner = self.origin + rows.start as f64 * self.axis_v;
-                geometry.origin = f32x4(self.sphere.to_local(corner), 1.0);
-                geometry.axis_u = f32x4(self.axis_u / r, 0.0);
-                geometry.axis_v = f32x4(self.axis_v / r, 0.0);
-            }
+        if self.kind == ReceiverKind::EnvGrid {
+            geometry.axis_w = f32x4(self.axis_w / r, 0.0);
+            // Every column's longitude, then every row's latitude: W + H
+            // entries, at most 256 KiB.
+            let cos_sin = |a: f64| [a.cos() as f32, a.sin() as f32];
+            table.extend((0..self.width).map(|c| cos_sin(self.longitude(c))));
+            table.extend((0..self.height).map(|row| cos_sin(self.latitude(row))));
         }
         Band {
             kind: self.kind,
@@ -210,10 +205,11 @@ pub struct Band {
     /// Grid: columns. Points: the number of points.
     pub width: u32,
     /// Kernel parameters with the grid geometry (`origin`, `axis_*`,
-    /// `width`) set and the light, sphere and counts not.
+    /// `width`) and `first` (the band's first receiver in the grid) set,
+    /// and the light, sphere and count not.
     pub geometry: KernelParams,
     /// Environment grids: (cos, sin) of each column's longitude, then of
-    /// each of the band's rows' latitude (binding 1).
+    /// each row's latitude (binding 1).
     pub table: Vec<[f32; 2]>,
     /// Points: sphere-local receivers (binding 1).
     pub points: Vec<[f32; 4]>,
@@ -255,12 +251,13 @@ impl Band {
             axis_v: self.geometry.axis_v,
             axis_w: self.geometry.axis_w,
             width: self.geometry.width,
+            first: self.geometry.first,
             ..base
         }
     }
 
     /// The sphere-local f32 position of every receiver of the band, as the
-    /// kernel computes it ([`receiver_position`]).
+    /// kernel computes it ([`receiver_position`]), in band order.
     pub fn positions(&self) -> Vec<Vec3> {
         (0..self.len() as u32)
             .map(|i| receiver_position(self.kind, &self.geometry, &self.table, &self.points, i))
@@ -270,7 +267,7 @@ impl Band {
 
 /// The f32 twin of `receiver_position` in `shaders/kernel.wgsl`: the
 /// sphere-local position of receiver `i` of a dispatch with `params`
-/// (`params.first` is added for grids, as in the shader). Keep the two in
+/// (grids: receiver `params.first + i` of the grid, as in the shader). Keep the two in
 /// sync, operation for operation. `table` is binding 1 of an environment
 /// grid, `points` binding 1 of a points dispatch.
 pub fn receiver_position(
@@ -333,10 +330,11 @@ pub const LIT: Rgb = [250, 212, 72];
 pub const SHADOWED: Rgb = [44, 62, 120];
 /// Mask colour of receivers inside the sphere.
 pub const INSIDE: Rgb = [196, 58, 58];
-/// Scalar maps: no reflected light reaches the receiver.
-pub const NO_LIGHT: Rgb = [128, 128, 128];
+/// Scalar maps: no reflected light reaches the receiver. A light grey that
+/// none of the colormaps used (inferno, viridis, cividis) contains.
+pub const NO_LIGHT: Rgb = [214, 214, 214];
 /// Error map: both results agree that there is no reflection.
-pub const NOT_COMPARED: Rgb = [236, 236, 236];
+pub const NOT_COMPARED: Rgb = NO_LIGHT;
 /// Error map: the GPU's status differs from the reference's.
 pub const STATUS_DIFFERS: Rgb = [255, 0, 204];
 /// Background of the padding and the key panel.
@@ -902,21 +900,32 @@ impl MapImage {
     /// shows on any colour. Call before writing rows.
     pub fn mark(&mut self, col: f64, row: f64, label: &str) {
         const SENTINEL: Rgb = [1, 2, 3];
-        let (cx, cy) = (9i64, 11i64);
-        let mut c = Canvas::new(Canvas::text_width(label, 1) as u32 + 24, 24, SENTINEL);
+        let s = self.layout.panel_scale as i64;
+        let zoom = self.layout.zoom as f64;
+        let (x0, y0) = ((col * zoom).round() as i64, (row * zoom).round() as i64);
+        // The cross stays on the point; the label goes to whichever side
+        // keeps it inside the map.
+        let label_width = Canvas::text_width(label, 1);
+        let (cx, cy) = (label_width + 12, 20i64);
+        let mut c = Canvas::new(2 * cx as u32 + 1, 2 * cy as u32 + 1, SENTINEL);
         for d in -1..=1 {
             c.line(cx - 7, cy + d, cx + 7, cy + d, BLACK);
             c.line(cx + d, cy - 7, cx + d, cy + 7, BLACK);
         }
         c.line(cx - 6, cy, cx + 6, cy, WHITE);
         c.line(cx, cy - 6, cx, cy + 6, WHITE);
+        let right = x0 + (11 + label_width) * s < self.layout.map_width as i64;
+        let below = y0 < 10 * s;
+        let tx = if right {
+            cx + 11
+        } else {
+            cx - 11 - label_width
+        };
+        let ty = if below { cy + 8 } else { cy - 3 };
         for (dx, dy) in [(-1, 0), (1, 0), (0, -1), (0, 1)] {
-            c.text(cx + 11 + dx, cy - 3 + dy, label, BLACK, 1);
+            c.text(tx + dx, ty + dy, label, BLACK, 1);
         }
-        c.text(cx + 11, cy - 3, label, WHITE, 1);
-        let s = self.layout.panel_scale as i64;
-        let zoom = self.layout.zoom as f64;
-        let (x0, y0) = ((col * zoom).round() as i64, (row * zoom).round() as i64);
+        c.text(tx, ty, label, WHITE, 1);
         for (i, &px) in c.pixels.iter().enumerate() {
             if px == SENTINEL {
                 continue;

@@ -458,7 +458,7 @@ impl Renderer<'_> {
                     lines.push(fmt_vec(p));
                 }
                 None => {
-                    lines.push(format!("{which}light at infinity"));
+                    lines.push(format!("{which}directional light"));
                     let d = self.scene.lights[l].direction.unwrap_or_default();
                     lines.push(format!("towards {}", fmt_vec(d)));
                 }

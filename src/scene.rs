@@ -308,8 +308,12 @@ impl SceneLight {
 }
 
 /// A set of receivers: a `[[receivers]]` table, told apart by its `kind`.
+///
+/// It is read through [`ReceiverTable`] (one flat table of every key) so
+/// that a wrongly typed value is reported at its key; a key that does not
+/// belong to the kind is an error naming it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
+#[serde(tag = "kind", rename_all = "snake_case", try_from = "ReceiverTable")]
 pub enum ReceiverSpec {
     /// A rectangular grid on a plane (a wall, a floor).
     Plane(PlaneSpec),
@@ -383,6 +387,106 @@ pub struct PointsSpec {
     pub name: Option<String>,
     /// The `.npy` file, relative to the scene file's directory.
     pub path: PathBuf,
+}
+
+/// The kinds of receiver sets, as written in `kind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReceiverSetKind {
+    /// [`PlaneSpec`].
+    Plane,
+    /// [`EnvironmentSpec`].
+    Environment,
+    /// [`PointsSpec`].
+    Points,
+}
+
+/// Every key a `[[receivers]]` table may have; [`ReceiverSpec`] is made
+/// from it, checking that the keys fit the kind.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReceiverTable {
+    /// Which kind of set.
+    pub kind: ReceiverSetKind,
+    /// See [`PlaneSpec::name`].
+    pub name: Option<String>,
+    /// Plane: [`PlaneSpec::corner`].
+    pub corner: Option<DVec3>,
+    /// Plane: [`PlaneSpec::edge_u`].
+    pub edge_u: Option<DVec3>,
+    /// Plane: [`PlaneSpec::edge_v`].
+    pub edge_v: Option<DVec3>,
+    /// Plane and environment: `[width, height]`.
+    pub resolution: Option<[u32; 2]>,
+    /// Environment: [`EnvironmentSpec::centre`].
+    pub centre: Option<DVec3>,
+    /// Environment: [`EnvironmentSpec::radius`].
+    pub radius: Option<f64>,
+    /// Environment: [`EnvironmentSpec::up`].
+    pub up: Option<DVec3>,
+    /// Environment: [`EnvironmentSpec::forward`].
+    pub forward: Option<DVec3>,
+    /// Points: [`PointsSpec::path`].
+    pub path: Option<PathBuf>,
+}
+
+impl TryFrom<ReceiverTable> for ReceiverSpec {
+    type Error = String;
+
+    fn try_from(t: ReceiverTable) -> std::result::Result<Self, String> {
+        let kind = match t.kind {
+            ReceiverSetKind::Plane => "plane",
+            ReceiverSetKind::Environment => "environment",
+            ReceiverSetKind::Points => "points",
+        };
+        let present = [
+            ("corner", t.corner.is_some()),
+            ("edge_u", t.edge_u.is_some()),
+            ("edge_v", t.edge_v.is_some()),
+            ("resolution", t.resolution.is_some()),
+            ("centre", t.centre.is_some()),
+            ("radius", t.radius.is_some()),
+            ("up", t.up.is_some()),
+            ("forward", t.forward.is_some()),
+            ("path", t.path.is_some()),
+        ];
+        let allowed: &[&str] = match t.kind {
+            ReceiverSetKind::Plane => &["corner", "edge_u", "edge_v", "resolution"],
+            ReceiverSetKind::Environment => &["centre", "radius", "resolution", "up", "forward"],
+            ReceiverSetKind::Points => &["path"],
+        };
+        if let Some((key, _)) = present
+            .iter()
+            .find(|(key, on)| *on && !allowed.contains(key))
+        {
+            return Err(format!(
+                "unknown field `{key}` for kind = \"{kind}\", expected one of `kind`, `name`, `{}`",
+                allowed.join("`, `")
+            ));
+        }
+        let missing = |key: &str| format!("missing field `{key}` for kind = \"{kind}\"");
+        Ok(match t.kind {
+            ReceiverSetKind::Plane => ReceiverSpec::Plane(PlaneSpec {
+                name: t.name,
+                corner: t.corner.ok_or_else(|| missing("corner"))?,
+                edge_u: t.edge_u.ok_or_else(|| missing("edge_u"))?,
+                edge_v: t.edge_v.ok_or_else(|| missing("edge_v"))?,
+                resolution: t.resolution.ok_or_else(|| missing("resolution"))?,
+            }),
+            ReceiverSetKind::Environment => ReceiverSpec::Environment(EnvironmentSpec {
+                name: t.name,
+                centre: t.centre.ok_or_else(|| missing("centre"))?,
+                radius: t.radius.ok_or_else(|| missing("radius"))?,
+                resolution: t.resolution.ok_or_else(|| missing("resolution"))?,
+                up: t.up.unwrap_or_else(default_up),
+                forward: t.forward.unwrap_or_else(default_forward),
+            }),
+            ReceiverSetKind::Points => ReceiverSpec::Points(PointsSpec {
+                name: t.name,
+                path: t.path.ok_or_else(|| missing("path"))?,
+            }),
+        })
+    }
 }
 
 impl ReceiverSpec {
