@@ -187,8 +187,8 @@ pub fn render(
     }
     options.progress.finish_and_clear();
     let mut timing = renderer.timing;
-    timing.gpu_kernel = renderer.kernel_time.map(|d| d.as_secs_f64());
-    timing.total = start.elapsed().as_secs_f64();
+    timing.gpu_kernel_s = renderer.kernel_time.map(|d| d.as_secs_f64());
+    timing.total_s = start.elapsed().as_secs_f64();
     let summary = Summary {
         scene: scene.display_name(),
         source: scene.source.clone(),
@@ -291,7 +291,7 @@ impl Renderer<'_> {
                 table: (band.kind == ReceiverKind::EnvGrid).then_some(&band.table[..]),
             };
             let (data, stats) = gpu.run_collect(&variant, &job)?;
-            self.timing.gpu_wall += stats.wall_time.as_secs_f64();
+            self.timing.gpu_wall_s += stats.wall_time.as_secs_f64();
             if let Some(k) = stats.kernel_time {
                 *self.kernel_time.get_or_insert(Duration::ZERO) += k;
             }
@@ -329,7 +329,7 @@ impl Renderer<'_> {
                         }
                     })
                     .collect();
-                self.timing.cpu_reference += secs(t);
+                self.timing.cpu_reference_s += secs(t);
             }
         } else {
             let t = Instant::now();
@@ -358,7 +358,7 @@ impl Renderer<'_> {
                     r.irradiance = o.iter().map(|x| x.irradiance).collect();
                 }
             }
-            self.timing.cpu_reference += secs(t);
+            self.timing.cpu_reference_s += secs(t);
         }
         self.options.progress.inc(band.len() as u64);
         Ok(r)
@@ -412,7 +412,7 @@ impl Renderer<'_> {
         let path = (0..n)
             .map(|l| Scale::linear_from_samples(&column(l, 1)))
             .collect();
-        self.timing.preview += secs(t);
+        self.timing.preview_s += secs(t);
         (irradiance, Scale::log_from_samples(&totals), path)
     }
 
@@ -802,7 +802,7 @@ impl Renderer<'_> {
                     }
                     Ok::<(), Error>(())
                 })?;
-            self.timing.png += secs(t);
+            self.timing.png_s += secs(t);
             self.append_npz(&mut npz, &band, &results)?;
         }
 
@@ -820,7 +820,7 @@ impl Renderer<'_> {
         for file in files {
             file.commit()?;
         }
-        self.timing.png += secs(t);
+        self.timing.png_s += secs(t);
         let mut written = paths;
         written.extend(self.finish_npz(npz)?);
         self.files.extend(written.iter().cloned());
@@ -932,7 +932,7 @@ impl Renderer<'_> {
                 })?;
             }
         }
-        self.timing.npz += secs(t);
+        self.timing.npz_s += secs(t);
         Ok(())
     }
 
@@ -964,7 +964,7 @@ impl Renderer<'_> {
             })?;
             written.push(set.path);
         }
-        self.timing.npz += secs(t);
+        self.timing.npz_s += secs(t);
         Ok(written)
     }
 }

@@ -248,24 +248,24 @@ pub struct SetSummary {
     pub files: Vec<PathBuf>,
 }
 
-/// Where the time went, in seconds.
+/// Where the time went, in seconds (`_s`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct Timing {
     /// The whole render, files included.
-    pub total: f64,
+    pub total_s: f64,
     /// Sum of GPU time between the kernel passes' timestamps (`None`
     /// without timestamp queries, or when the GPU did not run).
-    pub gpu_kernel: Option<f64>,
+    pub gpu_kernel_s: Option<f64>,
     /// Wall time of the GPU runs: upload, dispatch, wait, readback.
-    pub gpu_wall: f64,
+    pub gpu_wall_s: f64,
     /// The CPU f64 reference (for the error map, or as the backend).
-    pub cpu_reference: f64,
+    pub cpu_reference_s: f64,
     /// The colour-bar preview on the CPU.
-    pub preview: f64,
+    pub preview_s: f64,
     /// Colouring and PNG encoding.
-    pub png: f64,
+    pub png_s: f64,
     /// Raw arrays (`--npz`).
-    pub npz: f64,
+    pub npz_s: f64,
 }
 
 /// Everything a render reports.
@@ -312,7 +312,7 @@ impl Summary {
         let _ = writeln!(
             s,
             "scene \"{}\" ({}) on {on}, in {:.2} s",
-            self.scene, self.source, self.timing.total
+            self.scene, self.source, self.timing.total_s
         );
         for set in &self.receivers {
             let shape = match set.resolution {
@@ -348,13 +348,13 @@ impl Summary {
         }
         let t = &self.timing;
         let kernel = t
-            .gpu_kernel
+            .gpu_kernel_s
             .map_or("n/a".to_string(), |k| format!("{k:.3} s"));
         let _ = writeln!(
             s,
             "  time: GPU kernel {kernel} (GPU runs {:.3} s), CPU reference {:.3} s, \
              PNG {:.3} s",
-            t.gpu_wall, t.cpu_reference, t.png
+            t.gpu_wall_s, t.cpu_reference_s, t.png_s
         );
         for note in &self.notes {
             let _ = writeln!(s, "  note: {note}");

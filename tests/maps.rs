@@ -844,7 +844,7 @@ fn every_map_is_written_and_decodes() {
         .map(|k| counts[k].as_u64().unwrap())
         .sum();
     assert_eq!(total, 800);
-    assert!(summary["timing"]["cpu_reference"].as_f64().unwrap() > 0.0);
+    assert!(summary["timing"]["cpu_reference_s"].as_f64().unwrap() > 0.0);
     if backend == Backend::Gpu {
         assert!(summary["adapter"].is_string());
         let e = &sets[0]["lights"][0]["error"];
@@ -892,7 +892,8 @@ fn streaming_in_small_bands_gives_the_same_images() {
             .collect()
     };
     let (whole, banded) = (pngs(&files[0]), pngs(&files[1]));
-    assert_eq!(whole.len(), 8);
+    // Normal, mask, irradiance (and error with the GPU) for two grids.
+    assert_eq!(whole.len(), if backend == Backend::Gpu { 8 } else { 6 });
     for (a, b) in whole.iter().zip(&banded) {
         assert_eq!(a.file_name(), b.file_name());
         // A band is the whole grid's dispatch started at its first row, so
