@@ -18,7 +18,7 @@
 //! * [`Kernel`]: a compiled pipeline on the caller's `wgpu::Device`,
 //!   recording into the caller's command encoder with the caller's buffers.
 //! * [`gpu::GpuSolver`]: uploads, tiles, dispatches and reads back.
-//! * [`reference`]: the CPU f64 reference, the source of truth.
+//! * [`reference`](mod@reference): the CPU f64 reference, the source of truth.
 //! * [`solve()`]: world-space receivers in, normals and statuses out.
 //! * [`render::render`]: a [`Scene`] (TOML) in, highlight maps (PNG), raw
 //!   arrays and a summary out; [`maps`] holds the grids and the drawing,

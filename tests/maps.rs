@@ -114,6 +114,19 @@ fn every_shipped_scene_parses_and_the_default_is_built_in() {
     );
 }
 
+#[test]
+fn the_readme_example_scene_parses() {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let section = &readme[readme.find("### Scene files").expect("a scene section")..];
+    let start = section.find("```toml\n").expect("a toml example") + "```toml\n".len();
+    let end = start + section[start..].find("```").unwrap();
+    let scene = parse(&section[start..end]).unwrap();
+    let kinds: Vec<_> = scene.receivers.iter().map(|r| r.kind()).collect();
+    assert_eq!(kinds, ["plane", "environment", "points"]);
+    assert_eq!(scene.lights.len(), 2);
+}
+
 /// Each bad variant of [`GOOD`] must fail with exit code 2 and a message
 /// containing every one of the given fragments (the field or key it names).
 #[test]
