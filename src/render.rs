@@ -170,7 +170,13 @@ pub fn render(
         options,
         timing: Timing::default(),
         kernel_time: None,
-        inputs: vec![PathBuf::from(&scene.source)],
+        // Every input, so that no output overwrites one.
+        inputs: std::iter::once(PathBuf::from(&scene.source))
+            .chain(scene.receivers.iter().filter_map(|r| match r {
+                ReceiverSpec::Points(p) => Some(scene.resolve(&p.path)),
+                _ => None,
+            }))
+            .collect(),
         files: Vec::new(),
     };
     let total_work: u64 = scene
@@ -511,7 +517,6 @@ impl Renderer<'_> {
             ReceiverSpec::Points(p) => {
                 let path = self.scene.resolve(&p.path);
                 let points = crate::io::read_points(&path)?;
-                self.inputs.push(path);
                 let local: Vec<DVec3> = points.iter().map(|&x| sphere.to_local(x)).collect();
                 if let Some((row, x)) = local
                     .iter()

@@ -347,15 +347,23 @@ impl Summary {
             }
         }
         let t = &self.timing;
-        let kernel = t
-            .gpu_kernel_s
-            .map_or("n/a".to_string(), |k| format!("{k:.3} s"));
-        let _ = writeln!(
-            s,
-            "  time: GPU kernel {kernel} (GPU runs {:.3} s), CPU reference {:.3} s, \
-             PNG {:.3} s",
-            t.gpu_wall_s, t.cpu_reference_s, t.png_s
-        );
+        if self.adapter.is_some() {
+            let kernel = t
+                .gpu_kernel_s
+                .map_or("n/a".to_string(), |k| format!("{k:.3} s"));
+            let _ = writeln!(
+                s,
+                "  time: GPU kernel {kernel} (GPU runs {:.3} s), CPU reference {:.3} s, \
+                 PNG {:.3} s",
+                t.gpu_wall_s, t.cpu_reference_s, t.png_s
+            );
+        } else {
+            let _ = writeln!(
+                s,
+                "  time: CPU reference {:.3} s, PNG {:.3} s",
+                t.cpu_reference_s, t.png_s
+            );
+        }
         for note in &self.notes {
             let _ = writeln!(s, "  note: {note}");
         }
