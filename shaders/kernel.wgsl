@@ -83,7 +83,7 @@ const LIGHT_W: f32 = 1.0;
 
 // Sphere-local position of receiver `i` of this dispatch, at grid column
 // `col` and grid row `row` (grids only).
-// Keep in sync with `env_grid` in src/report.rs (CPU twin of the env grid).
+// Keep in sync with `receiver_position` in src/maps.rs (its f32 twin).
 fn receiver_position(i: u32, col: u32, row: u32) -> vec3<f32> {
 //#if receivers_points
     return receivers[i].xyz;
@@ -164,6 +164,7 @@ fn main(
     out_normal[i] = vec4<f32>(n, 0.0);
 //#endif
 //#if needs_world
+    // Keep in sync with `optics` in src/optics.rs (its f64 twin).
     let nan = nan_f32();
     let lit = status == STATUS_LIT;
     let sphere_radius = params.sphere.w;

@@ -20,6 +20,9 @@
 //! * [`gpu::GpuSolver`]: uploads, tiles, dispatches and reads back.
 //! * [`mod@reference`]: the CPU f64 reference, the source of truth.
 //! * [`solve()`]: world-space receivers in, normals and statuses out.
+//! * [`render::render`]: a [`Scene`] (TOML) in, highlight maps (PNG), raw
+//!   arrays and a summary out; [`maps`] holds the grids and the drawing,
+//!   [`optics`] the CPU irradiance, [`summary`] the report.
 //! * [`truth`]: a double-double ground truth that shares nothing with the
 //!   solvers, and [`stress`]: the stress suite that measures both solvers
 //!   against it, relative to the conditioning of each case.
@@ -77,17 +80,21 @@ pub mod error;
 pub mod gpu;
 pub mod io;
 pub mod kernel;
+pub mod maps;
+pub mod optics;
 pub mod plot;
 pub mod reference;
+pub mod render;
 pub mod report;
 pub mod scene;
 pub mod shader;
 pub mod solve;
 pub mod stress;
+pub mod summary;
 pub mod truth;
 
 pub use device::GpuContext;
 pub use error::{Error, Result};
 pub use kernel::{Kernel, KernelParams, LightKind, Output, ReceiverKind, Solver, Variant};
-pub use scene::{Light, LocalLight, Setup, Sphere, Status};
+pub use scene::{Light, LocalLight, Scene, Setup, Sphere, Status};
 pub use solve::{Backend, solve};
