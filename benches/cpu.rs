@@ -3,14 +3,14 @@
 
 use alhazen::baseline::roots_baseline;
 use alhazen::reference;
-use alhazen::report::{REPORT_MAP_RADIUS, env_grid, report_setup};
+use alhazen::report::Workload;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::DVec3;
 
 fn cpu(c: &mut Criterion) {
-    let setup = report_setup().expect("report scene");
-    let light = setup.local_light().expect("report light");
-    let (_, _, points) = env_grid(&setup, 64, REPORT_MAP_RADIUS).expect("grid");
+    let workload = Workload::default_scene(128, 64).expect("default scene");
+    let light = workload.setup.local_light().expect("light");
+    let points = workload.points;
     let local: Vec<DVec3> = points.iter().map(|p| p.as_dvec3()).collect();
     let mut group = c.benchmark_group("cpu 128x64 environment grid");
     group.throughput(Throughput::Elements(local.len() as u64));

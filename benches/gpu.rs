@@ -4,7 +4,7 @@
 
 use alhazen::gpu::{GpuSolver, Job};
 use alhazen::kernel::{Output, ReceiverKind, Solver, Variant};
-use alhazen::report::{REPORT_MAP_RADIUS, env_grid, report_setup};
+use alhazen::report::Workload;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
 fn gpu(c: &mut Criterion) {
@@ -15,8 +15,7 @@ fn gpu(c: &mut Criterion) {
             return;
         }
     };
-    let setup = report_setup().expect("report scene");
-    let (params, table, _) = env_grid(&setup, 256, REPORT_MAP_RADIUS).expect("grid");
+    let Workload { params, table, .. } = Workload::default_scene(512, 256).expect("default scene");
     let job = Job {
         params,
         total: (512 * 256) as u64,

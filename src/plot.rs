@@ -235,7 +235,7 @@ impl LogLogChart {
     /// Renders the chart on a new canvas.
     pub fn render(&self, width: u32, height: u32) -> Canvas {
         let mut c = Canvas::new(width, height, WHITE);
-        let (left, right, top, bottom) = (80i64, 230i64, 50i64, 50i64);
+        let (left, right, top, bottom) = (80i64, 250i64, 70i64, 50i64);
         let (pw, ph) = (width as i64 - left - right, height as i64 - top - bottom);
         let valid = |&(x, y): &(f64, f64)| x > 0.0 && y > 0.0 && x.is_finite() && y.is_finite();
         let all: Vec<(f64, f64)> = self
@@ -285,7 +285,13 @@ impl LogLogChart {
         }
         c.stroke_rect(left, top, pw + 1, ph + 1, BLACK);
         c.text(left, 10, &self.title, BLACK, 2);
-        c.text(left, 30, &self.subtitle, [90, 90, 90], 1);
+        // Subtitle lines wrap at the canvas edge.
+        let per_line = ((width as i64 - left - 8) / 8).max(16) as usize;
+        let chars: Vec<char> = self.subtitle.chars().collect();
+        for (k, line) in chars.chunks(per_line).take(2).enumerate() {
+            let line: String = line.iter().collect();
+            c.text(left, 30 + 11 * k as i64, &line, [90, 90, 90], 1);
+        }
         let xl = &self.x_label;
         c.text(
             left + pw / 2 - Canvas::text_width(xl, 1) / 2,

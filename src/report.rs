@@ -27,9 +27,10 @@ use crate::io::write_atomic;
 use crate::kernel::{
     KernelParams, LightKind, Output, ReceiverKind, Solver, Variant, pack_receivers,
 };
+use crate::maps::Grid;
 use crate::plot::{LogLogChart, PALETTE, Series, SeriesStyle};
 use crate::reference::{self, Reflection};
-use crate::scene::{Light, LocalLight, Setup, Sphere, Status};
+use crate::scene::{LocalLight, ReceiverSpec, Scene, Setup, Sphere, Status};
 
 /// Timed runs per row, after one warm-up run.
 pub const MIN_RUNS: usize = 5;
@@ -37,7 +38,7 @@ pub const MIN_RUNS: usize = 5;
 /// Options of a report run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReportOptions {
-    /// Grid sides to time (receivers = side × side/2 for the environment map).
+    /// Grid sides to time (side × side receivers).
     pub sizes: Vec<u32>,
     /// Timed runs per row (at least [`MIN_RUNS`]).
     pub runs: usize,
@@ -164,62 +165,64 @@ pub struct Report {
     pub not_available: Vec<String>,
 }
 
-/// The report's scene: an environment map of directions at 4 radii around
-/// the unit sphere, lit by a point light at distance 3.
-pub fn report_setup() -> Result<Setup> {
-    Setup::new(Sphere::UNIT, Light::Point(DVec3::new(1.2, -2.0, 1.8)))
+/// The report's workload: the built-in default scene's environment map
+/// (directions at 6 radii around the ball, its lamp), at `width × height`.
+#[derive(Debug, Clone)]
+pub struct Workload {
+    /// The sphere and the light.
+    pub setup: Setup,
+    /// Kernel parameters of the whole grid as one dispatch.
+    pub params: KernelParams,
+    /// The environment grid's table (binding 1).
+    pub table: Vec<[f32; 2]>,
+    /// The same receivers as sphere-local f32 points, bit for bit
+    /// ([`crate::maps::receiver_position`]), for points rows and the CPU.
+    pub points: Vec<Vec3>,
 }
 
-/// Radius of the report's environment map.
-pub const REPORT_MAP_RADIUS: f64 = 4.0;
+impl Workload {
+    /// The default scene's environment map at `width × height`.
+    pub fn default_scene(width: u32, height: u32) -> Result<Workload> {
+        let mut scene = Scene::default_scene()?;
+        let spec = scene
+            .receivers
+            .iter_mut()
+            .find_map(|r| match r {
+                ReceiverSpec::Environment(e) => Some(e),
+                _ => None,
+            })
+            .ok_or_else(|| {
+                crate::Error::InvalidInput("default scene has no environment map".into())
+            })?;
+        spec.resolution = [width, height];
+        let spec = spec.clone();
+        let lit = scene
+            .setups()?
+            .into_iter()
+            .next()
+            .ok_or_else(|| crate::Error::InvalidInput("default scene has no light".into()))?;
+        let grid = Grid::environment(&spec, &scene.sphere);
+        let band = grid.band(0..height);
+        let light = lit.setup.local_light()?;
+        let mut params = band.params(&light, &scene.sphere, lit.intensity);
+        params.count = width * height;
+        Ok(Workload {
+            setup: lit.setup,
+            params,
+            points: band.positions(),
+            table: band.table,
+        })
+    }
 
-/// An equirectangular grid of `2n × n` directions at `radius` around the
-/// sphere centre: kernel parameters, the (cos, sin) table, and the same
-/// receivers as sphere-local f32 points. Rows run from the north pole (+z)
-/// down; columns from longitude −π eastwards.
-pub fn env_grid(
-    setup: &Setup,
-    n: u32,
-    radius: f64,
-) -> Result<(KernelParams, Vec<[f32; 2]>, Vec<Vec3>)> {
-    let (width, height) = (2 * n, n);
-    let light = setup.local_light()?;
-    let r = (radius / setup.sphere.radius) as f32;
-    let mut table = Vec::with_capacity((width + height) as usize);
-    for i in 0..width {
-        let lon = -std::f64::consts::PI + (i as f64 + 0.5) / width as f64 * std::f64::consts::TAU;
-        table.push([lon.cos() as f32, lon.sin() as f32]);
+    /// Number of receivers.
+    pub fn len(&self) -> usize {
+        self.points.len()
     }
-    for j in 0..height {
-        let lat =
-            std::f64::consts::FRAC_PI_2 - (j as f64 + 0.5) / height as f64 * std::f64::consts::PI;
-        table.push([lat.cos() as f32, lat.sin() as f32]);
+
+    /// True when there are no receivers.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
     }
-    let params = KernelParams {
-        axis_u: [r, 0.0, 0.0, 0.0],
-        axis_v: [0.0, r, 0.0, 0.0],
-        axis_w: [0.0, 0.0, r, 0.0],
-        width,
-        ..KernelParams::points(&light, &setup.sphere, 1.0, 0)
-    };
-    // The f32 twin of `receiver_position` in shaders/kernel.wgsl, in the
-    // same operation order, so CPU rows see exactly the GPU's receivers.
-    let origin = Vec3::from_slice(&params.origin[..3]);
-    let (u, v, w) = (
-        Vec3::from_slice(&params.axis_u[..3]),
-        Vec3::from_slice(&params.axis_v[..3]),
-        Vec3::from_slice(&params.axis_w[..3]),
-    );
-    let mut points = Vec::with_capacity((width * height) as usize);
-    for j in 0..height {
-        let lat = table[(width + j) as usize];
-        for i in 0..width {
-            let lon = table[i as usize];
-            let horizontal = lon[0] * u + lon[1] * v;
-            points.push(origin + lat[0] * horizontal + lat[1] * w);
-        }
-    }
-    Ok((params, table, points))
 }
 
 fn median_of<T>(runs: usize, mut f: impl FnMut() -> Result<T>) -> Result<(Vec<Duration>, T)> {
@@ -303,8 +306,7 @@ pub fn run_report(
     stress: &[(Vec<Vec3>, LocalLight)],
     mut progress: impl FnMut(&str),
 ) -> Result<Report> {
-    let setup = report_setup()?;
-    let light = setup.local_light()?;
+    let light = Workload::default_scene(2, 1)?.setup.local_light()?;
     let has_f64 = gpu
         .context
         .device
@@ -320,7 +322,12 @@ pub fn run_report(
         .collect();
     let mut timing = Vec::new();
     for &size in &options.sizes {
-        let (params, table, points) = env_grid(&setup, size / 2, REPORT_MAP_RADIUS)?;
+        let Workload {
+            params,
+            table,
+            points,
+            ..
+        } = Workload::default_scene(size, size)?;
         let packed: Vec<[f32; 4]> = points.iter().map(|p| [p.x, p.y, p.z, 0.0]).collect();
         let local: Vec<DVec3> = points.iter().map(|p| p.as_dvec3()).collect();
         let count = points.len();
@@ -419,9 +426,9 @@ pub fn run_report(
 
     // Errors, on the same f32 receivers for every variant.
     let mut errors = Vec::new();
-    let (_, _, points) = env_grid(&setup, options.error_size / 2, REPORT_MAP_RADIUS)?;
+    let points = Workload::default_scene(options.error_size, options.error_size)?.points;
     let mut workloads: Vec<(String, Vec<Vec3>, LocalLight)> = vec![(
-        format!("report grid {}²", options.error_size),
+        format!("default scene grid {}²", options.error_size),
         points,
         light,
     )];
@@ -504,9 +511,7 @@ pub fn run_report(
         date: utc_now(),
         adapter: gpu.context.describe(),
         cpu_threads: rayon::current_num_threads(),
-        scene: format!(
-            "unit sphere, point light at (1.2, -2, 1.8), environment map at radius {REPORT_MAP_RADIUS}"
-        ),
+        scene: "the built-in default scene's environment map (square grids), its lamp".into(),
         timing,
         errors,
         targets,
@@ -664,7 +669,7 @@ impl Report {
     }
 
     /// The error-against-time chart: one point per variant and size (grid
-    /// rows, max error on the report grid), the Pareto front joined.
+    /// rows, max error on the default scene grid), the Pareto front joined.
     pub fn chart(&self) -> LogLogChart {
         // The reference has zero error against itself; draw it at this floor.
         const REFERENCE_ERROR_FLOOR: f64 = 1e-16;
@@ -674,7 +679,7 @@ impl Report {
             }
             self.errors
                 .iter()
-                .find(|e| e.name == name && e.workload.starts_with("report grid"))
+                .find(|e| e.name == name && e.workload.starts_with("default scene grid"))
                 .map(|e| e.error.max.max(REFERENCE_ERROR_FLOOR))
         };
         let mut names: Vec<&str> = Vec::new();
@@ -685,7 +690,7 @@ impl Report {
         }
         let mut all = Vec::new();
         let mut series = Vec::new();
-        for (i, name) in names.iter().enumerate() {
+        for name in &names {
             let Some(err) = error_of(name) else { continue };
             let points: Vec<(f64, f64)> = self
                 .timing
@@ -696,7 +701,7 @@ impl Report {
             all.extend(points.iter().copied());
             series.push(Series {
                 name: name.to_string(),
-                colour: PALETTE[i % PALETTE.len()],
+                colour: PALETTE[series.len() % PALETTE.len()],
                 points,
                 style: SeriesStyle::Markers,
             });

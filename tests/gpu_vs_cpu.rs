@@ -188,10 +188,9 @@ fn environment_grid_generated_in_the_shader_matches_its_cpu_twin() {
     let Some(mut gpu) = gpu("environment_grid_generated_in_the_shader_matches_its_cpu_twin") else {
         return;
     };
-    let setup = alhazen::report::report_setup().unwrap();
-    let light = setup.local_light().unwrap();
-    let (params, table, points) =
-        alhazen::report::env_grid(&setup, 96, alhazen::report::REPORT_MAP_RADIUS).unwrap();
+    let workload = alhazen::report::Workload::default_scene(192, 96).unwrap();
+    let light = workload.setup.local_light().unwrap();
+    let (params, table, points) = (workload.params, workload.table, workload.points);
     let variant = Variant::new(ReceiverKind::EnvGrid, &[Output::Normal, Output::Mask]).unwrap();
     let job = Job {
         params,

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use alhazen::io::{parse_points, write_points_npy};
 use alhazen::reference::reflection_point;
-use alhazen::scene::{Light, Setup, Sphere, Status};
+use alhazen::scene::{Light, Scene, Setup, Sphere, Status};
 use glam::DVec3;
 use proptest::prelude::*;
 
@@ -63,6 +63,41 @@ fn npy_header_declaring_a_huge_array_is_rejected_before_allocating() {
     assert_eq!(huge.len(), bytes.len());
     let err = parse_points(Path::new("huge.npy"), &huge).unwrap_err();
     assert!(err.to_string().contains("truncated"), "{err}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(1000))]
+
+    #[test]
+    fn scene_parser_never_panics_on_arbitrary_text(text in "\\PC{0,400}") {
+        let _ = Scene::from_toml(&text, "fuzz.toml", Path::new("."));
+    }
+
+    #[test]
+    fn scene_parser_never_panics_on_mutated_default_scene(
+        edits in proptest::collection::vec((any::<usize>(), any::<char>()), 1..6),
+        cut in any::<usize>(),
+    ) {
+        let mut chars: Vec<char> = alhazen::scene::DEFAULT_SCENE_TOML.chars().collect();
+        for (at, c) in edits {
+            let i = at % chars.len();
+            chars[i] = c;
+        }
+        chars.truncate(cut % (chars.len() + 1));
+        let text: String = chars.into_iter().collect();
+        let _ = Scene::from_toml(&text, "fuzz.toml", Path::new("."));
+    }
+
+    #[test]
+    fn scene_parser_never_panics_on_absurd_numbers(
+        radius in prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(-1.0), Just(0.0), Just(1e308), any::<f64>()],
+        res in prop_oneof![Just(0u64), Just(1u64), Just(u32::MAX as u64), Just(u64::MAX), any::<u64>()],
+    ) {
+        let text = alhazen::scene::DEFAULT_SCENE_TOML
+            .replace("radius = 1.0", &format!("radius = {radius:?}").replace("NaN", "nan").replace("inf", "inf"))
+            .replace("resolution = [1024, 512]", &format!("resolution = [{res}, 512]"));
+        let _ = Scene::from_toml(&text, "fuzz.toml", Path::new("."));
+    }
 }
 
 fn scale() -> impl Strategy<Value = f64> {
