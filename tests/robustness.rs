@@ -94,7 +94,7 @@ proptest! {
         res in prop_oneof![Just(0u64), Just(1u64), Just(u32::MAX as u64), Just(u64::MAX), any::<u64>()],
     ) {
         let text = alhazen::scene::DEFAULT_SCENE_TOML
-            .replace("radius = 1.0", &format!("radius = {radius:?}").replace("NaN", "nan").replace("inf", "inf"))
+            .replace("radius = 1.0", &format!("radius = {radius:?}").replace("NaN", "nan"))
             .replace("resolution = [1024, 512]", &format!("resolution = [{res}, 512]"));
         let _ = Scene::from_toml(&text, "fuzz.toml", Path::new("."));
     }
