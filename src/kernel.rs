@@ -276,9 +276,11 @@ impl LightKind {
 }
 
 /// How the kernel finds the root. All but the default exist for the
-/// error-against-run-time report.
+/// error-against-run-time report. In scene files and on the command line a
+/// solver is its [`Solver::name`]: `robust`, `newton-K`, `closed-form`,
+/// `f64` or `store-only`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(try_from = "String", into = "String")]
 pub enum Solver {
     /// The default: factored residual, bracketed Newton to convergence, f32.
     #[default]
@@ -292,6 +294,24 @@ pub enum Solver {
     F64,
     /// Writes the same outputs without solving anything: the timing floor.
     StoreOnly,
+}
+
+impl TryFrom<String> for Solver {
+    type Error = String;
+
+    fn try_from(name: String) -> Result<Solver, String> {
+        Solver::from_name(&name).ok_or_else(|| {
+            format!(
+                "unknown solver '{name}': robust, newton-1 … newton-16, closed-form, f64 or store-only"
+            )
+        })
+    }
+}
+
+impl From<Solver> for String {
+    fn from(solver: Solver) -> String {
+        solver.name()
+    }
 }
 
 impl Solver {

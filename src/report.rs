@@ -53,7 +53,7 @@ impl ReportOptions {
     pub fn full() -> ReportOptions {
         ReportOptions {
             sizes: vec![64, 256, 1024, 4096],
-            runs: MIN_RUNS,
+            runs: 7,
             error_size: 1024,
             max_serial_receivers: usize::MAX,
         }
@@ -331,57 +331,64 @@ pub fn run_report(
         let packed: Vec<[f32; 4]> = points.iter().map(|p| [p.x, p.y, p.z, 0.0]).collect();
         let local: Vec<DVec3> = points.iter().map(|p| p.as_dvec3()).collect();
         let count = points.len();
-        let mut floor = [None, None];
+        // Every configuration is compiled and warmed up first; then the
+        // timed runs go round all configurations in turn, so that a slow
+        // spell of the machine affects every row alike, not one row.
+        let mut configs = Vec::new();
         for (name, solver, outputs) in &variants {
-            for (ri, kind) in [ReceiverKind::EnvGrid, ReceiverKind::Points]
-                .into_iter()
-                .enumerate()
-            {
+            for kind in [ReceiverKind::EnvGrid, ReceiverKind::Points] {
                 let variant = Variant::new(kind, outputs)?
                     .with_light(LightKind::Point)
                     .with_solver(*solver);
                 let compile = gpu.kernel(&variant)?.1;
-                let job = Job {
-                    params,
-                    total: count as u64,
-                    receivers: (kind == ReceiverKind::Points).then_some(&packed[..]),
-                    table: (kind == ReceiverKind::EnvGrid).then_some(&table[..]),
-                };
-                let mut kernel_times = Vec::new();
-                let (walls, _) = median_of(options.runs, || {
-                    let stats = gpu.run(&variant, &job, |_| Ok(()))?;
-                    kernel_times.extend(stats.kernel_time);
-                    Ok(())
-                })?;
-                // The first kernel time belongs to the warm-up run.
-                let kernel = (!kernel_times.is_empty()).then(|| Timing::from(&kernel_times[1..]));
-                let basis = kernel.map_or(Timing::from(&walls).median_ms, |k| k.median_ms);
-                if *solver == Solver::StoreOnly {
-                    floor[ri] = Some(basis);
-                }
-                let row = TimingRow {
-                    name: name.clone(),
-                    receivers: if kind == ReceiverKind::Points {
-                        "points"
-                    } else {
-                        "grid"
-                    }
-                    .into(),
-                    outputs: outputs_name(outputs),
-                    size,
-                    count,
-                    compile_ms: compile.map(|d| d.as_secs_f64() * 1e3),
-                    kernel,
-                    wall: Timing::from(&walls),
-                    ns_per_receiver: basis * 1e6 / count as f64,
-                    throughput_vs_floor: floor[ri].map(|f| f / basis),
-                };
-                progress(&format!(
-                    "{:<26} {:<6} {:>5}²  {:>9.3} ms  {:>7.2} ns/receiver",
-                    row.name, row.receivers, size, basis, row.ns_per_receiver
-                ));
-                timing.push(row);
+                configs.push((name, *solver, outputs, kind, variant, compile));
             }
+        }
+        let job_for = |kind: ReceiverKind| Job {
+            params,
+            total: count as u64,
+            receivers: (kind == ReceiverKind::Points).then_some(&packed[..]),
+            table: (kind == ReceiverKind::EnvGrid).then_some(&table[..]),
+        };
+        for config in &configs {
+            gpu.run(&config.4, &job_for(config.3), |_| Ok(()))?;
+        }
+        let mut walls = vec![Vec::new(); configs.len()];
+        let mut kernels = vec![Vec::new(); configs.len()];
+        for _ in 0..options.runs.max(MIN_RUNS) {
+            for (i, config) in configs.iter().enumerate() {
+                let start = Instant::now();
+                let stats = gpu.run(&config.4, &job_for(config.3), |_| Ok(()))?;
+                walls[i].push(start.elapsed());
+                kernels[i].extend(stats.kernel_time);
+            }
+        }
+        let mut floor = [None, None];
+        for (i, (name, solver, outputs, kind, _, compile)) in configs.iter().enumerate() {
+            let ri = usize::from(*kind == ReceiverKind::Points);
+            let kernel = (!kernels[i].is_empty()).then(|| Timing::from(&kernels[i]));
+            let wall = Timing::from(&walls[i]);
+            let basis = kernel.map_or(wall.median_ms, |k| k.median_ms);
+            if *solver == Solver::StoreOnly {
+                floor[ri] = Some(basis);
+            }
+            let row = TimingRow {
+                name: name.to_string(),
+                receivers: if ri == 1 { "points" } else { "grid" }.into(),
+                outputs: outputs_name(outputs),
+                size,
+                count,
+                compile_ms: compile.map(|d| d.as_secs_f64() * 1e3),
+                kernel,
+                wall,
+                ns_per_receiver: basis * 1e6 / count as f64,
+                throughput_vs_floor: floor[ri].map(|f| f / basis),
+            };
+            progress(&format!(
+                "{:<26} {:<6} {:>5}²  {:>9.3} ms  {:>7.2} ns/receiver",
+                row.name, row.receivers, size, basis, row.ns_per_receiver
+            ));
+            timing.push(row);
         }
         type CpuRow<'a> = (&'a str, Box<dyn Fn() -> Vec<Reflection> + 'a>);
         let cpu_rows: Vec<CpuRow> = vec![

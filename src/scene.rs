@@ -22,6 +22,7 @@ use crate::solve::Backend;
 
 /// What a receiver sees of the sphere.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 #[repr(u8)]
 pub enum Status {
     /// The receiver sees the light reflected at exactly one point.
