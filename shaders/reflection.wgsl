@@ -21,14 +21,15 @@
 //
 // which has O(1) coefficients for any |L| and |S| (a directional light is
 // p = 0), no difference of large terms, and a simple root even at grazing.
-// Only +, -, *, /, sqrt and exact bit operations are used: the accuracy does
+// Only +, -, *, /, sqrt, inverseSqrt and exact bit operations are used: the accuracy does
 // not rest on transcendental builtins. Whether the compiler fuses
 // multiply-adds does not matter: the products meant to be exact are made of
 // 12-bit halves. Nor does the accuracy that `alhazen stress` measures
 // (relative to each case's conditioning) rest on those exact products: WGSL
 // cannot mark arithmetic exact, and lavapipe (Mesa 22.3) was seen to fold
 // `two_sum` and the split products back into plain f32 arithmetic. The suite
-// passes there, and also with plain products and every multiply-add fused.
+// passes there. (An earlier revision also passed with plain products and
+// every multiply-add fused by hand; that check is not automated.)
 
 const STATUS_LIT: u32 = 0u;
 const STATUS_SHADOWED: u32 = 1u;
@@ -170,10 +171,16 @@ fn body_terms_from_inv(inv: f32, one_minus_inv: f32, inside: bool) -> BodyTerms 
 
 // Distance terms of a point at v (a receiver, or a point light).
 fn body_terms(v: vec3<f32>) -> BodyTerms {
-    let d = length_scaled(v);
-    let inv = 1.0 / d;
-    if d < 2.0 {
-        // Near the surface d - 1 cancels; take it from the accurate |v|^2 - 1.
+    let k = pow2_scale(v);
+    let vs = v * k.x;
+    let vs2 = dot(vs, vs);
+    // 1/|v| = k / |v k|, from one inverse square root.
+    let inv_scaled = inverseSqrt(vs2);
+    let inv = inv_scaled * k.x;
+    if inv > 0.5 {
+        // |v| < 2. Near the surface |v| - 1 cancels; take it from the
+        // accurate |v|^2 - 1 instead.
+        let d = vs2 * inv_scaled * k.y;
         let d2m1 = norm2_minus_one(v);
         return body_terms_from_inv(inv, d2m1 * inv / (d + 1.0), d2m1 <= 0.0);
     }
@@ -208,9 +215,21 @@ fn prepare_light(light: vec4<f32>) -> PreparedLight {
     return PreparedLight(dir, normalize(dir), light_terms(light));
 }
 
-// The plane of S and the light, with the half angle of sigma. When S is
-// parallel to the light the plane is arbitrary and v is 0.
-fn plane_frame(s: vec3<f32>, light: PreparedLight) -> PlaneFrame {
+// The angle sigma between S and the light as h = |S'| |L'| (1 + cos(sigma),
+// sin(sigma)) for the scaled S' and L': proportional to (cos(sigma/2),
+// sin(sigma/2)), which is all the shadow test needs (it is homogeneous in
+// h), with the plane's normal for `plane_frame`. The mask-only and the full
+// pipelines classify with this same h, so they agree bit for bit.
+struct SigmaFrame {
+    // S' x L', exact when S is nearly (anti)parallel to L.
+    w: vec3<f32>,
+    // |w|^2.
+    w2: f32,
+    // Unnormalised half-angle vector; 0 only for sigma = pi exactly.
+    h: vec2<f32>,
+}
+
+fn sigma_frame(s: vec3<f32>, light: PreparedLight) -> SigmaFrame {
     let ss = s * pow2_scale(s).x;
     let ls = light.dir;
     let norms2 = dot(ss, ss) * dot(ls, ls);
@@ -223,38 +242,41 @@ fn plane_frame(s: vec3<f32>, light: PreparedLight) -> PlaneFrame {
         w = cross_accurate(ss, ls);
         w2 = dot(w, w);
     }
-    let inv_norms = inverseSqrt(norms2);
+    let norms = sqrt(norms2);
+    let c = dot(ss, ls);
+    // norms + c cancels near sigma = pi; use sin^2 / (1 - cos) there.
+    var hx = norms + c;
+    if c < 0.0 {
+        hx = w2 / (norms - c);
+    }
+    return SigmaFrame(w, w2, vec2<f32>(hx, sqrt(w2)));
+}
+
+// The plane of S and the light, with the half angle of sigma. When S is
+// parallel to the light the plane is arbitrary and v is 0.
+fn plane_frame(sigma: SigmaFrame, light: PreparedLight) -> PlaneFrame {
     var v = vec3<f32>(0.0);
-    var sin_sigma: f32 = 0.0;
-    if w2 > 0.0 {
-        let inv_w = inverseSqrt(w2);
-        v = cross(light.u, w * inv_w);
-        sin_sigma = w2 * inv_w * inv_norms;
+    if sigma.w2 > 0.0 {
+        v = cross(light.u, sigma.w * inverseSqrt(sigma.w2));
     }
-    let cos_sigma = dot(ss, ls) * inv_norms;
-    // 1 + cos(sigma) cancels near sigma = pi; use sin^2 / (1 - cos) there.
-    var one_plus_cos = 1.0 + cos_sigma;
-    if cos_sigma < 0.0 {
-        one_plus_cos = sin_sigma * sin_sigma / (1.0 - cos_sigma);
-    }
-    let h = vec2<f32>(one_plus_cos, sin_sigma);
-    let h2 = dot(h, h);
+    let h2 = dot(sigma.h, sigma.h);
     // h is 0 only for S exactly behind the light: sigma = pi.
     var half_sigma = vec2<f32>(0.0, 1.0);
     if h2 > 0.0 {
-        half_sigma = h * inverseSqrt(h2);
+        half_sigma = sigma.h * inverseSqrt(h2);
     }
     return PlaneFrame(light.u, v, half_sigma);
 }
 
 // True when S sees no point of the sphere that the light also sees: the
 // shadow cone of Eberly's figure 1.1. In half angles: sigma >= alpha_l +
-// alpha_s, i.e. tan(sigma/2) (1 - t_l t_s) >= t_l + t_s.
-fn is_shadowed(frame: PlaneFrame, light: BodyTerms, receiver: BodyTerms) -> bool {
+// alpha_s, i.e. tan(sigma/2) (1 - t_l t_s) >= t_l + t_s. `h` is any
+// positive multiple of (cos(sigma/2), sin(sigma/2)).
+fn is_shadowed(h: vec2<f32>, light: BodyTerms, receiver: BodyTerms) -> bool {
     let one_minus_tt = light.one_minus_tan_half_cap
         + light.tan_half_cap * receiver.one_minus_tan_half_cap;
     let tan_sum = light.tan_half_cap + receiver.tan_half_cap;
-    return frame.half_sigma.y * one_minus_tt >= frame.half_sigma.x * tan_sum;
+    return h.y * one_minus_tt >= h.x * tan_sum;
 }
 
 // g(tau) (1 + tau^2) / (2 cos^2(phi/2)) and its derivative in tau =
@@ -343,7 +365,7 @@ fn receiver_status_prepared(s: vec3<f32>, light: PreparedLight) -> u32 {
     if receiver.inside {
         return STATUS_INSIDE;
     }
-    if is_shadowed(plane_frame(s, light), light.terms, receiver) {
+    if is_shadowed(sigma_frame(s, light).h, light.terms, receiver) {
         return STATUS_SHADOWED;
     }
     return STATUS_LIT;
@@ -362,10 +384,11 @@ fn reflection_point_prepared(s: vec3<f32>, light: PreparedLight) -> Reflection {
     if receiver.inside {
         return Reflection(none, STATUS_INSIDE);
     }
-    let frame = plane_frame(s, light);
-    if is_shadowed(frame, light.terms, receiver) {
+    let sigma = sigma_frame(s, light);
+    if is_shadowed(sigma.h, light.terms, receiver) {
         return Reflection(none, STATUS_SHADOWED);
     }
+    let frame = plane_frame(sigma, light);
     let tau = solve_in_plane(frame.half_sigma, light.terms, receiver);
     return Reflection(normal_from_tau(frame, tau), STATUS_LIT);
 }

@@ -105,10 +105,11 @@ fn reflection_point_variant(s: vec3<f32>, light: PreparedLight) -> Reflection {
     if receiver.inside {
         return Reflection(vec3<f32>(nan_f32()), STATUS_INSIDE);
     }
-    let frame = plane_frame(s, light);
-    if is_shadowed(frame, light.terms, receiver) {
+    let sigma = sigma_frame(s, light);
+    if is_shadowed(sigma.h, light.terms, receiver) {
         return Reflection(vec3<f32>(nan_f32()), STATUS_SHADOWED);
     }
+    let frame = plane_frame(sigma, light);
 //#if solver_fixed
     let tau = solve_in_plane_fixed(frame.half_sigma, light.terms, receiver);
 //#endif

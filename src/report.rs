@@ -114,7 +114,8 @@ pub struct TimingRow {
     pub wall: Timing,
     /// Median time per receiver in ns: kernel time for GPU rows, wall for CPU.
     pub ns_per_receiver: f64,
-    /// Store-only floor time / this row's time (GPU rows; 1 = as fast as the floor).
+    /// Store-only time for the same outputs and receivers / this row's
+    /// time (GPU rows; 1 = as fast as the floor).
     pub throughput_vs_floor: Option<f64>,
 }
 
@@ -286,6 +287,24 @@ pub fn gpu_variants() -> Vec<(String, Solver, Vec<Output>)> {
         Solver::Robust,
         Output::ALL.to_vec(),
     ));
+    // The floors of the output specialisations: what storing those outputs
+    // alone costs. They come first, so every row finds its floor.
+    v.insert(
+        1,
+        (
+            "gpu store-only floor, mask".into(),
+            Solver::StoreOnly,
+            vec![Output::Mask],
+        ),
+    );
+    v.insert(
+        2,
+        (
+            "gpu store-only floor, full".into(),
+            Solver::StoreOnly,
+            Output::ALL.to_vec(),
+        ),
+    );
     v
 }
 
@@ -363,15 +382,21 @@ pub fn run_report(
                 kernels[i].extend(stats.kernel_time);
             }
         }
-        let mut floor = [None, None];
+        // Store-only time per (outputs, receivers): each row's floor.
+        let mut floor: Vec<(String, usize, f64)> = Vec::new();
         for (i, (name, solver, outputs, kind, _, compile)) in configs.iter().enumerate() {
             let ri = usize::from(*kind == ReceiverKind::Points);
+            let outputs_key = outputs_name(outputs);
             let kernel = (!kernels[i].is_empty()).then(|| Timing::from(&kernels[i]));
             let wall = Timing::from(&walls[i]);
             let basis = kernel.map_or(wall.median_ms, |k| k.median_ms);
             if *solver == Solver::StoreOnly {
-                floor[ri] = Some(basis);
+                floor.push((outputs_key.clone(), ri, basis));
             }
+            let floor_time = floor
+                .iter()
+                .find(|(o, r, _)| *o == outputs_key && *r == ri)
+                .map(|f| f.2);
             let row = TimingRow {
                 name: name.to_string(),
                 receivers: if ri == 1 { "points" } else { "grid" }.into(),
@@ -382,7 +407,7 @@ pub fn run_report(
                 kernel,
                 wall,
                 ns_per_receiver: basis * 1e6 / count as f64,
-                throughput_vs_floor: floor[ri].map(|f| f / basis),
+                throughput_vs_floor: floor_time.map(|f| f / basis),
             };
             progress(&format!(
                 "{:<26} {:<6} {:>5}²  {:>9.3} ms  {:>7.2} ns/receiver",
