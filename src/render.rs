@@ -1085,7 +1085,6 @@ struct TempArray {
 
 impl TempArray {
     fn create(npz: &Path, array: Array, shape: &[u64], dtype: DType) -> Result<TempArray> {
-        use npyz::WriterBuilder;
         let file_name = npz
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
@@ -1105,30 +1104,9 @@ impl TempArray {
             shape.push(array.components());
         }
         let writer = match dtype {
-            DType::U8 => ArrayWriter::U8(
-                npyz::WriteOptions::new()
-                    .default_dtype()
-                    .shape(&shape)
-                    .writer(file)
-                    .begin_nd()
-                    .map_err(err)?,
-            ),
-            DType::F32 => ArrayWriter::F32(
-                npyz::WriteOptions::new()
-                    .default_dtype()
-                    .shape(&shape)
-                    .writer(file)
-                    .begin_nd()
-                    .map_err(err)?,
-            ),
-            DType::F64 => ArrayWriter::F64(
-                npyz::WriteOptions::new()
-                    .default_dtype()
-                    .shape(&shape)
-                    .writer(file)
-                    .begin_nd()
-                    .map_err(err)?,
-            ),
+            DType::U8 => ArrayWriter::U8(begin_npy(file, &shape).map_err(err)?),
+            DType::F32 => ArrayWriter::F32(begin_npy(file, &shape).map_err(err)?),
+            DType::F64 => ArrayWriter::F64(begin_npy(file, &shape).map_err(err)?),
         };
         Ok(TempArray {
             array,
@@ -1157,4 +1135,17 @@ impl TempArray {
         }
         Ok((self.array.name(), self.temp))
     }
+}
+
+/// Starts an `.npy` of `T` with `shape` on `file`.
+fn begin_npy<T: npyz::AutoSerialize>(
+    file: BufWriter<File>,
+    shape: &[u64],
+) -> std::io::Result<npyz::NpyWriter<T, BufWriter<File>>> {
+    use npyz::WriterBuilder;
+    npyz::WriteOptions::new()
+        .default_dtype()
+        .shape(shape)
+        .writer(file)
+        .begin_nd()
 }

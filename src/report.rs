@@ -22,15 +22,13 @@ use serde::Serialize;
 use crate::baseline::roots_baseline;
 use crate::compare::{Comparison, ErrorStats};
 use crate::error::Result;
-use crate::gpu::{GpuSolver, Job, OutputData};
+use crate::gpu::{GpuSolver, Job};
 use crate::io::write_atomic;
-use crate::kernel::{
-    KernelParams, LightKind, Output, ReceiverKind, Solver, Variant, pack_receivers,
-};
+use crate::kernel::{KernelParams, LightKind, Output, ReceiverKind, Solver, Variant};
 use crate::maps::Grid;
 use crate::plot::{LogLogChart, PALETTE, Series, SeriesStyle};
 use crate::reference::{self, Reflection};
-use crate::scene::{LocalLight, ReceiverSpec, Scene, Setup, Sphere, Status};
+use crate::scene::{LocalLight, ReceiverSpec, Scene, Setup, Status};
 
 /// Timed runs per row, after one warm-up run.
 pub const MIN_RUNS: usize = 5;
@@ -235,19 +233,6 @@ fn median_of<T>(runs: usize, mut f: impl FnMut() -> Result<T>) -> Result<(Vec<Du
         times.push(start.elapsed());
     }
     Ok((times, last))
-}
-
-fn to_pairs(data: &OutputData) -> Vec<(DVec3, Status)> {
-    data.normal
-        .iter()
-        .zip(&data.mask)
-        .map(|(n, &m)| {
-            (
-                Vec3::new(n[0], n[1], n[2]).as_dvec3(),
-                Status::from_code(m).unwrap_or(Status::Inside),
-            )
-        })
-        .collect()
 }
 
 fn reference_pairs(results: &[Reflection]) -> Vec<(DVec3, Status)> {
@@ -470,7 +455,6 @@ pub fn run_report(
     let mut stress_acc: Vec<(String, Vec<f64>, usize)> = Vec::new();
     for (wname, pts, wlight) in &workloads {
         let local: Vec<DVec3> = pts.iter().map(|p| p.as_dvec3()).collect();
-        let packed = pack_receivers(&local);
         let reference = reference_pairs(&reference::reflection_points(&local, wlight));
         let mut rows: Vec<(String, Comparison)> = Vec::new();
         for (name, solver, outputs) in &variants {
@@ -480,17 +464,8 @@ pub fn run_report(
             {
                 continue;
             }
-            let variant = Variant::new(ReceiverKind::Points, outputs)?
-                .with_light(LightKind::of(wlight))
-                .with_solver(*solver);
-            let job = Job {
-                params: KernelParams::points(wlight, &Sphere::UNIT, 1.0, 0),
-                total: packed.len() as u64,
-                receivers: Some(&packed),
-                table: None,
-            };
-            let (data, _) = gpu.run_collect(&variant, &job)?;
-            rows.push((name.clone(), Comparison::new(&to_pairs(&data), &reference)));
+            let result = crate::stress::gpu_solve_with(gpu, &local, wlight, *solver)?;
+            rows.push((name.clone(), Comparison::new(&result, &reference)));
         }
         if !wlight.is_directional() {
             let baseline = reference_pairs(&roots_baseline(&local, wlight));
