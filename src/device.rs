@@ -113,12 +113,19 @@ impl GpuContext {
 }
 
 fn backend_names(backends: wgpu::Backends) -> String {
-    let names: Vec<String> = backends
-        .iter()
-        .map(|b| format!("{b:?}").to_lowercase())
-        .collect();
+    let names: Vec<&str> = [
+        (wgpu::Backends::VULKAN, "Vulkan"),
+        (wgpu::Backends::GL, "GL"),
+        (wgpu::Backends::METAL, "Metal"),
+        (wgpu::Backends::DX12, "DX12"),
+        (wgpu::Backends::BROWSER_WEBGPU, "WebGPU"),
+    ]
+    .into_iter()
+    .filter(|(flag, _)| backends.contains(*flag))
+    .map(|(_, name)| name)
+    .collect();
     if names.is_empty() {
-        "(none)".into()
+        "(no backend)".into()
     } else {
         names.join("/")
     }

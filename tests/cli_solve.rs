@@ -253,3 +253,46 @@ fn bad_input_gets_a_clear_error_and_exit_code_2() {
     assert!(!out.exists(), "no output on failure");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn missing_gpu_backend_exits_3_with_an_install_hint_and_auto_falls_back() {
+    let dir = temp_dir("nogpu");
+    let input = points_file(&dir, &[DVec3::new(2.0, 0.0, 2.0)]);
+    let out = dir.join("out.npz");
+    let args = [
+        "solve",
+        "--light",
+        "3,0,0",
+        "--points",
+        input.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    // No Metal adapter exists on Linux: the GPU backend must fail clearly.
+    let run_with = |extra: &[&str]| {
+        alhazen()
+            .args(args)
+            .args(extra)
+            .env("ALHAZEN_BACKEND", "metal")
+            .output()
+            .unwrap()
+    };
+    let failed = run_with(&[]);
+    let stderr = String::from_utf8_lossy(&failed.stderr);
+    assert_eq!(failed.status.code(), Some(3), "{stderr}");
+    assert!(
+        stderr.contains("mesa-vulkan-drivers") && stderr.contains("--backend cpu"),
+        "{stderr}"
+    );
+    assert!(!out.exists());
+    let auto = run_with(&["--backend", "auto"]);
+    let stderr = String::from_utf8_lossy(&auto.stderr);
+    assert_eq!(auto.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains("warning") && stderr.contains("falling back"),
+        "{stderr}"
+    );
+    assert!(String::from_utf8_lossy(&auto.stdout).contains("(cpu)"));
+    assert_eq!(npz_dtype(&out, "normal").unwrap(), "<f8");
+    let _ = std::fs::remove_dir_all(&dir);
+}
