@@ -51,6 +51,9 @@ pub const MAX_WORKGROUPS_PER_DIMENSION: u32 = 65535;
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct KernelParams {
     /// Sphere-local light, homogeneous: w = 1 point, w = 0 directional.
+    /// Set it, and the three prepared fields after it, with
+    /// [`KernelParams::set_light`] (or [`KernelParams::points`]): the kernel
+    /// reads the prepared fields, not this one, for the solve.
     pub light: [f32; 4],
     /// [`PreparedLight::dir`], w = 0. Set with [`KernelParams::set_light`].
     pub light_dir: [f32; 4],

@@ -9,7 +9,16 @@
 //!   coefficients are O(1), solved for all real roots, the root with x > 0,
 //!   y > 0 inside the visible arc taken), not from the shader's cheap guess;
 //! * the Newton polish runs in f64 to convergence, on the same bracketed,
-//!   factored residual as the shader.
+//!   factored residual as the shader (the shader's form is multiplied by
+//!   1 + τ² to save a division; the roots and signs are the same).
+//!
+//! The shader also splits two stages for speed, which the reference keeps
+//! whole: it prepares the light once per dispatch (`prepare_light`,
+//! `PreparedLight`; here [`light_terms`] on each call), and it classifies
+//! with an unnormalised half-angle (`sigma_frame`) before it builds the
+//! rest of the frame (`plane_frame`); here [`plane_frame`] does both, and
+//! [`is_shadowed`] reads the normalised half-angle, which gives the same
+//! answer.
 //!
 //! Visibility is classified explicitly (`is_shadowed`): x > 0, y > 0 alone
 //! does not detect shadow, because a receiver just below the horizon still
