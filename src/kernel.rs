@@ -682,7 +682,9 @@ impl Kernel {
             layout: &self.layout,
             entries: &entries,
         });
-        let (x, y) = if self.variant.receivers == ReceiverKind::Points {
+        let (x, y) = if params.count == 0 {
+            (0, 0)
+        } else if self.variant.receivers == ReceiverKind::Points {
             workgroup_grid(params.count)?
         } else {
             grid_workgroups(params)?
