@@ -13,7 +13,13 @@ use std::time::{Duration, Instant};
 
 use crate::device::GpuContext;
 use crate::error::{Error, Result};
-use crate::kernel::{Kernel, KernelBindings, KernelParams, Output, ReceiverKind, Variant};
+use glam::DVec3;
+
+use crate::kernel::{
+    Kernel, KernelBindings, KernelParams, LightKind, Output, ReceiverKind, Solver, Variant,
+    pack_receivers,
+};
+use crate::scene::{LocalLight, Sphere};
 
 /// Upper bound on receivers per tile, whatever the device allows: 4 Mi
 /// receivers is 64 MiB per `vec4` output, which keeps host memory bounded.
@@ -281,6 +287,28 @@ impl GpuSolver {
         }
         stats.wall_time = start.elapsed();
         Ok(stats)
+    }
+
+    /// Normal and mask for sphere-local receivers with the points variant of
+    /// `solver`: what `alhazen solve`, the stress suite and the report run.
+    pub fn solve_points(
+        &mut self,
+        local: &[DVec3],
+        light: &LocalLight,
+        sphere: &Sphere,
+        solver: Solver,
+    ) -> Result<OutputData> {
+        let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])?
+            .with_light(LightKind::of(light))
+            .with_solver(solver);
+        let packed = pack_receivers(local);
+        let job = Job {
+            params: KernelParams::points(light, sphere, 1.0, 0),
+            total: packed.len() as u64,
+            receivers: Some(&packed),
+            table: None,
+        };
+        Ok(self.run_collect(&variant, &job)?.0)
     }
 
     /// Runs `job` and concatenates all tiles.

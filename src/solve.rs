@@ -7,11 +7,9 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::gpu::{GpuSolver, Job};
+use crate::gpu::GpuSolver;
 use crate::io::Normals;
-use crate::kernel::{
-    KernelParams, LightKind, Output, ReceiverKind, Solver, Variant, pack_receivers,
-};
+use crate::kernel::Solver;
 use crate::reference;
 use crate::scene::{Setup, Status};
 
@@ -88,17 +86,7 @@ pub fn solve_with(
     let start = Instant::now();
     match (backend, gpu) {
         (Backend::Gpu | Backend::Auto, Some(gpu)) => {
-            let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])?
-                .with_light(LightKind::of(&light))
-                .with_solver(solver);
-            let packed = pack_receivers(&local);
-            let job = Job {
-                params: KernelParams::points(&light, &setup.sphere, 1.0, 0),
-                total: packed.len() as u64,
-                receivers: Some(&packed),
-                table: None,
-            };
-            let (data, _) = gpu.run_collect(&variant, &job)?;
+            let data = gpu.solve_points(&local, &light, &setup.sphere, solver)?;
             let normals = data.normal.iter().map(|n| [n[0], n[1], n[2]]).collect();
             let status = data.mask.iter().map(|&m| m as u8).collect();
             Ok(Solved {

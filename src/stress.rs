@@ -47,11 +47,9 @@ use serde::Serialize;
 
 use crate::compare::{ErrorStats, angle_between};
 use crate::error::{Error, Result};
-use crate::gpu::{GpuSolver, Job};
+use crate::gpu::GpuSolver;
 use crate::io::write_atomic;
-use crate::kernel::{
-    KernelParams, LightKind, Output, ReceiverKind, Solver, Variant, pack_receivers,
-};
+use crate::kernel::Solver;
 use crate::plot::{LogLogChart, PALETTE, Series, SeriesStyle};
 use crate::reference;
 use crate::scene::{Light, LocalLight, Setup, Sphere, Status};
@@ -982,17 +980,7 @@ pub fn gpu_solve_with(
     light: &LocalLight,
     solver: Solver,
 ) -> Result<Vec<(DVec3, Status)>> {
-    let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])?
-        .with_light(LightKind::of(light))
-        .with_solver(solver);
-    let packed = pack_receivers(local);
-    let job = Job {
-        params: KernelParams::points(light, &Sphere::UNIT, 1.0, 0),
-        total: packed.len() as u64,
-        receivers: Some(&packed),
-        table: None,
-    };
-    let (data, _) = gpu.run_collect(&variant, &job)?;
+    let data = gpu.solve_points(local, light, &Sphere::UNIT, solver)?;
     data.normal
         .iter()
         .zip(&data.mask)
