@@ -74,12 +74,6 @@ fn reflection_function_composes_into_an_engine_shader() {
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
         mapped_at_creation: false,
     });
-    let readback = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("engine readback"),
-        size,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
     let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("engine bind group"),
         layout: &pipeline.get_bind_group_layout(0),
@@ -105,14 +99,9 @@ fn reflection_function_composes_into_an_engine_shader() {
         pass.set_bind_group(0, &bind_group, &[]);
         pass.dispatch_workgroups((probes.len() as u32).div_ceil(32), 1, 1);
     }
-    encoder.copy_buffer_to_buffer(&output, 0, &readback, 0, size);
     queue.submit([encoder.finish()]);
-    readback
-        .slice(..)
-        .map_async(wgpu::MapMode::Read, |r| r.unwrap());
-    gpu.context.wait().unwrap();
     let glints: Vec<[f32; 4]> =
-        bytemuck::pod_collect_to_vec(&readback.slice(..).get_mapped_range().unwrap());
+        bytemuck::pod_collect_to_vec(&alhazen::gpu::download(&gpu.context, &output).unwrap());
 
     let local_light = LocalLight(light.as_vec4().as_dvec4());
     let mut lit = 0;
