@@ -4,18 +4,22 @@
 // the host before it is compiled: lines between `//#if FEATURE` and
 // `//#endif` (with an optional `//#else`) are kept only when the variant has
 // that feature, so a pipeline contains exactly the bindings, receiver
-// generator and outputs that its scene uses. See `src/shader.rs`.
+// generator and outputs that its scene uses. See src/shader/assemble.rs; an
+// unknown feature name is an error there.
 //
 // Features: receivers_points | receivers_plane | receivers_env (exactly one),
 // out_normal, out_mask, out_point, out_path_length, out_incidence,
-// out_irradiance (any subset), light_directional (the light's w is the
-// constant 0 instead of 1, so the compiler drops the other light's code),
-// needs_solve and needs_world (set by the host from the outputs), and one
-// solver: solver_robust (default), solver_fixed, solver_closed_form,
-// solver_f64, or store_only (the timing floor: writes the same outputs,
-// solves nothing).
+// out_irradiance (any subset), needs_solve and needs_world (set by the host
+// from the outputs), and one solver: solver_robust (default), solver_fixed,
+// solver_closed_form, solver_f64, or store_only (the timing floor: writes
+// the same outputs, solves nothing).
+//
+// The bindings below are the one copy of the binding numbers: the host reads
+// the bind-group layout of each variant from its naga module by these names
+// (src/shader/bindings.rs).
 
-// Keep in sync with `KernelParams` in src/kernel.rs.
+// The host's twin is `KernelParams` in src/gpu/kernel.rs (same fields, same
+// layout, size asserted there).
 struct Params {
     // Light in sphere-local homogeneous form: w = 1 point, w = 0 directional.
     light: vec4<f32>,
@@ -74,16 +78,14 @@ struct Params {
 
 const WORKGROUP_SIZE: u32 = 64u;
 
-// The light's homogeneous w, fixed per variant rather than read from params.
-//#if light_directional
-const LIGHT_W: f32 = 0.0;
-//#else
-const LIGHT_W: f32 = 1.0;
-//#endif
+// The light's homogeneous w, fixed per pipeline (an override, set by the
+// host from the variant's light kind) rather than read from params, so that
+// the compiler drops the other light's code.
+override LIGHT_W: f32;
 
 // Sphere-local position of receiver `i` of this dispatch, at grid column
 // `col` and grid row `row` (grids only).
-// Keep in sync with `receiver_position` in src/maps.rs (its f32 twin).
+// Its f32 twin is `receiver_position` in src/grid.rs (same operations).
 fn receiver_position(i: u32, col: u32, row: u32) -> vec3<f32> {
 //#if receivers_points
     return receivers[i].xyz;
@@ -164,7 +166,7 @@ fn main(
     out_normal[i] = vec4<f32>(n, 0.0);
 //#endif
 //#if needs_world
-    // Keep in sync with `optics` in src/optics.rs (its f64 twin).
+    // Its f64 twin is `optics` in src/math/optics.rs.
     let nan = nan_f32();
     let lit = status == STATUS_LIT;
     let sphere_radius = params.sphere.w;

@@ -2,10 +2,13 @@
 //
 // This file is the single copy of the maths. The crate's entry shader
 // (`kernel.wgsl`) is appended to it, and engines can prepend it to their own
-// shaders: it is exported as `alhazen::shaders::REFLECTION_WGSL`.
+// shaders: it is exported as `alhazen::shader::REFLECTION_WGSL`. Its f64
+// version, `reflection_f64.wgsl`, is generated from it (src/shader/precision.rs).
 //
-// Keep in sync with `src/reference.rs`: every function here has a CPU twin of
-// the same name and the same stages, evaluated in f64.
+// CPU twins: `src/math/twin.rs` has a function of the same name, the same
+// stages and the same operations for every function here except `split_f32`,
+// `two_sum` and `nan_f32` (the twin's exact products use a fused multiply-add
+// instead); its header lists them. It is written once for f32 and f64.
 //
 // Everything is in sphere-local coordinates: the sphere is the unit sphere at
 // the origin. The host maps world coordinates with (X - C) / R in f64.
@@ -21,8 +24,8 @@
 //
 // which has O(1) coefficients for any |L| and |S| (a directional light is
 // p = 0), no difference of large terms, and a simple root even at grazing.
-// Only +, -, *, /, sqrt, inverseSqrt and exact bit operations are used: the accuracy does
-// not rest on transcendental builtins. Whether the compiler fuses
+// Only +, -, *, /, sqrt, inverseSqrt and exact bit operations are used: the
+// accuracy does not rest on transcendental builtins. Whether the compiler fuses
 // multiply-adds does not matter: the products meant to be exact are made of
 // 12-bit halves. Nor does the accuracy that `alhazen stress` measures
 // (relative to each case's conditioning) rest on those exact products: WGSL
@@ -35,12 +38,14 @@ const STATUS_LIT: u32 = 0u;
 const STATUS_SHADOWED: u32 = 1u;
 const STATUS_INSIDE: u32 = 2u;
 
+// #region precision
 // Newton steps after the initial guess. The root is bracketed, so a step that
 // would leave the bracket bisects instead; convergence to f32 precision takes
 // 2-4 steps on the stress suite, 8 is the hard cap.
 const MAX_NEWTON_STEPS: i32 = 8;
 // Relative step below which Newton has converged (about one f32 ulp).
 const NEWTON_TOLERANCE: f32 = 1.2e-7;
+// #endregion precision
 
 // Result of `reflection_point`.
 struct Reflection {
@@ -77,8 +82,8 @@ struct PlaneFrame {
 }
 
 // #region exact-arithmetic
-// The f64 kernel variant replaces this region with plain f64 arithmetic
-// (see `src/shader.rs`); keep every bit trick inside it.
+// The f64 file replaces this region with plain f64 arithmetic (see
+// src/shader/precision.rs); keep every bit trick inside it.
 
 // A quiet NaN, for "no reflection".
 fn nan_f32() -> f32 {
@@ -198,7 +203,7 @@ fn light_terms(light: vec4<f32>) -> BodyTerms {
 
 // Everything that depends on the light alone, computed once rather than
 // per receiver: by `prepare_light`, or by the host (in f64) for the crate's
-// kernel. Keep in sync with `PreparedLight` in src/kernel.rs.
+// kernel (src/gpu/kernel.rs, from `prepare_light` of the f64 twin).
 struct PreparedLight {
     // The light's xyz times a power of two, largest component in [0.5, 1).
     dir: vec3<f32>,

@@ -1,13 +1,13 @@
 // Alternative root finders, for the error-against-run-time report only.
 // Functions only; appended after `reflection.wgsl`, whose stages they reuse,
 // and included in a kernel variant only when its solver needs them; the
-// `//#if` lines select the variant's solver (see src/shader.rs).
-//
-// Keep in sync with `Solver` in src/kernel.rs.
+// `//#if` lines select the variant's solver (`Solver` in
+// src/shader/variant.rs). They have no CPU twins: they exist to be measured
+// on the GPU against the f64 reference (see src/math/twin.rs).
 
 //#if solver_fixed
-// Fixed number of Newton steps, set per variant by the host
-// (`const FIXED_NEWTON_STEPS: i32 = k;` is prepended to this file).
+// Fixed number of Newton steps: an override, set by the host for newton-K.
+override FIXED_NEWTON_STEPS: i32;
 // Same bracket, guess and residual as `solve_in_plane`, but no convergence
 // test and no bisection fallback: each step is only clamped to the bracket.
 fn solve_in_plane_fixed(h: vec2<f32>, light: BodyTerms, receiver: BodyTerms) -> f32 {
@@ -40,7 +40,7 @@ fn cubic_largest_root(a: f32, b: f32, c: f32) -> f32 {
     return big_a + big_b - a / 3.0;
 }
 
-// Eberly's scaled quartic (see `eberly_roots` in src/reference.rs) solved in
+// Eberly's scaled quartic (see `eberly_roots` in src/math/eberly.rs) solved in
 // closed form with Ferrari's method in f32: the textbook approach, using
 // acos, cos and pow. The root with x > 0, y > 0 nearest the bracket is kept.
 fn solve_closed_form(h: vec2<f32>, light: BodyTerms, receiver: BodyTerms) -> f32 {

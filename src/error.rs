@@ -97,6 +97,11 @@ pub enum Error {
     #[error("GPU error: {0}")]
     Gpu(String),
 
+    /// The kernel wrote a status code that is none of 0, 1, 2 (a bug, or a
+    /// buffer that the kernel did not write).
+    #[error("the kernel wrote status code {0}, which is none of 0 (lit), 1 (shadowed), 2 (inside)")]
+    BadStatus(u32),
+
     /// A generated shader variant failed to parse or validate (a bug in the crate).
     #[error("shader variant {variant}: {message}")]
     Shader {
@@ -108,6 +113,14 @@ pub enum Error {
 }
 
 impl Error {
+    /// [`Error::BadFile`] for the file at `path`.
+    pub fn bad_file(path: &std::path::Path, message: impl Into<String>) -> Error {
+        Error::BadFile {
+            path: path.to_path_buf(),
+            message: message.into(),
+        }
+    }
+
     /// Process exit code the CLI uses for this error: 2 for bad input, 3 when
     /// no usable GPU is available, 1 for anything else.
     pub fn exit_code(&self) -> i32 {

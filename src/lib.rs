@@ -13,19 +13,34 @@
 //!
 //! ## Layers
 //!
-//! * [`shader::REFLECTION_WGSL`]: the WGSL functions alone, to prepend to an
-//!   engine's own shader (`reflection_point(s, light) -> Reflection`).
-//! * [`Kernel`]: a compiled pipeline variant on the caller's `wgpu::Device`,
-//!   recording into the caller's command encoder with the caller's buffers.
-//! * [`gpu::GpuSolver`]: uploads, tiles, dispatches and reads back.
-//! * [`mod@reference`]: the CPU f64 reference, the source of truth.
-//! * [`solve()`]: world-space receivers in, normals and statuses out.
-//! * [`render::render`]: a [`Scene`] (TOML) in, highlight maps (PNG), raw
-//!   arrays and a summary out; [`maps`] holds the grids and the drawing,
-//!   [`optics`] the CPU irradiance, [`summary`] the report.
-//! * [`truth`]: a double-double ground truth that shares nothing with the
-//!   solvers, and [`stress`]: the stress suite that measures both solvers
-//!   against it, relative to the conditioning of each case.
+//! Each module stands on the ones above it in this list and imports nothing
+//! from those below:
+//!
+//! * [`error`]: [`Error`], [`Result`].
+//! * [`problem`]: the value types ([`Status`], [`Sphere`], [`Light`],
+//!   [`LocalLight`], [`Setup`]) and the world-to-local map.
+//! * [`math`]: CPU maths, no GPU: the kernel's twin in f32 and f64
+//!   ([`math::twin`], with [`reference`] its f64 batch form), Eberly's quartic
+//!   ([`math::eberly`]), the double-double ground truth ([`math::truth`]), the
+//!   world outputs ([`math::optics`]), comparison ([`math::compare`]), the
+//!   `roots` baseline and the crate's one random generator.
+//! * [`shader`]: the WGSL text, no wgpu: [`shader::REFLECTION_WGSL`] (the
+//!   functions, to prepend to an engine's shader), the variant enums and
+//!   [`Variant`], assembly and the bindings read back from naga.
+//! * [`gpu`]: wgpu: [`GpuContext`], [`Kernel`] on the caller's device, and
+//!   [`gpu::GpuSolver`], which uploads, tiles, dispatches and reads back.
+//! * [`grid`]: plane and environment grids cut into bands.
+//! * [`solve`]: one interface for a band on the GPU or the CPU
+//!   ([`solve::BandSolver`]), and [`solve()`]: world points in, normals and
+//!   statuses out.
+//! * [`scene`]: the TOML scene format.
+//! * [`io`]: `.npy` in, `.npz` out, atomic writes.
+//! * [`render`]: a [`Scene`] in, highlight maps (PNG), raw arrays and a
+//!   summary out.
+//! * [`eval`]: the stress suite and the error-against-run-time report.
+//!
+//! The `alhazen` binary (the `cli` feature, on by default) is a thin layer
+//! over [`render`], [`solve()`] and [`eval`].
 //!
 //! ## Embedding in an engine
 //!
@@ -37,15 +52,15 @@
 //!    exactly that: a mask-only variant contains no solver, and a variant
 //!    declares only the bindings it uses.
 //! 3. **Buffers.** The layouts (offsets, strides, alignment) are in the
-//!    [`kernel`] module docs; [`kernel::receivers_buffer`] and
-//!    [`kernel::output_buffer`] create them with the right usages.
+//!    [`gpu::kernel`] module docs; [`gpu::kernel::receivers_buffer`] and
+//!    [`gpu::kernel::output_buffer`] create them with the right usages.
 //! 4. **Record.** [`Kernel::record`] adds one compute pass to your encoder.
 //!    It never submits, never blocks, and keeps no global state. World
 //!    coordinates go through [`Sphere::to_local`] in f64 first.
 //!
 //! ```no_run
-//! use alhazen::kernel::{self, Kernel, KernelBindings, KernelParams, Output, ReceiverKind, Variant};
-//! use alhazen::{GpuContext, Light, Setup, Sphere};
+//! use alhazen::gpu::kernel::{self, Kernel, KernelBindings, KernelParams};
+//! use alhazen::{GpuContext, Light, Output, ReceiverKind, Setup, Sphere, Variant};
 //! use glam::DVec3;
 //!
 //! # fn main() -> alhazen::Result<()> {
@@ -73,28 +88,44 @@
 //! the light a mirrored ball reflects onto the floor, and calls
 //! `reflection_point` from its own camera shader for the exact glint).
 
-pub mod baseline;
-pub mod compare;
-pub mod device;
 pub mod error;
+pub mod eval;
 pub mod gpu;
+pub mod grid;
 pub mod io;
-pub mod kernel;
-pub mod maps;
-pub mod optics;
-pub mod plot;
-pub mod reference;
+pub mod math;
+pub mod problem;
 pub mod render;
-pub mod report;
 pub mod scene;
 pub mod shader;
 pub mod solve;
-pub mod stress;
-pub mod summary;
-pub mod truth;
 
-pub use device::GpuContext;
 pub use error::{Error, Result};
-pub use kernel::{Kernel, KernelParams, LightKind, Output, ReceiverKind, Solver, Variant};
-pub use scene::{Light, LocalLight, Scene, Setup, Sphere, Status};
+pub use gpu::GpuContext;
+pub use gpu::kernel::{Kernel, KernelParams};
+pub use problem::{Light, LocalLight, Setup, Sphere, Status, StatusCounts};
+pub use scene::Scene;
+pub use shader::variant::{LightKind, Output, ReceiverKind, Solver, Variant};
 pub use solve::{Backend, solve};
+
+// Paths of the first release, before the layers: kept for code that uses them.
+pub use eval::{report, stress};
+pub use gpu::device;
+pub use math::{baseline, compare, optics, reference, truth};
+pub use render::summary;
+
+/// The kernel host and the variant enums (now [`gpu::kernel`] and
+/// [`shader::variant`]): this path is kept for code written against it.
+pub mod kernel {
+    pub use crate::gpu::kernel::*;
+    pub use crate::shader::variant::*;
+}
+
+/// Grids and map colours (now [`grid`] and [`render::paint`]): this path is
+/// kept for code written against it.
+pub mod maps {
+    pub use crate::grid::*;
+    pub use crate::render::key::{Key, Layout, Legend, MapImage};
+    pub use crate::render::paint::*;
+    pub use crate::render::scale::Scale;
+}

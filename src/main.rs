@@ -4,14 +4,51 @@
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
 
 use anyhow::Context;
-use clap::{Parser, Subcommand};
+use clap::{Parser, Subcommand, ValueEnum};
 use glam::DVec3;
 
 use alhazen::gpu::GpuSolver;
-use alhazen::render::{RenderOptions, render};
+use alhazen::render::{Progress, RenderOptions, render};
 use alhazen::{Backend, Light, Scene, Setup, Solver, Sphere};
+
+/// `--backend`: the CLI's mirror of [`Backend`], so that the library needs no clap.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum BackendArg {
+    /// The WGSL kernel in f32 on a GPU adapter (Vulkan unless ALHAZEN_BACKEND says otherwise).
+    Gpu,
+    /// The f64 reference on all CPU cores.
+    Cpu,
+    /// The GPU if an adapter opens, else the CPU with a warning.
+    Auto,
+}
+
+impl From<BackendArg> for Backend {
+    fn from(b: BackendArg) -> Backend {
+        match b {
+            BackendArg::Gpu => Backend::Gpu,
+            BackendArg::Cpu => Backend::Cpu,
+            BackendArg::Auto => Backend::Auto,
+        }
+    }
+}
+
+/// A progress bar on stdout, for renders.
+struct Bar(indicatif::ProgressBar);
+
+impl Progress for Bar {
+    fn add_total(&self, more: u64) {
+        self.0.inc_length(more);
+    }
+    fn advance(&self, done: u64) {
+        self.0.inc(done);
+    }
+    fn finish(&self) {
+        self.0.finish_and_clear();
+    }
+}
 
 /// Where bare `alhazen` and `alhazen render` write by default.
 const DEFAULT_OUT_DIR: &str = "out";
@@ -68,8 +105,8 @@ struct StressArgs {
     out: PathBuf,
     /// gpu: the kernel and the reference; cpu: the reference only; auto:
     /// the kernel too if a GPU adapter opens.
-    #[arg(long, value_enum, default_value_t = Backend::Gpu)]
-    backend: Backend,
+    #[arg(long, value_enum, default_value_t = BackendArg::Gpu)]
+    backend: BackendArg,
 }
 
 #[derive(Debug, clap::Args)]
@@ -93,7 +130,7 @@ struct RenderFlags {
     resolution: Option<[u32; 2]>,
     /// Override the scene's backend.
     #[arg(long, value_enum)]
-    backend: Option<Backend>,
+    backend: Option<BackendArg>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -114,19 +151,15 @@ struct SolveArgs {
     #[arg(long)]
     out: PathBuf,
     /// Where to solve.
-    #[arg(long, value_enum, default_value_t = Backend::Gpu)]
-    backend: Backend,
+    #[arg(long, value_enum, default_value_t = BackendArg::Gpu)]
+    backend: BackendArg,
     /// GPU solver: robust (default), newton-K (K fixed Newton steps), closed-form, f64, store-only.
     #[arg(long, value_parser = parse_solver, default_value = "robust")]
     solver: Solver,
 }
 
 fn parse_solver(s: &str) -> Result<Solver, String> {
-    Solver::from_name(s).ok_or_else(|| {
-        format!(
-            "unknown solver '{s}': robust, newton-1 … newton-16, closed-form, f64 or store-only"
-        )
-    })
+    Solver::parse(s)
 }
 
 fn parse_numbers<const N: usize>(s: &str) -> Result<[f64; N], String> {
@@ -192,9 +225,9 @@ fn run_solve(args: &SolveArgs, verbose: bool) -> anyhow::Result<()> {
     let setup = Setup::new(args.sphere, light)?;
     alhazen::io::refuse_overwrite(&args.out, &[&args.points])?;
     let points = alhazen::io::read_points(&args.points)?;
-    let mut gpu = open_gpu(args.backend, verbose)?;
-    let solved =
-        alhazen::solve::solve_with(&setup, &points, args.backend, gpu.as_mut(), args.solver)?;
+    let backend = args.backend.into();
+    let mut gpu = open_gpu(backend, verbose)?;
+    let solved = alhazen::solve::solve_with(&setup, &points, backend, gpu.as_mut(), args.solver)?;
     alhazen::io::write_solve_npz(&args.out, &solved.normals, &solved.status)
         .with_context(|| format!("writing {}", args.out.display()))?;
     println!("{}", alhazen::solve::summary_line(&solved));
@@ -205,25 +238,25 @@ fn run_report(args: &ReportArgs, verbose: bool) -> anyhow::Result<()> {
     let mut gpu = GpuSolver::open()?;
     eprintln!("adapter: {}", gpu.context.describe());
     let options = if args.quick {
-        alhazen::report::ReportOptions::quick()
+        alhazen::eval::report::ReportOptions::quick()
     } else {
-        alhazen::report::ReportOptions::full()
+        alhazen::eval::report::ReportOptions::full()
     };
     let options = match &args.sizes {
-        Some(sizes) => alhazen::report::ReportOptions {
+        Some(sizes) => alhazen::eval::report::ReportOptions {
             sizes: sizes.clone(),
             ..options
         },
         None => options,
     };
-    let stress: Vec<_> = alhazen::stress::suite()?
+    let stress: Vec<_> = alhazen::eval::stress::suite()?
         .into_iter()
         .map(|scene| {
             let points = scene.receivers.iter().map(|p| p.as_vec3()).collect();
             (points, scene.light)
         })
         .collect();
-    let report = alhazen::report::run_report(&mut gpu, &options, &stress, |line| {
+    let report = alhazen::eval::report::run_report(&mut gpu, &options, &stress, |line| {
         if verbose || std::io::IsTerminal::is_terminal(&std::io::stderr()) {
             eprintln!("{line}");
         }
@@ -243,8 +276,8 @@ fn run_report(args: &ReportArgs, verbose: bool) -> anyhow::Result<()> {
 const LISTED_FAILURES: usize = 10;
 
 fn run_stress(args: &StressArgs, verbose: bool) -> anyhow::Result<()> {
-    let mut gpu = open_gpu(args.backend, verbose)?;
-    let report = alhazen::stress::run(gpu.as_mut())?;
+    let mut gpu = open_gpu(args.backend.into(), verbose)?;
+    let report = alhazen::eval::stress::run(gpu.as_mut())?;
     println!(
         "alhazen stress, {}, {}",
         report.date,
@@ -253,7 +286,7 @@ fn run_stress(args: &StressArgs, verbose: bool) -> anyhow::Result<()> {
             .as_deref()
             .unwrap_or("no GPU (reference only)")
     );
-    println!("{}", alhazen::stress::TOLERANCE_NOTE);
+    println!("{}", alhazen::eval::stress::TOLERANCE_NOTE);
     print!("{}", report.table());
     let t = report.times;
     println!(
@@ -291,14 +324,15 @@ fn run_render(scene: Option<&PathBuf>, args: &RenderFlags, verbose: bool) -> any
             .set_grid_resolution(resolution)
             .context("--resolution")?;
     }
-    let backend = args.backend.unwrap_or(scene.backend);
+    let backend_arg = args.backend.map(Backend::from);
+    let backend = backend_arg.unwrap_or(scene.backend);
     let mut gpu = open_gpu(backend, verbose)?;
     let out = &args.out;
     let mut options = RenderOptions::new(out);
     options.npz = args.npz;
-    options.backend = args.backend;
+    options.backend = backend_arg;
     if std::io::stdout().is_terminal() {
-        options.progress = indicatif::ProgressBar::with_draw_target(
+        let bar = indicatif::ProgressBar::with_draw_target(
             Some(0),
             indicatif::ProgressDrawTarget::stdout(),
         )
@@ -308,6 +342,7 @@ fn run_render(scene: Option<&PathBuf>, args: &RenderFlags, verbose: bool) -> any
             )
             .context("progress bar template")?,
         );
+        options.progress = Arc::new(Bar(bar));
     }
     let rendered = render(&scene, &options, gpu.as_mut())
         .with_context(|| format!("rendering into {}", out.display()))?;

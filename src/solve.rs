@@ -1,20 +1,33 @@
-//! Solving a batch of world-space receivers on the GPU or the CPU: what
-//! `alhazen solve` runs, as a library function.
+//! Solving receivers on the GPU or the CPU through one interface.
+//!
+//! [`BandSolver`] solves one [`Band`] (whole rows of a grid, or a chunk of
+//! points) for one light; [`GpuBands`] runs the WGSL kernel and
+//! [`CpuBands`] the f64 reference with its optics. `alhazen solve`
+//! ([`solve`]), the maps, the stress suite and the report all go through it.
 
 use std::time::{Duration, Instant};
 
 use glam::DVec3;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::gpu::GpuSolver;
+use crate::gpu::{GpuSolver, Job};
+use crate::grid::Band;
 use crate::io::Normals;
-use crate::kernel::Solver;
-use crate::reference;
-use crate::scene::{Setup, Status};
+use crate::math::optics::optics;
+use crate::math::reference::{self, Reflection};
+use crate::problem::{LocalLight, Setup, Sphere, Status, StatusCounts, local_f32};
+use crate::shader::variant::{LightKind, Output, ReceiverKind, Solver, Variant};
 
 /// Where to solve.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+///
+/// ```
+/// use alhazen::Backend;
+/// assert_eq!("auto".parse::<Backend>().unwrap(), Backend::Auto);
+/// assert_eq!(Backend::Cpu.name(), "cpu");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Backend {
     /// The WGSL kernel in f32 on a GPU adapter (Vulkan unless ALHAZEN_BACKEND says otherwise).
@@ -24,6 +37,309 @@ pub enum Backend {
     Cpu,
     /// The GPU if an adapter opens, else the CPU with a warning.
     Auto,
+}
+
+impl Backend {
+    /// Every backend.
+    pub const ALL: [Backend; 3] = [Backend::Gpu, Backend::Cpu, Backend::Auto];
+
+    /// The name, as on the command line and in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Gpu => "gpu",
+            Backend::Cpu => "cpu",
+            Backend::Auto => "auto",
+        }
+    }
+}
+
+impl std::str::FromStr for Backend {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Backend, String> {
+        Backend::ALL
+            .into_iter()
+            .find(|b| b.name() == s)
+            .ok_or_else(|| format!("unknown backend '{s}': gpu, cpu or auto"))
+    }
+}
+
+/// Which per-receiver quantities a band solve computes besides the status.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Wanted {
+    /// The unit normal N.
+    pub normal: bool,
+    /// The world reflection point.
+    pub point: bool,
+    /// The path length.
+    pub path_length: bool,
+    /// cos θ.
+    pub incidence: bool,
+    /// The reflected irradiance.
+    pub irradiance: bool,
+}
+
+impl Wanted {
+    /// True when a world quantity is wanted.
+    pub fn world(&self) -> bool {
+        self.point || self.path_length || self.incidence || self.irradiance
+    }
+
+    /// The kernel outputs: the mask, and every wanted quantity.
+    pub fn outputs(&self) -> Vec<Output> {
+        [
+            (true, Output::Mask),
+            (self.normal, Output::Normal),
+            (self.point, Output::Point),
+            (self.path_length, Output::PathLength),
+            (self.incidence, Output::Incidence),
+            (self.irradiance, Output::Irradiance),
+        ]
+        .into_iter()
+        .filter_map(|(on, o)| on.then_some(o))
+        .collect()
+    }
+}
+
+/// One light of a band solve, sphere-local, with the world sphere (for the
+/// world outputs) and its intensity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BandLight {
+    /// The light, sphere-local.
+    pub light: LocalLight,
+    /// The world sphere.
+    pub sphere: Sphere,
+    /// Point light: intensity; directional: beam irradiance.
+    pub intensity: f64,
+}
+
+/// Results of one band for one light, in f64 (an f32 GPU value widens
+/// exactly). Vectors of quantities not wanted are empty.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BandResults {
+    /// Status of each receiver.
+    pub status: Vec<Status>,
+    /// Unit normal N, NaN unless lit.
+    pub normal: Vec<DVec3>,
+    /// World reflection point, NaN unless lit.
+    pub point: Vec<DVec3>,
+    /// World path length, NaN unless lit.
+    pub path_length: Vec<f64>,
+    /// cos θ, NaN unless lit.
+    pub cos_incidence: Vec<f64>,
+    /// Irradiance normal to the ray, 0 unless lit.
+    pub irradiance: Vec<f64>,
+}
+
+/// Solves bands of receivers for one light at a time.
+pub trait BandSolver {
+    /// Statuses, and the `wanted` quantities, of every receiver of `band`.
+    fn solve_band(&mut self, band: &Band, light: &BandLight, wanted: Wanted)
+    -> Result<BandResults>;
+
+    /// The backend this is: [`Backend::Gpu`] or [`Backend::Cpu`].
+    fn backend(&self) -> Backend;
+
+    /// The GPU adapter, for the GPU.
+    fn adapter(&self) -> Option<String>;
+
+    /// Where the time of the bands solved so far went.
+    fn times(&self) -> SolveTimes;
+}
+
+/// The time a [`BandSolver`] spent.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SolveTimes {
+    /// GPU time between the kernel passes' timestamps, summed; `None`
+    /// without timestamp queries or when the GPU did not run.
+    pub kernel: Option<Duration>,
+    /// Wall time of the GPU runs: upload, dispatch, wait, readback.
+    pub gpu_wall: Duration,
+    /// Wall time on the CPU.
+    pub cpu: Duration,
+}
+
+/// The WGSL kernel on a [`GpuSolver`], with one root finder.
+#[derive(Debug)]
+pub struct GpuBands<'a> {
+    gpu: &'a mut GpuSolver,
+    solver: Solver,
+    /// GPU time between the kernel passes' timestamps, summed; `None`
+    /// without timestamp queries or before any band.
+    pub kernel_time: Option<Duration>,
+    /// Wall time of the GPU runs: upload, dispatch, wait, readback.
+    pub wall_time: Duration,
+}
+
+impl<'a> GpuBands<'a> {
+    /// Bands on `gpu` with `solver`.
+    pub fn new(gpu: &'a mut GpuSolver, solver: Solver) -> GpuBands<'a> {
+        GpuBands {
+            gpu,
+            solver,
+            kernel_time: None,
+            wall_time: Duration::ZERO,
+        }
+    }
+}
+
+impl BandSolver for GpuBands<'_> {
+    fn solve_band(
+        &mut self,
+        band: &Band,
+        light: &BandLight,
+        wanted: Wanted,
+    ) -> Result<BandResults> {
+        let variant = Variant::new(band.kind, &wanted.outputs())?
+            .with_light(LightKind::of(&light.light))
+            .with_solver(self.solver);
+        let packed = band.packed_points();
+        let job = Job {
+            params: band.params(&light.light, &light.sphere, light.intensity),
+            total: band.len() as u64,
+            receivers: (band.kind == ReceiverKind::Points).then_some(&packed[..]),
+            table: (band.kind == ReceiverKind::EnvGrid).then_some(&band.table[..]),
+        };
+        let (data, stats) = self.gpu.run_collect(&variant, &job)?;
+        self.wall_time += stats.wall_time;
+        if let Some(k) = stats.kernel_time {
+            *self.kernel_time.get_or_insert(Duration::ZERO) += k;
+        }
+        let widen = |v: &[f32]| v.iter().map(|&x| f64::from(x)).collect();
+        Ok(BandResults {
+            status: data.statuses()?,
+            normal: data.normals(),
+            point: data
+                .point
+                .iter()
+                .map(|p| glam::Vec3::new(p[0], p[1], p[2]).as_dvec3())
+                .collect(),
+            path_length: widen(&data.path_length),
+            cos_incidence: widen(&data.incidence),
+            irradiance: widen(&data.irradiance),
+        })
+    }
+
+    fn backend(&self) -> Backend {
+        Backend::Gpu
+    }
+
+    fn adapter(&self) -> Option<String> {
+        Some(self.gpu.context.describe())
+    }
+
+    fn times(&self) -> SolveTimes {
+        SolveTimes {
+            kernel: self.kernel_time,
+            gpu_wall: self.wall_time,
+            cpu: Duration::ZERO,
+        }
+    }
+}
+
+/// The f64 reference on all cores ([`crate::reference`]), with the world
+/// quantities from [`crate::math::optics`].
+#[derive(Debug, Clone, Default)]
+pub struct CpuBands {
+    /// Wall time spent solving.
+    pub time: Duration,
+}
+
+impl BandSolver for CpuBands {
+    fn solve_band(
+        &mut self,
+        band: &Band,
+        light: &BandLight,
+        wanted: Wanted,
+    ) -> Result<BandResults> {
+        let start = Instant::now();
+        let local = band.exact_positions();
+        let refl = reference::reflection_points(&local, &light.light);
+        let mut r = BandResults {
+            status: refl.iter().map(|x| x.status).collect(),
+            ..Default::default()
+        };
+        if wanted.normal {
+            r.normal = refl.iter().map(|x| x.normal).collect();
+        }
+        if wanted.world() {
+            let o: Vec<_> = local
+                .par_iter()
+                .zip(&refl)
+                .map(|(&s, x)| optics(s, &light.light, x, &light.sphere, light.intensity))
+                .collect();
+            let pick = |on: bool, f: &dyn Fn(&crate::math::optics::Optics) -> f64| {
+                if on { o.iter().map(f).collect() } else { Vec::new() }
+            };
+            if wanted.point {
+                r.point = o.iter().map(|x| x.point).collect();
+            }
+            r.path_length = pick(wanted.path_length, &|x| x.path_length);
+            r.cos_incidence = pick(wanted.incidence, &|x| x.cos_incidence);
+            r.irradiance = pick(wanted.irradiance, &|x| x.irradiance);
+        }
+        self.time += start.elapsed();
+        Ok(r)
+    }
+
+    fn backend(&self) -> Backend {
+        Backend::Cpu
+    }
+
+    fn adapter(&self) -> Option<String> {
+        None
+    }
+
+    fn times(&self) -> SolveTimes {
+        SolveTimes {
+            cpu: self.time,
+            ..Default::default()
+        }
+    }
+}
+
+/// The f64 reference at exactly the receivers and the light the f32 kernel
+/// solved (both rounded to f32), so that a difference from the kernel is the
+/// solver's alone: what the error map and the GPU tests compare with.
+pub fn reference_at_kernel_inputs(band: &Band, light: &LocalLight) -> Vec<Reflection> {
+    let local: Vec<DVec3> = band.positions().iter().map(|p| p.as_dvec3()).collect();
+    reference::reflection_points(&local, &light.rounded_to_f32())
+}
+
+/// Normals and statuses of sphere-local receivers for a sphere-local light
+/// on any backend: what the stress suite, the report and the tests run.
+pub fn solve_local(
+    solver: &mut dyn BandSolver,
+    local: &[DVec3],
+    light: &LocalLight,
+) -> Result<Vec<(DVec3, Status)>> {
+    let band = Band::points(local.to_vec(), 0);
+    let light = BandLight {
+        light: *light,
+        sphere: Sphere::UNIT,
+        intensity: 1.0,
+    };
+    let wanted = Wanted {
+        normal: true,
+        ..Default::default()
+    };
+    let r = solver.solve_band(&band, &light, wanted)?;
+    Ok(r.normal.into_iter().zip(r.status).collect())
+}
+
+/// World receivers in sphere-local f64, each checked for the f32 kernel's
+/// range ([`local_f32`]); the error names the row.
+pub fn local_points(sphere: &Sphere, points: &[DVec3]) -> Result<Vec<DVec3>> {
+    points
+        .iter()
+        .enumerate()
+        .map(|(row, &p)| {
+            let local = sphere.to_local(p);
+            local_f32(local)
+                .map(|_| local)
+                .map_err(|e| Error::InvalidInput(format!("receiver row {row} {e}")))
+        })
+        .collect()
 }
 
 /// Results of [`solve`].
@@ -42,18 +358,27 @@ pub struct Solved {
 }
 
 impl Solved {
-    /// Receivers per status, in [`Status::ALL`] order.
-    pub fn counts(&self) -> [usize; 3] {
-        let mut counts = [0; 3];
-        for &s in &self.status {
-            counts[(s as usize).min(2)] += 1;
-        }
-        counts
+    /// Receivers per status.
+    pub fn counts(&self) -> StatusCounts {
+        self.status
+            .iter()
+            .filter_map(|&s| Status::from_code(s.into()))
+            .collect()
     }
 }
 
 /// Solves for world-space receivers. `gpu` is used for the GPU backend; for
 /// [`Backend::Auto`] a failure to provide it (`None`) falls back to the CPU.
+///
+/// ```no_run
+/// use alhazen::{Backend, Light, Setup, Sphere, gpu::GpuSolver};
+/// use glam::DVec3;
+/// let setup = Setup::new(Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0)?, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
+/// let mut gpu = GpuSolver::open()?;
+/// let solved = alhazen::solve(&setup, &[DVec3::new(14.0, 0.0, 4.0)], Backend::Gpu, Some(&mut gpu))?;
+/// assert_eq!(solved.status, [0]);
+/// # Ok::<(), alhazen::Error>(())
+/// ```
 pub fn solve(
     setup: &Setup,
     points: &[DVec3],
@@ -71,61 +396,57 @@ pub fn solve_with(
     gpu: Option<&mut GpuSolver>,
     solver: Solver,
 ) -> Result<Solved> {
-    let light = setup.local_light()?;
-    let local: Vec<DVec3> = points.iter().map(|&p| setup.sphere.to_local(p)).collect();
-    if let Some((row, p)) = local
-        .iter()
-        .enumerate()
-        .find(|(_, p)| !p.as_vec3().is_finite())
-    {
-        return Err(Error::InvalidInput(format!(
-            "receiver row {row} is {:e} radii from the sphere, beyond f32 range",
-            p.length()
-        )));
-    }
+    let light = BandLight {
+        light: setup.local_light()?,
+        sphere: setup.sphere,
+        intensity: 1.0,
+    };
+    let band = Band::points(local_points(&setup.sphere, points)?, 0);
+    let wanted = Wanted {
+        normal: true,
+        ..Default::default()
+    };
     let start = Instant::now();
-    match (backend, gpu) {
-        (Backend::Gpu | Backend::Auto, Some(gpu)) => {
-            let data = gpu.solve_points(&local, &light, &setup.sphere, solver)?;
-            let normals = data.normal.iter().map(|n| [n[0], n[1], n[2]]).collect();
-            let status = data.mask.iter().map(|&m| m as u8).collect();
-            Ok(Solved {
-                normals: Normals::F32(normals),
-                status,
-                backend: Backend::Gpu,
-                time: start.elapsed(),
-                adapter: Some(gpu.context.describe()),
-            })
+    let mut solver: Box<dyn BandSolver + '_> = match (backend, gpu) {
+        (Backend::Gpu | Backend::Auto, Some(gpu)) => Box::new(GpuBands::new(gpu, solver)),
+        (Backend::Gpu, None) => {
+            return Err(Error::NoAdapter {
+                backend: "GPU".into(),
+            });
         }
-        (Backend::Gpu, None) => Err(Error::NoAdapter {
-            backend: "GPU".into(),
-        }),
-        (Backend::Cpu | Backend::Auto, _) => {
-            let results = reference::reflection_points(&local, &light);
-            Ok(Solved {
-                normals: Normals::F64(results.iter().map(|r| r.normal.to_array()).collect()),
-                status: results.iter().map(|r| r.status.code()).collect(),
-                backend: Backend::Cpu,
-                time: start.elapsed(),
-                adapter: None,
-            })
-        }
-    }
+        (Backend::Cpu | Backend::Auto, _) => Box::new(CpuBands::default()),
+    };
+    let r = solver.solve_band(&band, &light, wanted)?;
+    let normals = match solver.backend() {
+        // Exact: the f32 values the GPU wrote, widened and narrowed again.
+        Backend::Gpu => Normals::F32(r.normal.iter().map(|n| n.as_vec3().to_array()).collect()),
+        _ => Normals::F64(r.normal.iter().map(|n| n.to_array()).collect()),
+    };
+    Ok(Solved {
+        normals,
+        status: r.status.iter().map(|s| s.code()).collect(),
+        backend: solver.backend(),
+        time: start.elapsed(),
+        adapter: solver.adapter(),
+    })
 }
 
 /// One summary line: counts per status and time.
 pub fn summary_line(solved: &Solved) -> String {
-    let [lit, shadowed, inside] = solved.counts();
+    let c = solved.counts();
     let n = solved.status.len();
     format!(
-        "{n} receivers: {lit} {}, {shadowed} {}, {inside} {} in {:.3} ms ({})",
+        "{n} receivers: {} {}, {} {}, {} {} in {:.3} ms ({})",
+        c.lit,
         Status::Lit.name(),
+        c.shadowed,
         Status::Shadowed.name(),
+        c.inside,
         Status::Inside.name(),
         solved.time.as_secs_f64() * 1e3,
         match (&solved.backend, &solved.adapter) {
             (Backend::Gpu, Some(a)) => format!("gpu: {a}"),
-            (b, _) => format!("{b:?}").to_lowercase(),
+            (b, _) => b.name().to_string(),
         }
     )
 }

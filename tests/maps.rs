@@ -286,8 +286,8 @@ fn test_grids() -> (Sphere, Vec<Grid>) {
         .receivers
         .iter()
         .map(|r| match r {
-            ReceiverSpec::Plane(p) => Grid::plane(p, &scene.sphere),
-            ReceiverSpec::Environment(e) => Grid::environment(e, &scene.sphere),
+            ReceiverSpec::Plane(p) => p.grid(&scene.sphere),
+            ReceiverSpec::Environment(e) => e.grid(&scene.sphere),
             ReceiverSpec::Points(_) => unreachable!(),
         })
         .collect();
@@ -343,7 +343,7 @@ fn bands_cover_a_grid_once_within_the_receiver_budget() {
         unreachable!()
     };
     p.resolution = [16384, 40];
-    let grid = Grid::plane(&p, &scene.sphere);
+    let grid = p.grid(&scene.sphere);
     let bands: Vec<_> = grid.band_rows(maps::BAND_RECEIVERS).collect();
     assert_eq!(bands, [0..16, 16..32, 32..40]);
     assert!(
@@ -817,7 +817,7 @@ fn every_map_is_written_and_decodes() {
     // Pixels: the mask and normal maps show each receiver's result.
     let sphere = scene.sphere;
     let grid = match &scene.receivers[0] {
-        ReceiverSpec::Plane(p) => Grid::plane(p, &sphere),
+        ReceiverSpec::Plane(p) => p.grid(&sphere),
         _ => unreachable!(),
     };
     let light = scene.setups().unwrap()[0].setup.local_light().unwrap();

@@ -7,6 +7,7 @@ mod common;
 use std::f64::consts::PI;
 
 use alhazen::compare::angle_between;
+use alhazen::math::eberly;
 use alhazen::reference::{self, reflection_point};
 use alhazen::scene::{LocalLight, Status};
 use glam::{DVec3, DVec4};
@@ -192,11 +193,11 @@ fn agrees_with_bisection_on_the_angle() {
 #[test]
 fn eberly_quartic_alone_is_close_before_polish() {
     for (s, light) in lit_random_cases(13, 500, false) {
-        let frame = reference::plane_frame(s, light.xyz());
-        let lt = reference::light_terms(&light);
-        let rt = reference::body_terms(s);
-        let roots = reference::eberly_roots(frame.half_sigma, &lt, &rt);
-        let tau = reference::solve_in_plane(frame.half_sigma, &lt, &rt);
+        let frame = eberly::frame(s, light.xyz());
+        let lt = eberly::light_terms(&light);
+        let rt = eberly::body_terms(s);
+        let roots = eberly::eberly_roots(frame.half_sigma, &lt, &rt);
+        let tau = eberly::solve(frame.half_sigma, &lt, &rt);
         assert_eq!(roots.len(), 1, "S {s} L {:?}: roots {roots:?}", light.0);
         assert!(
             (roots[0] - tau).abs() < 1e-8 * tau.max(1e-3),

@@ -1,8 +1,18 @@
 //! Every WGSL file and every generated kernel variant parses and validates
-//! with naga. Needs no GPU.
+//! with naga; the assembly fails loudly; the f64 file is generated, not
+//! patched; the places that state a binding, a stride or a constant agree.
+//! Needs no GPU.
 
-use alhazen::kernel::{LightKind, Output, ReceiverKind, Solver, Variant};
-use alhazen::shader::{KERNEL_WGSL, REFLECTION_WGSL, preprocess, validate_wgsl};
+use alhazen::gpu::kernel::{KernelParams, WORKGROUP_SIZE};
+use alhazen::math::twin::Real;
+use alhazen::shader::assemble::{Feature, Features, preprocess};
+use alhazen::shader::bindings::{Role, reflect};
+use alhazen::shader::precision::{generate, generate_from};
+use alhazen::shader::{
+    KERNEL_WGSL, REFLECTION_F64_REGIONS_WGSL, REFLECTION_F64_WGSL, REFLECTION_WGSL, VARIANTS_WGSL,
+    validate_wgsl,
+};
+use alhazen::{LightKind, Output, ReceiverKind, Solver, Variant};
 
 #[test]
 fn functions_file_validates_on_its_own() {
@@ -10,12 +20,67 @@ fn functions_file_validates_on_its_own() {
 }
 
 #[test]
-fn f64_twin_validates_next_to_the_f32_file() {
-    let source = format!(
-        "{REFLECTION_WGSL}\n{}",
-        alhazen::shader::reflection_wgsl_f64().unwrap()
-    );
+fn f64_file_validates_alone_and_next_to_the_f32_file() {
+    validate_wgsl("reflection_f64.wgsl", REFLECTION_F64_WGSL).unwrap();
+    let source = format!("{REFLECTION_WGSL}\n{REFLECTION_F64_WGSL}");
     validate_wgsl("reflection f32 + f64", &source).unwrap();
+}
+
+/// The committed f64 file is what the generator gives now. With
+/// `ALHAZEN_REGENERATE=1` the test rewrites it instead.
+#[test]
+fn committed_f64_file_is_generated_from_the_f32_file() {
+    let generated = generate().unwrap();
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/shaders/reflection_f64.wgsl");
+    if std::env::var("ALHAZEN_REGENERATE").is_ok_and(|v| v == "1") {
+        std::fs::write(path, &generated).unwrap();
+        eprintln!("rewrote {path}");
+        return;
+    }
+    assert!(
+        generated == REFLECTION_F64_WGSL,
+        "shaders/reflection_f64.wgsl is stale: run `ALHAZEN_REGENERATE=1 cargo test --test shaders`"
+    );
+}
+
+#[test]
+fn f64_generation_fails_loudly_on_a_missing_region_or_name() {
+    // A region missing from either file.
+    let no_region = REFLECTION_WGSL.replace("// #region precision\n", "");
+    assert!(generate_from(&no_region, REFLECTION_F64_REGIONS_WGSL).is_err());
+    let no_f64_region = REFLECTION_F64_REGIONS_WGSL.replace("// #endregion exact-arithmetic\n", "");
+    assert!(generate_from(REFLECTION_WGSL, &no_f64_region).is_err());
+    // A constant of the f32 region that the f64 region does not define.
+    let new_constant = REFLECTION_WGSL.replace(
+        "// #endregion precision",
+        "const BISECTION_STEPS: i32 = 4;\n// #endregion precision",
+    );
+    let used = format!("{new_constant}\nfn uses() -> i32 {{ return BISECTION_STEPS; }}\n");
+    let e = generate_from(&used, REFLECTION_F64_REGIONS_WGSL).unwrap_err();
+    assert!(e.to_string().contains("BISECTION_STEPS_f64"), "{e}");
+    // The same constant, unused outside its region, needs no f64 twin.
+    generate_from(&new_constant, REFLECTION_F64_REGIONS_WGSL).unwrap();
+}
+
+/// The twin's per-precision constants are the ones of the WGSL files.
+#[test]
+fn twin_constants_are_those_of_the_wgsl_files() {
+    let constant = |source: &str, name: &str| -> String {
+        let line = source
+            .lines()
+            .find(|l| l.starts_with(&format!("const {name}:")))
+            .unwrap_or_else(|| panic!("no const {name}"));
+        line.split('=').nth(1).unwrap().trim().trim_end_matches(';').to_string()
+    };
+    let f32_tol: f32 = constant(REFLECTION_WGSL, "NEWTON_TOLERANCE").parse().unwrap();
+    let f32_steps: usize = constant(REFLECTION_WGSL, "MAX_NEWTON_STEPS").parse().unwrap();
+    let f64_tol: f64 = constant(REFLECTION_F64_WGSL, "NEWTON_TOLERANCE_f64").parse().unwrap();
+    let f64_steps: usize = constant(REFLECTION_F64_WGSL, "MAX_NEWTON_STEPS_f64").parse().unwrap();
+    assert_eq!((f32_tol, f32_steps), (f32::NEWTON_TOLERANCE, f32::MAX_NEWTON_STEPS));
+    assert_eq!((f64_tol, f64_steps), (f64::NEWTON_TOLERANCE, f64::MAX_NEWTON_STEPS));
+    let wg: u32 = constant(KERNEL_WGSL, "WORKGROUP_SIZE").trim_end_matches('u').parse().unwrap();
+    assert_eq!(wg, WORKGROUP_SIZE);
+    assert!(KERNEL_WGSL.contains(&format!("@workgroup_size({WORKGROUP_SIZE})")));
 }
 
 #[test]
@@ -27,7 +92,16 @@ fn every_wgsl_file_in_shaders_dir_is_covered() {
         .filter(|n| n.ends_with(".wgsl"))
         .collect();
     files.sort();
-    assert_eq!(files, ["kernel.wgsl", "reflection.wgsl", "variants.wgsl"]);
+    assert_eq!(
+        files,
+        [
+            "kernel.wgsl",
+            "reflection.wgsl",
+            "reflection_f64.wgsl",
+            "reflection_f64_regions.wgsl",
+            "variants.wgsl"
+        ]
+    );
 }
 
 fn all_variants() -> Vec<Variant> {
@@ -45,9 +119,7 @@ fn all_variants() -> Vec<Variant> {
                 .filter(|(i, _)| mask & (1 << i) != 0)
                 .map(|(_, &o)| o)
                 .collect();
-            for light in [LightKind::Point, LightKind::Directional] {
-                variants.push(Variant::new(receivers, &outputs).unwrap().with_light(light));
-            }
+            variants.push(Variant::new(receivers, &outputs).unwrap());
         }
         // Every other solver, with the fewest and the most outputs.
         for solver in [
@@ -80,12 +152,83 @@ fn every_kernel_variant_validates() {
 
 #[test]
 fn preprocessor_selects_branches_and_rejects_unbalanced_directives() {
-    let src = "a\n//#if x\nb\n//#if !y\nc\n//#else\nd\n//#endif\n//#else\ne\n//#endif\nf\n";
-    assert_eq!(preprocess(src, &["x"]).unwrap(), "a\nb\nc\nf\n");
-    assert_eq!(preprocess(src, &["x", "y"]).unwrap(), "a\nb\nd\nf\n");
-    assert_eq!(preprocess(src, &[]).unwrap(), "a\ne\nf\n");
-    assert!(preprocess("//#if x\n", &[]).is_err());
-    assert!(preprocess("//#endif\n", &[]).is_err());
+    let src = "a\n//#if out_mask\nb\n//#if !out_point\nc\n//#else\nd\n//#endif\n//#else\ne\n//#endif\nf\n";
+    let on = |features: &[Feature]| features.iter().copied().collect::<Features>();
+    assert_eq!(preprocess("t", src, &on(&[Feature::OutMask])).unwrap(), "a\nb\nc\nf\n");
+    assert_eq!(
+        preprocess("t", src, &on(&[Feature::OutMask, Feature::OutPoint])).unwrap(),
+        "a\nb\nd\nf\n"
+    );
+    assert_eq!(preprocess("t", src, &on(&[])).unwrap(), "a\ne\nf\n");
+    assert!(preprocess("t", "//#if out_mask\n", &on(&[])).is_err());
+    assert!(preprocess("t", "//#endif\n", &on(&[])).is_err());
+}
+
+#[test]
+fn an_unknown_feature_or_directive_is_an_error_naming_it() {
+    let none = Features::default();
+    // A misspelt feature would otherwise silently drop its block.
+    let e = preprocess("k.wgsl", "//#if out_normals\nx\n//#endif\n", &none).unwrap_err();
+    assert!(e.to_string().contains("out_normals") && e.to_string().contains("k.wgsl line 1"), "{e}");
+    assert!(preprocess("k.wgsl", "//#if !light_directional\n//#endif\n", &none).is_err());
+    assert!(preprocess("k.wgsl", "//#elif out_mask\n", &none).is_err());
+    // Every directive of the shipped files names a known feature.
+    for (name, source) in [("kernel.wgsl", KERNEL_WGSL), ("variants.wgsl", VARIANTS_WGSL)] {
+        preprocess(name, source, &none).unwrap();
+    }
+}
+
+#[test]
+fn point_and_directional_pipelines_share_one_text() {
+    let v = Variant::new(ReceiverKind::EnvGrid, &Output::ALL).unwrap();
+    let directional = v.clone().with_light(LightKind::Directional);
+    assert_eq!(v.wgsl().unwrap(), directional.wgsl().unwrap());
+    assert_eq!(v.overrides(), [("LIGHT_W", 1.0)]);
+    assert_eq!(directional.overrides(), [("LIGHT_W", 0.0)]);
+    let k3 = v.clone().with_solver(Solver::FixedNewton(3));
+    assert_eq!(k3.wgsl().unwrap(), v.with_solver(Solver::FixedNewton(9)).wgsl().unwrap());
+    assert!(k3.overrides().contains(&("FIXED_NEWTON_STEPS", 3.0)));
+}
+
+/// The binding table of the `gpu::kernel` docs, read from its source.
+fn documented_bindings() -> Vec<(u32, String, u64)> {
+    let source = include_str!("../src/gpu/kernel.rs");
+    source
+        .lines()
+        .filter_map(|l| l.strip_prefix("//! | "))
+        .filter_map(|row| {
+            let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+            let binding = cells.first()?.parse().ok()?;
+            Some((binding, cells[1].to_string(), cells[3].parse().ok()?))
+        })
+        .collect()
+}
+
+#[test]
+fn documented_bindings_and_strides_are_those_of_the_shader() {
+    let documented = documented_bindings();
+    assert_eq!(documented.len(), 9, "{documented:?}");
+    let mut seen = Vec::new();
+    for receivers in ReceiverKind::ALL {
+        let variant = Variant::new(receivers, &Output::ALL).unwrap();
+        let module = validate_wgsl(&variant.name(), &variant.wgsl().unwrap()).unwrap();
+        for b in reflect(&variant.name(), &module).unwrap() {
+            let row = (b.binding, b.name.clone(), b.size);
+            assert!(documented.contains(&row), "{row:?} is not in the table {documented:?}");
+            match b.role {
+                Role::Params => assert_eq!(b.size, std::mem::size_of::<KernelParams>() as u64),
+                Role::Output(o) => {
+                    assert_eq!(b.size, o.stride(), "{o:?}");
+                    assert!(b.writable);
+                }
+                Role::Input => assert!(!b.writable),
+            }
+            seen.push(row);
+        }
+    }
+    for row in &documented {
+        assert!(seen.contains(row), "{row:?} documented but not in any variant");
+    }
 }
 
 /// Names of the functions left in a variant's module once everything the
@@ -141,6 +284,14 @@ fn variants_declare_only_the_bindings_they_use() {
         .filter_map(|(_, g)| g.binding.as_ref().map(|b| b.binding))
         .collect();
     assert_eq!(bindings, [0, 2]);
+    let full = Variant::new(ReceiverKind::Points, &Output::ALL).unwrap();
+    let module = validate_wgsl(&full.name(), &full.wgsl().unwrap()).unwrap();
+    let reflected: Vec<u32> = reflect(&full.name(), &module)
+        .unwrap()
+        .iter()
+        .map(|b| b.binding)
+        .collect();
+    assert_eq!(reflected, [0, 1, 2, 3, 4, 5, 6, 7]);
 }
 /// WGSL builtins whose accuracy the spec leaves loose (absolute error bounds,
 /// or bounds inherited from exp/log): the solve must not rest on them.
@@ -199,6 +350,7 @@ fn scanner_finds_transcendental_calls_and_ignores_comments_and_names() {
 fn kernel_uses_no_transcendental_builtins() {
     for (name, source) in [
         ("reflection.wgsl", REFLECTION_WGSL),
+        ("reflection_f64.wgsl", REFLECTION_F64_WGSL),
         ("kernel.wgsl", KERNEL_WGSL),
     ] {
         let calls = transcendental_calls(source);

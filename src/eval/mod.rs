@@ -1,0 +1,8 @@
+//! Evaluation: the stress suite (every solver against the ground truth,
+//! relative to each case's conditioning), the error-against-run-time
+//! report, and their charts.
+
+pub mod chart;
+pub mod clock;
+pub mod report;
+pub mod stress;

@@ -1,0 +1,76 @@
+//! Error against run time: every way of solving the problem in this crate
+//! gets a row, timed the same way on the same receivers, and a point on one
+//! chart. This is what `alhazen report` runs.
+//!
+//! Timing ([`timing`]): every configuration is compiled and warmed up, then
+//! the timed runs go round all configurations in turn, at least
+//! [`MIN_RUNS`] rounds, and each row gives the median with min and max. GPU
+//! kernel time comes from timestamp queries around the compute pass; wall
+//! time includes buffer creation, upload and readback; pipeline compile time
+//! is reported apart. Receivers generated in the shader (grid) and read from
+//! a buffer (points) are separate rows. The store-only kernel writes the
+//! same outputs and solves nothing: it is the floor on this adapter, and
+//! every GPU row is also given as a ratio to it.
+//!
+//! Error ([`errors`]): every variant against the CPU f64 reference, on the
+//! same f32 receivers, for the report scene's grid and (when given) the
+//! stress suite.
+
+use glam::Vec3;
+
+use crate::error::Result;
+use crate::gpu::GpuSolver;
+use crate::problem::LocalLight;
+use crate::shader::variant::Solver;
+
+mod errors;
+mod output;
+mod targets;
+mod timing;
+mod types;
+mod workload;
+
+pub use types::*;
+pub use workload::Workload;
+
+/// Runs the report: timing rows for every variant and size, error rows for
+/// every variant on the error workload and on `stress` (sphere-local f32
+/// receivers with their lights, if given). `progress` gets one line per row.
+pub fn run_report(
+    gpu: &mut GpuSolver,
+    options: &ReportOptions,
+    stress: &[(Vec<Vec3>, LocalLight)],
+    mut progress: impl FnMut(&str),
+) -> Result<Report> {
+    let light = Workload::default_scene(2, 1)?.setup.local_light()?;
+    let has_f64 = gpu
+        .context
+        .device
+        .features()
+        .contains(wgpu::Features::SHADER_F64);
+    let mut not_available = Vec::new();
+    if !has_f64 {
+        not_available.push("gpu f64: adapter lacks SHADER_F64".to_string());
+    }
+    let variants: Vec<_> = gpu_variants()
+        .into_iter()
+        .filter(|(_, s, _)| has_f64 || *s != Solver::F64)
+        .collect();
+    let mut timing = Vec::new();
+    for &size in &options.sizes {
+        timing.extend(timing::gpu_rows(gpu, options, &variants, size, &mut progress)?);
+        timing.extend(timing::cpu_rows(options, size, &light, &mut progress)?);
+    }
+    let errors = errors::error_rows(gpu, options, &variants, stress, &light, &mut progress)?;
+    let targets = targets::targets(&timing);
+    Ok(Report {
+        date: crate::eval::clock::utc_now(),
+        adapter: gpu.context.describe(),
+        cpu_threads: rayon::current_num_threads(),
+        scene: "the built-in default scene's environment map (square grids), its lamp".into(),
+        timing,
+        errors,
+        targets,
+        not_available,
+    })
+}

@@ -1,0 +1,63 @@
+//! The report's performance targets, as ratios of its timing rows.
+
+use super::types::{Target, TimingRow};
+
+/// The performance targets at the largest size timed.
+pub(super) fn targets(timing: &[TimingRow]) -> Vec<Target> {
+    let Some(size) = timing.iter().map(|r| r.size).max() else {
+        return Vec::new();
+    };
+    let find = |name: &str, receivers: &str| {
+        timing
+            .iter()
+            .find(|r| r.size == size && r.name == name && r.receivers == receivers)
+    };
+    let mut out = Vec::new();
+    let mut push = |description: String, measured: f64, required: f64| {
+        out.push(Target {
+            description,
+            measured,
+            required,
+            met: measured >= required,
+        })
+    };
+    if let Some(robust) = find("gpu robust (default)", "grid") {
+        if let Some(r) = robust.throughput_vs_floor {
+            push(
+                format!("{size}² grid: default kernel throughput / store-only floor"),
+                r,
+                0.4,
+            );
+        }
+        for (name, required) in [
+            ("cpu f64 reference rayon", 5.0),
+            ("cpu roots baseline rayon", 10.0),
+        ] {
+            if let Some(cpu) = find(name, "points") {
+                let gpu_kernel = robust.kernel.map_or(robust.wall.median_ms, |k| k.median_ms);
+                push(
+                    format!("{size}²: {name} wall / default GPU kernel time"),
+                    cpu.wall.median_ms / gpu_kernel,
+                    required,
+                );
+                push(
+                    format!("{size}²: {name} wall / default GPU wall time (upload + readback)"),
+                    cpu.wall.median_ms / robust.wall.median_ms,
+                    required,
+                );
+            }
+        }
+    }
+    if let (Some(mask), Some(full)) = (
+        find("gpu robust mask-only", "grid"),
+        find("gpu robust full", "grid"),
+    ) {
+        let t = |r: &TimingRow| r.kernel.map_or(r.wall.median_ms, |k| k.median_ms);
+        push(
+            format!("{size}² grid: full / mask-only kernel time"),
+            t(full) / t(mask),
+            3.0,
+        );
+    }
+    out
+}

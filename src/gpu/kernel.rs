@@ -1,0 +1,521 @@
+//! The GPU kernel host: pipelines, bind-group layouts and recording into a
+//! caller's command encoder.
+//!
+//! [`Kernel`] is the embedding API. It is built on a `wgpu::Device` that the
+//! caller owns and records dispatches into the caller's `CommandEncoder`,
+//! reading receivers from and writing results to the caller's buffers. It
+//! never submits, never blocks and holds no global state. Readback and tiling
+//! over many receivers are a convenience layer on top, in
+//! [`crate::gpu::runner`].
+//!
+//! # Buffer layouts
+//!
+//! All buffers are storage buffers, indexed by the receiver's index within
+//! the dispatch (`0..count`), and bound at offsets that are multiples of the
+//! device's `min_storage_buffer_offset_alignment` (256 on most adapters).
+//! The binding numbers are those of `shaders/kernel.wgsl`, read from each
+//! variant's module ([`crate::shader::bindings`]); a test checks this table
+//! against them.
+//!
+//! | binding | name            | element            | stride | content |
+//! |---------|-----------------|--------------------|--------|---------|
+//! | 0       | params          | [`KernelParams`]   | 160    | uniform |
+//! | 1       | receivers       | `vec4<f32>`        | 16     | sphere-local S in xyz, w ignored (points mode) |
+//! | 1       | grid_table      | `vec2<f32>`        | 8      | (cos, sin) of each column's longitude, then of each row's latitude (environment grid) |
+//! | 2       | out_normal      | `vec4<f32>`        | 16     | N in xyz (NaN unless lit), w = 0 |
+//! | 3       | out_mask        | `u32`              | 4      | 0 lit, 1 shadowed, 2 inside |
+//! | 4       | out_point       | `vec4<f32>`        | 16     | world C + R·N in xyz, w = 1 (NaN unless lit) |
+//! | 5       | out_path_length | `f32`              | 4      | world path length light → P → S (NaN unless lit) |
+//! | 6       | out_incidence   | `f32`              | 4      | cos θ of the angle of incidence (NaN unless lit) |
+//! | 7       | out_irradiance  | `f32`              | 4      | reflected irradiance at S, normal to the ray (0 unless lit) |
+//!
+//! Only the bindings of the variant's outputs exist in its layout.
+//! [`Kernel::record`] refuses a binding too small for the dispatch.
+
+use std::borrow::Cow;
+
+use bytemuck::{Pod, Zeroable};
+use glam::DVec3;
+use wgpu::util::DeviceExt;
+
+use crate::error::{Error, Result};
+use crate::math::reference::prepared_f32;
+use crate::problem::{LocalLight, Sphere};
+use crate::shader::bindings::{Binding, Role, input_name, reflect};
+use crate::shader::validate::validate_wgsl;
+use crate::shader::variant::{LightKind, Output, ReceiverKind, Solver, Variant};
+
+/// Invocations per workgroup: `WORKGROUP_SIZE` in `shaders/kernel.wgsl` (a
+/// test checks that they agree).
+pub const WORKGROUP_SIZE: u32 = 64;
+
+/// Workgroups per dispatch dimension that every adapter supports.
+pub const MAX_WORKGROUPS_PER_DIMENSION: u32 = 65535;
+
+/// Uniform parameters of one dispatch: the host's twin of `struct Params` in
+/// `shaders/kernel.wgsl` (the size is asserted here and checked against the
+/// module's when a kernel is built).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct KernelParams {
+    /// Sphere-local light, homogeneous: w = 1 point, w = 0 directional.
+    /// Set it, and the three prepared fields after it, with
+    /// [`KernelParams::set_light`] (or [`KernelParams::points`]): the kernel
+    /// reads the prepared fields, not this one, for the solve.
+    pub light: [f32; 4],
+    /// The prepared light's scaled direction, w = 0 (see
+    /// [`crate::math::twin::PreparedLight`]). Set with [`KernelParams::set_light`].
+    pub light_dir: [f32; 4],
+    /// The prepared light's unit direction, w = 0.
+    pub light_u: [f32; 4],
+    /// The prepared light's distance terms: 1/d, 1 − 1/d, tan(α/2), 1 − tan(α/2).
+    pub light_terms: [f32; 4],
+    /// Grid origin (plane: first cell's corner; env: map centre), sphere-local.
+    pub origin: [f32; 4],
+    /// Plane: step between columns. Env: map x axis × map radius.
+    pub axis_u: [f32; 4],
+    /// Plane: step between rows. Env: map y axis × map radius.
+    pub axis_v: [f32; 4],
+    /// Env: map z (up) axis × map radius.
+    pub axis_w: [f32; 4],
+    /// World sphere centre (xyz) and radius (w).
+    pub sphere: [f32; 4],
+    /// Receivers in this dispatch.
+    pub count: u32,
+    /// Grids: the grid row of the dispatch's first receiver (grid dispatches
+    /// cover whole rows: `count` is a multiple of `width`). Points: unused.
+    pub first: u32,
+    /// Grid columns.
+    pub width: u32,
+    /// Point light intensity, or directional beam irradiance.
+    pub intensity: f32,
+}
+
+const _: () = assert!(std::mem::size_of::<KernelParams>() == 160);
+
+impl KernelParams {
+    /// Parameters for a points dispatch; grids set their fields on top.
+    pub fn points(light: &LocalLight, sphere: &Sphere, intensity: f32, count: u32) -> Self {
+        let mut params = KernelParams {
+            sphere: sphere_f32(sphere),
+            count,
+            intensity,
+            ..Zeroable::zeroed()
+        };
+        params.set_light(light);
+        params
+    }
+
+    /// Sets the light and its terms, prepared on the host in f64 from the
+    /// f32-rounded light ([`prepared_f32`]) and rounded to f32.
+    pub fn set_light(&mut self, light: &LocalLight) {
+        let p = prepared_f32(light);
+        let t = p.terms;
+        self.light = light.to_f32();
+        self.light_dir = [p.dir.x, p.dir.y, p.dir.z, 0.0];
+        self.light_u = [p.u.x, p.u.y, p.u.z, 0.0];
+        self.light_terms = [
+            t.inv,
+            t.one_minus_inv,
+            t.tan_half_cap,
+            t.one_minus_tan_half_cap,
+        ];
+    }
+}
+
+fn sphere_f32(sphere: &Sphere) -> [f32; 4] {
+    let c = sphere.centre.as_vec3();
+    [c.x, c.y, c.z, sphere.radius as f32]
+}
+
+/// Buffers of one dispatch. Each binding must hold at least `count` elements
+/// from its offset; outputs the variant lacks must be `None`.
+///
+/// ```no_run
+/// # use alhazen::{GpuContext, Output};
+/// # use alhazen::gpu::kernel::{self, KernelBindings};
+/// # let gpu = GpuContext::new()?;
+/// let input = kernel::receivers_buffer(&gpu.device, &[[2.0, 0.0, 2.0, 0.0]]);
+/// let mask = kernel::output_buffer(&gpu.device, Output::Mask, 1);
+/// let bindings = KernelBindings::points(&input).with_output(Output::Mask, mask.as_entire_buffer_binding());
+/// # Ok::<(), alhazen::Error>(())
+/// ```
+#[derive(Debug, Default)]
+pub struct KernelBindings<'a> {
+    /// Sphere-local receivers (points mode) or the grid table (env grid);
+    /// `None` for a plane grid.
+    pub receivers: Option<wgpu::BufferBinding<'a>>,
+    /// One binding per output of the variant, indexed like [`Output::ALL`].
+    pub outputs: [Option<wgpu::BufferBinding<'a>>; 6],
+}
+
+impl<'a> KernelBindings<'a> {
+    /// Bindings whose receivers (or grid table) are the whole of `receivers`.
+    pub fn points(receivers: &'a wgpu::Buffer) -> Self {
+        KernelBindings {
+            receivers: Some(receivers.as_entire_buffer_binding()),
+            ..Default::default()
+        }
+    }
+
+    /// Sets the buffer of one output.
+    pub fn with_output(mut self, output: Output, binding: wgpu::BufferBinding<'a>) -> Self {
+        self.outputs[output_index(output)] = Some(binding);
+        self
+    }
+}
+
+fn output_index(output: Output) -> usize {
+    Output::ALL.iter().position(|&o| o == output).unwrap_or(0)
+}
+
+/// A compiled kernel variant on a caller's device.
+#[derive(Debug)]
+pub struct Kernel {
+    variant: Variant,
+    bindings: Vec<Binding>,
+    layout: wgpu::BindGroupLayout,
+    pipeline: wgpu::ComputePipeline,
+}
+
+fn layout_entry(b: &Binding) -> wgpu::BindGroupLayoutEntry {
+    let ty = match b.role {
+        Role::Params => wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: wgpu::BufferSize::new(b.size),
+        },
+        Role::Input | Role::Output(_) => wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage {
+                read_only: !b.writable,
+            },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+    };
+    wgpu::BindGroupLayoutEntry {
+        binding: b.binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty,
+        count: None,
+    }
+}
+
+/// Bytes a buffer binding covers.
+fn binding_len(b: &wgpu::BufferBinding<'_>) -> u64 {
+    b.size
+        .map_or(b.buffer.size().saturating_sub(b.offset), |s| s.get())
+}
+
+impl Kernel {
+    /// Compiles `variant` on `device`, with the bind-group layout read from
+    /// its naga module. Validation errors are returned, not sent to the
+    /// device's uncaptured-error handler.
+    ///
+    /// ```no_run
+    /// use alhazen::{GpuContext, Kernel, Output, ReceiverKind, Variant};
+    /// let gpu = GpuContext::new()?;
+    /// let kernel = Kernel::new(&gpu.device, &Variant::new(ReceiverKind::Points, &[Output::Mask])?)?;
+    /// assert_eq!(kernel.binding(Output::Mask), Some(3));
+    /// # Ok::<(), alhazen::Error>(())
+    /// ```
+    pub fn new(device: &wgpu::Device, variant: &Variant) -> Result<Kernel> {
+        if variant.solver == Solver::F64 && !device.features().contains(wgpu::Features::SHADER_F64)
+        {
+            return Err(Error::MissingFeature(
+                "SHADER_F64 (for the f64 kernel)".into(),
+            ));
+        }
+        let label = format!("alhazen {}", variant.name());
+        let source = variant.wgsl()?;
+        // Validate with naga first: a clear message naming the variant,
+        // rather than a device error; the layout comes from the same module.
+        let module = validate_wgsl(&variant.name(), &source)?;
+        let bindings = reflect(&variant.name(), &module)?;
+        if let Some(params) = bindings.iter().find(|b| b.role == Role::Params)
+            && params.size != std::mem::size_of::<KernelParams>() as u64
+        {
+            return Err(Error::Shader {
+                variant: variant.name(),
+                message: format!(
+                    "struct Params is {} bytes, KernelParams {}",
+                    params.size,
+                    std::mem::size_of::<KernelParams>()
+                ),
+            });
+        }
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(&label),
+            source: wgpu::ShaderSource::Wgsl(Cow::Owned(source)),
+        });
+        let entries: Vec<_> = bindings.iter().map(layout_entry).collect();
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(&label),
+            entries: &entries,
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(&label),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let constants = variant.overrides();
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(&label),
+            layout: Some(&pipeline_layout),
+            module: &shader,
+            entry_point: Some("main"),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants: &constants,
+                ..Default::default()
+            },
+            cache: None,
+        });
+        if let Some(error) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu(format!("{label}: {error}")));
+        }
+        Ok(Kernel {
+            variant: variant.clone(),
+            bindings,
+            layout,
+            pipeline,
+        })
+    }
+
+    /// The variant this kernel was compiled for.
+    pub fn variant(&self) -> &Variant {
+        &self.variant
+    }
+
+    /// The bindings of its layout, as read from the module.
+    pub fn bindings(&self) -> &[Binding] {
+        &self.bindings
+    }
+
+    /// The binding number of an output, if the variant has it.
+    pub fn binding(&self, output: Output) -> Option<u32> {
+        self.bindings
+            .iter()
+            .find(|b| b.role == Role::Output(output))
+            .map(|b| b.binding)
+    }
+
+    /// Records one dispatch over `params.count` receivers into `encoder`.
+    ///
+    /// Creates one 160-byte uniform buffer for `params` (mapped at creation,
+    /// so no queue write is needed) and one bind group. `count` may be up to
+    /// 65535 × 65535 × 64. Every binding must hold `count` elements (the
+    /// grid table: `width` + the rows up to the last one dispatched), or it
+    /// is refused; all must be within the device's storage-binding limit,
+    /// which [`crate::gpu::GpuSolver`] ensures by tiling.
+    pub fn record(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        params: &KernelParams,
+        bindings: &KernelBindings<'_>,
+    ) -> Result<()> {
+        self.record_pass(device, encoder, params, bindings, None)
+    }
+
+    /// Like [`Kernel::record`], and writes GPU timestamps at the start and
+    /// end of the compute pass into `query_set` at `first_query` and
+    /// `first_query + 1`. Needs `Features::TIMESTAMP_QUERY`.
+    pub fn record_timed(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        params: &KernelParams,
+        bindings: &KernelBindings<'_>,
+        query_set: &wgpu::QuerySet,
+        first_query: u32,
+    ) -> Result<()> {
+        let writes = wgpu::ComputePassTimestampWrites {
+            query_set,
+            beginning_of_pass_write_index: Some(first_query),
+            end_of_pass_write_index: Some(first_query + 1),
+        };
+        self.record_pass(device, encoder, params, bindings, Some(writes))
+    }
+
+    /// Elements binding `b` must hold for a dispatch of `params`.
+    fn needed_elements(&self, b: &Binding, params: &KernelParams) -> u64 {
+        match (b.role, self.variant.receivers) {
+            (Role::Input, ReceiverKind::EnvGrid) => {
+                let rows = (params.count / params.width.max(1)) as u64;
+                params.width as u64 + params.first as u64 + rows
+            }
+            _ => params.count as u64,
+        }
+    }
+
+    /// The bind-group entry of one reflected binding, checked for size.
+    fn entry<'b>(
+        &self,
+        b: &Binding,
+        params: &KernelParams,
+        bindings: &KernelBindings<'b>,
+        uniform: &'b wgpu::Buffer,
+    ) -> Result<wgpu::BindGroupEntry<'b>> {
+        let label = format!("alhazen {}", self.variant.name());
+        let buffer = match b.role {
+            Role::Params => uniform.as_entire_buffer_binding(),
+            Role::Input => bindings.receivers.clone().ok_or_else(|| {
+                Error::InvalidInput(format!("{label}: the `{}` binding is missing", b.name))
+            })?,
+            Role::Output(o) => bindings.outputs[output_index(o)]
+                .clone()
+                .ok_or_else(|| {
+                    Error::InvalidInput(format!("{label}: the {} output binding is missing", o.name()))
+                })?,
+        };
+        if b.role != Role::Params {
+            let need = self.needed_elements(b, params) * b.size;
+            let have = binding_len(&buffer);
+            if have < need {
+                return Err(Error::InvalidInput(format!(
+                    "{label}: the `{}` binding holds {have} bytes; {} receivers need {need}",
+                    b.name, params.count
+                )));
+            }
+        }
+        Ok(wgpu::BindGroupEntry {
+            binding: b.binding,
+            resource: wgpu::BindingResource::Buffer(buffer),
+        })
+    }
+
+    fn record_pass(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        params: &KernelParams,
+        bindings: &KernelBindings<'_>,
+        timestamp_writes: Option<wgpu::ComputePassTimestampWrites<'_>>,
+    ) -> Result<()> {
+        let label = format!("alhazen {}", self.variant.name());
+        let directional = params.light[3] == 0.0;
+        if directional != (self.variant.light == LightKind::Directional) {
+            return Err(Error::InvalidInput(format!(
+                "{label}: compiled for a {:?} light, given light w = {}",
+                self.variant.light, params.light[3]
+            )));
+        }
+        for (output, binding) in Output::ALL.iter().zip(&bindings.outputs) {
+            if binding.is_some() && !self.variant.has(*output) {
+                return Err(Error::InvalidInput(format!(
+                    "{label}: this variant has no {} output",
+                    output.name()
+                )));
+            }
+        }
+        if bindings.receivers.is_some() && input_name(self.variant.receivers).is_none() {
+            return Err(Error::InvalidInput(format!(
+                "{label}: a plane grid reads no receivers buffer"
+            )));
+        }
+        let (x, y) = if params.count == 0 {
+            (0, 0)
+        } else if self.variant.receivers == ReceiverKind::Points {
+            workgroup_grid(params.count)?
+        } else {
+            grid_workgroups(params)?
+        };
+        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(&label),
+            contents: bytemuck::bytes_of(params),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let entries = self
+            .bindings
+            .iter()
+            .map(|b| self.entry(b, params, bindings, &uniform))
+            .collect::<Result<Vec<_>>>()?;
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(&label),
+            layout: &self.layout,
+            entries: &entries,
+        });
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some(&label),
+            timestamp_writes,
+        });
+        if params.count > 0 {
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &bind_group, &[]);
+            pass.dispatch_workgroups(x, y, 1);
+        }
+        Ok(())
+    }
+}
+
+/// The 2-D workgroup grid for `count` receivers: x ≤ 65535 columns.
+pub fn workgroup_grid(count: u32) -> Result<(u32, u32)> {
+    let groups = count.div_ceil(WORKGROUP_SIZE);
+    let x = groups.clamp(1, MAX_WORKGROUPS_PER_DIMENSION);
+    let y = groups.div_ceil(x);
+    if y > MAX_WORKGROUPS_PER_DIMENSION {
+        return Err(Error::InvalidInput(format!(
+            "{count} receivers exceed one dispatch"
+        )));
+    }
+    Ok((x, y))
+}
+
+/// The workgroup grid of a grid dispatch: x along a row, y over rows.
+pub fn grid_workgroups(params: &KernelParams) -> Result<(u32, u32)> {
+    if params.width == 0 || !params.count.is_multiple_of(params.width) {
+        return Err(Error::InvalidInput(format!(
+            "a grid dispatch covers whole rows: count {} is not a multiple of width {}",
+            params.count, params.width
+        )));
+    }
+    let x = params.width.div_ceil(WORKGROUP_SIZE);
+    let y = params.count / params.width;
+    if x > MAX_WORKGROUPS_PER_DIMENSION || y > MAX_WORKGROUPS_PER_DIMENSION {
+        return Err(Error::InvalidInput(format!(
+            "a grid dispatch of {} × {y} exceeds 65535 workgroups per dimension",
+            params.width
+        )));
+    }
+    Ok((x, y))
+}
+
+/// Sphere-local receivers rounded to f32 and padded to `vec4<f32>`, the
+/// layout of the `receivers` binding in points mode.
+pub fn pack_receivers(local: &[DVec3]) -> Vec<[f32; 4]> {
+    local
+        .iter()
+        .map(|p| {
+            let v = p.as_vec3();
+            [v.x, v.y, v.z, 0.0]
+        })
+        .collect()
+}
+
+/// A storage buffer of receivers for the `receivers` binding, in the layout of
+/// [`pack_receivers`]. Usage: `STORAGE | COPY_DST`.
+pub fn receivers_buffer(device: &wgpu::Device, receivers: &[[f32; 4]]) -> wgpu::Buffer {
+    // A zero-sized binding is invalid; keep one element for empty input.
+    let contents: &[u8] = if receivers.is_empty() {
+        &[0; 16]
+    } else {
+        bytemuck::cast_slice(receivers)
+    };
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("alhazen receivers"),
+        contents,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+    })
+}
+
+/// A storage buffer for `count` receivers of `output`. Usage:
+/// `STORAGE | COPY_SRC`, so that it can be read back or copied on.
+pub fn output_buffer(device: &wgpu::Device, output: Output, count: u32) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(&format!("alhazen {} output", output.name())),
+        size: count.max(1) as u64 * output.stride(),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    })
+}

@@ -1,0 +1,114 @@
+//! Atomic writes: the content goes to a uniquely named temporary file next to
+//! its target ([`tempfile::NamedTempFile::new_in`]), which is renamed over
+//! the target only when it is complete and synced, and removed if dropped
+//! before. Two writers of one target never share a temporary file.
+
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use tempfile::NamedTempFile;
+
+use crate::error::{Error, Result};
+
+/// Writes `path` atomically: `write` fills a temporary file next to it,
+/// which is renamed over `path` only if `write` succeeds.
+///
+/// ```
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("hello.txt");
+/// alhazen::io::write_atomic(&path, |w| std::io::Write::write_all(w, b"hi")).unwrap();
+/// assert_eq!(std::fs::read(&path).unwrap(), b"hi");
+/// ```
+pub fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut TempWriter) -> std::io::Result<()>,
+) -> Result<()> {
+    let mut file = AtomicFile::create(path)?;
+    write(file.writer()).map_err(|source| Error::Write {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    file.commit()
+}
+
+/// The buffered writer of an atomic file's temporary file (`Write + Seek`).
+pub type TempWriter = BufWriter<NamedTempFile>;
+
+/// A file being written atomically: it lives under a temporary name next to
+/// its target until [`AtomicFile::commit`] renames it over the target, and
+/// it is removed if dropped uncommitted. [`write_atomic`] is this for a
+/// single closure; outputs that are streamed piecewise alongside others
+/// (the PNG maps of a grid, written band by band) hold one of these each.
+#[derive(Debug)]
+pub struct AtomicFile {
+    path: PathBuf,
+    writer: TempWriter,
+}
+
+impl AtomicFile {
+    /// Creates the temporary file for `path`, in its directory.
+    pub fn create(path: &Path) -> Result<AtomicFile> {
+        let err = |source| Error::Write {
+            path: path.to_path_buf(),
+            source,
+        };
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let name = path
+            .file_name()
+            .ok_or_else(|| err(std::io::Error::other("not a file name")))?;
+        let tmp = tempfile::Builder::new()
+            .prefix(&format!(".{}.", name.to_string_lossy()))
+            .suffix(".tmp")
+            .tempfile_in(dir)
+            .map_err(err)?;
+        Ok(AtomicFile {
+            path: path.to_path_buf(),
+            writer: BufWriter::new(tmp),
+        })
+    }
+
+    /// The target path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The temporary path the content is written to until commit.
+    pub fn temp_path(&self) -> &Path {
+        self.writer.get_ref().path()
+    }
+
+    /// The writer of the temporary file.
+    pub fn writer(&mut self) -> &mut TempWriter {
+        &mut self.writer
+    }
+
+    /// Flushes and syncs the temporary file and renames it over the target.
+    pub fn commit(self) -> Result<()> {
+        let err = |source| Error::Write {
+            path: self.path.clone(),
+            source,
+        };
+        let tmp = self.writer.into_inner().map_err(|e| err(e.into_error()))?;
+        tmp.as_file().sync_all().map_err(err)?;
+        tmp.persist(&self.path).map_err(|e| err(e.error))?;
+        Ok(())
+    }
+}
+
+/// Fails if `output` names the same file as any of `inputs`.
+pub fn refuse_overwrite(output: &Path, inputs: &[&Path]) -> Result<()> {
+    let canonical_out = std::fs::canonicalize(output).ok();
+    for input in inputs {
+        let same = match (&canonical_out, std::fs::canonicalize(input)) {
+            (Some(out), Ok(inp)) => *out == inp,
+            _ => output == *input,
+        };
+        if same {
+            return Err(Error::OverwritesInput(output.to_path_buf()));
+        }
+    }
+    Ok(())
+}

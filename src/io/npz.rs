@@ -1,0 +1,240 @@
+//! `.npz` files: the results of `alhazen solve`, arrays streamed to disk
+//! band by band for `alhazen render --npz`, and reading them back.
+
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::Path;
+
+use npyz::WriterBuilder;
+use tempfile::TempPath;
+
+use crate::error::{Error, Result};
+use crate::io::atomic::write_atomic;
+
+/// Per-receiver normals for an `.npz` file: f32 from the GPU, f64 from the CPU.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Normals {
+    /// float32 normals.
+    F32(Vec<[f32; 3]>),
+    /// float64 normals.
+    F64(Vec<[f64; 3]>),
+}
+
+/// Writes `normal` (n, 3) and `status` (n,) uint8 to an `.npz`, atomically.
+pub fn write_solve_npz(path: &Path, normals: &Normals, status: &[u8]) -> Result<()> {
+    write_atomic(path, |w| write_npz_to(w, normals, status))
+}
+
+fn write_npz_to<W: Write + Seek>(w: W, normals: &Normals, status: &[u8]) -> std::io::Result<()> {
+    let mut npz = npyz::npz::NpzWriter::new(w);
+    let options = npyz::zip::write::FileOptions::default();
+    match normals {
+        Normals::F32(n) => {
+            let mut a = npz
+                .array::<f32>("normal", options)?
+                .default_dtype()
+                .shape(&[n.len() as u64, 3])
+                .begin_nd()?;
+            a.extend(n.iter().flatten().copied())?;
+            a.finish()?;
+        }
+        Normals::F64(n) => {
+            let mut a = npz
+                .array::<f64>("normal", options)?
+                .default_dtype()
+                .shape(&[n.len() as u64, 3])
+                .begin_nd()?;
+            a.extend(n.iter().flatten().copied())?;
+            a.finish()?;
+        }
+    }
+    let mut s = npz
+        .array::<u8>("status", options)?
+        .default_dtype()
+        .shape(&[status.len() as u64])
+        .begin_nd()?;
+    s.extend(status.iter().copied())?;
+    s.finish()?;
+    npz.zip_writer().finish()?;
+    Ok(())
+}
+
+/// Runs `f` on the array `name` of the `.npz` at `path`.
+fn with_array<T>(
+    path: &Path,
+    name: &str,
+    f: impl FnOnce(npyz::NpyFile<npyz::zip::read::ZipFile<'_>>) -> Result<T>,
+) -> Result<T> {
+    let mut archive = npyz::npz::NpzArchive::open(path).map_err(|e| Error::bad_file(path, e.to_string()))?;
+    let npy = archive
+        .by_name(name)
+        .map_err(|e| Error::bad_file(path, e.to_string()))?
+        .ok_or_else(|| Error::bad_file(path, format!("no array named {name}")))?;
+    f(npy)
+}
+
+/// Reads an array back from an `.npz` as f64 values with its shape (tests, tools).
+pub fn read_npz_f64(path: &Path, name: &str) -> Result<(Vec<u64>, Vec<f64>)> {
+    with_array(path, name, |npy| {
+        let shape = npy.shape().to_vec();
+        let npyz::DType::Plain(ts) = npy.dtype() else {
+            return Err(Error::bad_file(path, format!("{name}: unexpected dtype {:?}", npy.dtype())));
+        };
+        let e = |e: std::io::Error| Error::bad_file(path, e.to_string());
+        let widen = |v: Vec<f32>| v.into_iter().map(f64::from).collect();
+        let values = match (ts.type_char(), ts.size_field()) {
+            (npyz::TypeChar::Float, 4) => widen(npy.into_vec::<f32>().map_err(e)?),
+            (npyz::TypeChar::Float, 8) => npy.into_vec::<f64>().map_err(e)?,
+            (npyz::TypeChar::Uint, 1) => npy
+                .into_vec::<u8>()
+                .map_err(e)?
+                .into_iter()
+                .map(f64::from)
+                .collect(),
+            _ => return Err(Error::bad_file(path, format!("{name}: unexpected dtype {ts}"))),
+        };
+        Ok((shape, values))
+    })
+}
+
+/// The dtype string (e.g. `<f4`) of an array in an `.npz`.
+pub fn npz_dtype(path: &Path, name: &str) -> Result<String> {
+    with_array(path, name, |npy| {
+        Ok(match npy.dtype() {
+            npyz::DType::Plain(ts) => ts.to_string(),
+            other => format!("{other:?}"),
+        })
+    })
+}
+
+/// The element type of a streamed array.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DType {
+    /// uint8.
+    U8,
+    /// float32.
+    F32,
+    /// float64.
+    F64,
+}
+
+type FileNpy<T> = npyz::NpyWriter<T, BufWriter<File>>;
+
+enum NpyWriter {
+    U8(FileNpy<u8>),
+    F32(FileNpy<f32>),
+    F64(FileNpy<f64>),
+}
+
+/// One array of an `.npz`, streamed to a temporary `.npy` next to it (a
+/// [`tempfile`] name, removed when dropped): its shape is fixed up front and
+/// its values are appended in order. [`write_npz`] puts finished arrays
+/// into their `.npz`.
+pub struct NpyStream {
+    name: String,
+    temp: TempPath,
+    writer: NpyWriter,
+}
+
+impl std::fmt::Debug for NpyStream {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("NpyStream")
+            .field("name", &self.name)
+            .field("temp", &self.temp)
+            .finish()
+    }
+}
+
+fn begin<T: npyz::AutoSerialize>(
+    file: BufWriter<File>,
+    shape: &[u64],
+) -> std::io::Result<FileNpy<T>> {
+    npyz::WriteOptions::new()
+        .default_dtype()
+        .shape(shape)
+        .writer(file)
+        .begin_nd()
+}
+
+impl NpyStream {
+    /// A temporary `.npy` in the directory of `npz` for the array `name`.
+    pub fn create(npz: &Path, name: &str, shape: &[u64], dtype: DType) -> Result<NpyStream> {
+        let err = |source| Error::Write {
+            path: npz.to_path_buf(),
+            source,
+        };
+        let dir = match npz.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let file_name = npz
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let (file, temp) = tempfile::Builder::new()
+            .prefix(&format!(".{file_name}.{name}."))
+            .suffix(".npy.tmp")
+            .tempfile_in(dir)
+            .map_err(err)?
+            .into_parts();
+        let file = BufWriter::new(file);
+        let writer = match dtype {
+            DType::U8 => NpyWriter::U8(begin(file, shape).map_err(err)?),
+            DType::F32 => NpyWriter::F32(begin(file, shape).map_err(err)?),
+            DType::F64 => NpyWriter::F64(begin(file, shape).map_err(err)?),
+        };
+        Ok(NpyStream {
+            name: name.to_string(),
+            temp,
+            writer,
+        })
+    }
+
+    /// Appends values, converted to the array's dtype (exact for values
+    /// that came from that dtype).
+    pub fn append(&mut self, values: impl Iterator<Item = f64>) -> std::io::Result<()> {
+        match &mut self.writer {
+            NpyWriter::U8(w) => w.extend(values.map(|v| v as u8)),
+            NpyWriter::F32(w) => w.extend(values.map(|v| v as f32)),
+            NpyWriter::F64(w) => w.extend(values),
+        }
+    }
+
+    fn finish(self) -> std::io::Result<(String, TempPath)> {
+        match self.writer {
+            NpyWriter::U8(w) => w.finish()?,
+            NpyWriter::F32(w) => w.finish()?,
+            NpyWriter::F64(w) => w.finish()?,
+        }
+        Ok((self.name, self.temp))
+    }
+}
+
+/// Ends `arrays` and writes them, stored (uncompressed), into the `.npz` at
+/// `path`, atomically; their temporary files are removed either way.
+pub fn write_npz(path: &Path, arrays: Vec<NpyStream>) -> Result<()> {
+    let err = |source| Error::Write {
+        path: path.to_path_buf(),
+        source,
+    };
+    let finished = arrays
+        .into_iter()
+        .map(NpyStream::finish)
+        .collect::<std::io::Result<Vec<_>>>()
+        .map_err(err)?;
+    write_atomic(path, |w| {
+        let mut npz = npyz::npz::NpzWriter::new(w);
+        for (name, temp) in &finished {
+            let size = std::fs::metadata(temp)?.len();
+            let options = npyz::zip::write::FileOptions::default()
+                .compression_method(npyz::zip::CompressionMethod::Stored)
+                .large_file(size >= u32::MAX as u64);
+            npz.zip_writer()
+                .start_file(npyz::npz::file_name_from_array_name(name), options)
+                .map_err(std::io::Error::other)?;
+            std::io::copy(&mut File::open(temp)?, npz.zip_writer())?;
+        }
+        npz.zip_writer().finish().map_err(std::io::Error::other)?;
+        Ok(())
+    })
+}

@@ -1,0 +1,631 @@
+//! The CPU twin of `shaders/reflection.wgsl`: the same functions, with the
+//! same names, the same stages and the same operations in the same order,
+//! written once and evaluated in either precision ([`Real`] is `f32` or
+//! `f64`). `twin::<f32>` mirrors the crate's f32 kernel; `twin::<f64>` is the
+//! crate's CPU reference ([`crate::reference`]) and mirrors
+//! `shaders/reflection_f64.wgsl`, the f64 kernel.
+//!
+//! # Which WGSL functions have a twin here
+//!
+//! | WGSL | twin | |
+//! |---|---|---|
+//! | `pow2_scale` | [`pow2_scale`] | the same power of two, read off the exponent bits |
+//! | `length_scaled`, `body_terms_from_inv`, `body_terms`, `light_terms` | same names | |
+//! | `PreparedLight`, `prepare_light`, `SigmaFrame`, `sigma_frame` | same names | |
+//! | `PlaneFrame`, `plane_frame`, `is_shadowed` | same names | |
+//! | `reflection_residual`, `visible_bracket`, `initial_guess`, `solve_in_plane` | same names | |
+//! | `normal_from_tau`, `receiver_status_prepared`, `receiver_status` | same names | |
+//! | `reflection_point_prepared`, `reflection_point`, `Reflection`, `BodyTerms` | same names | |
+//! | `difference_of_products`, `cross_accurate`, `norm2_minus_one` | same names, same contract | exact with a fused multiply-add (Rust's `mul_add` is always fused) instead of 12-bit splits |
+//! | `split_f32`, `two_sum` | none | the shader's way to exact products without a guaranteed fma; the twin does not need it |
+//! | `nan_f32` | none | [`Real::nan`] |
+//!
+//! The other WGSL files: `receiver_position` in `kernel.wgsl` has its f32
+//! twin in [`crate::grid::receiver_position`], and the kernel's world outputs
+//! (the `needs_world` block) theirs in [`crate::math::optics`]. The
+//! report-only root finders of `variants.wgsl` (`solve_in_plane_fixed`,
+//! `solve_closed_form`, `cubic_largest_root`, `reflection_point_variant`)
+//! have none: they exist to be timed and measured on the GPU against this
+//! reference. Eberly's quartic on the CPU is [`crate::math::eberly`], an
+//! independent solver rather than a twin.
+//!
+//! Two differences of precision rather than of method: the WGSL builtins
+//! `inverseSqrt` and `sqrt` have a few ulp of error where the twin's
+//! `1 / sqrt` and `sqrt` are correctly rounded, and a compiler may fuse a
+//! multiply-add in the shader that the twin does not. So the f32 twin agrees
+//! with the GPU to a few ulp, not bit for bit.
+//!
+//! ```
+//! use alhazen::math::twin::{V3, V4, reflection_point};
+//! use alhazen::Status;
+//! // A receiver above the light's axis sees the light reflected at the pole.
+//! let r = reflection_point(V3::new(0.0f32, 0.0, 2.0), V4::new(0.0, 0.0, 3.0, 1.0));
+//! assert_eq!(r.status, Status::Lit);
+//! assert_eq!((r.normal.x, r.normal.y, r.normal.z), (0.0, 0.0, 1.0));
+//! ```
+
+use std::fmt::Debug;
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+use crate::problem::Status;
+
+/// The arithmetic the twin is written in: `f32` or `f64`.
+pub trait Real:
+    Copy
+    + PartialOrd
+    + Debug
+    + Send
+    + Sync
+    + 'static
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    /// 0.
+    const ZERO: Self;
+    /// 1.
+    const ONE: Self;
+    /// `NEWTON_TOLERANCE` of the WGSL of this precision: a relative step of
+    /// about one ulp, below which Newton has converged.
+    const NEWTON_TOLERANCE: Self;
+    /// `MAX_NEWTON_STEPS` of the WGSL of this precision.
+    const MAX_NEWTON_STEPS: usize;
+    /// A WGSL literal in this precision (rounded as WGSL rounds an abstract
+    /// float literal to f32 or f64).
+    fn lit(x: f64) -> Self;
+    /// Widened (or kept) to f64.
+    fn to_f64(self) -> f64;
+    /// WGSL `sqrt`.
+    fn sqrt(self) -> Self;
+    /// WGSL `inverseSqrt`.
+    fn inverse_sqrt(self) -> Self {
+        Self::ONE / self.sqrt()
+    }
+    /// WGSL `abs`.
+    fn abs(self) -> Self;
+    /// WGSL `max`.
+    fn max(self, other: Self) -> Self;
+    /// WGSL `min`.
+    fn min(self, other: Self) -> Self;
+    /// `self * a + b`, fused (one rounding).
+    fn mul_add(self, a: Self, b: Self) -> Self;
+    /// A quiet NaN: "no reflection".
+    fn nan() -> Self;
+    /// `(k, 1/k)` for the power of two k that brings `m` (> 0, the largest
+    /// component's magnitude) into [0.5, 1), clamped so that both stay
+    /// normal numbers: the WGSL `pow2_scale`, from the exponent bits.
+    fn pow2_scale_of(m: Self) -> (Self, Self);
+}
+
+impl Real for f32 {
+    const ZERO: f32 = 0.0;
+    const ONE: f32 = 1.0;
+    const NEWTON_TOLERANCE: f32 = 1.2e-7;
+    const MAX_NEWTON_STEPS: usize = 8;
+    fn lit(x: f64) -> f32 {
+        x as f32
+    }
+    fn to_f64(self) -> f64 {
+        self as f64
+    }
+    fn sqrt(self) -> f32 {
+        f32::sqrt(self)
+    }
+    fn abs(self) -> f32 {
+        f32::abs(self)
+    }
+    fn max(self, other: f32) -> f32 {
+        f32::max(self, other)
+    }
+    fn min(self, other: f32) -> f32 {
+        f32::min(self, other)
+    }
+    fn mul_add(self, a: f32, b: f32) -> f32 {
+        f32::mul_add(self, a, b)
+    }
+    fn nan() -> f32 {
+        f32::NAN
+    }
+    fn pow2_scale_of(m: f32) -> (f32, f32) {
+        // m in [2^(b-127), 2^(b-126)) for biased exponent b: k = 2^(126-b)
+        // has biased exponent 253 - b and 1/k has b + 1.
+        let b = ((m.to_bits() >> 23) & 0xff).clamp(1, 252);
+        (f32::from_bits((253 - b) << 23), f32::from_bits((b + 1) << 23))
+    }
+}
+
+impl Real for f64 {
+    const ZERO: f64 = 0.0;
+    const ONE: f64 = 1.0;
+    const NEWTON_TOLERANCE: f64 = 4.4e-16;
+    const MAX_NEWTON_STEPS: usize = 16;
+    fn lit(x: f64) -> f64 {
+        x
+    }
+    fn to_f64(self) -> f64 {
+        self
+    }
+    fn sqrt(self) -> f64 {
+        f64::sqrt(self)
+    }
+    fn abs(self) -> f64 {
+        f64::abs(self)
+    }
+    fn max(self, other: f64) -> f64 {
+        f64::max(self, other)
+    }
+    fn min(self, other: f64) -> f64 {
+        f64::min(self, other)
+    }
+    fn mul_add(self, a: f64, b: f64) -> f64 {
+        f64::mul_add(self, a, b)
+    }
+    fn nan() -> f64 {
+        f64::NAN
+    }
+    fn pow2_scale_of(m: f64) -> (f64, f64) {
+        // m in [2^(b-1023), 2^(b-1022)): k = 2^(1022-b) has biased exponent
+        // 2045 - b and 1/k has b + 1.
+        let b = ((m.to_bits() >> 52) & 0x7ff).clamp(1, 2044);
+        (f64::from_bits((2045 - b) << 52), f64::from_bits((b + 1) << 52))
+    }
+}
+
+/// WGSL `clamp(x, lo, hi)`: `min(max(x, lo), hi)`.
+fn clamp<T: Real>(x: T, lo: T, hi: T) -> T {
+    x.max(lo).min(hi)
+}
+
+/// A `vec3` of the twin's precision.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct V3<T> {
+    /// x.
+    pub x: T,
+    /// y.
+    pub y: T,
+    /// z.
+    pub z: T,
+}
+
+impl<T: Real> V3<T> {
+    /// The vector (x, y, z).
+    pub const fn new(x: T, y: T, z: T) -> V3<T> {
+        V3 { x, y, z }
+    }
+
+    /// The zero vector.
+    pub const ZERO: V3<T> = V3::new(T::ZERO, T::ZERO, T::ZERO);
+
+    /// Every component `v`.
+    pub fn splat(v: T) -> V3<T> {
+        V3::new(v, v, v)
+    }
+
+    /// WGSL `dot`, summed left to right.
+    pub fn dot(self, o: V3<T>) -> T {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+
+    /// WGSL `cross`.
+    pub fn cross(self, o: V3<T>) -> V3<T> {
+        V3::new(
+            self.y * o.z - self.z * o.y,
+            self.z * o.x - self.x * o.z,
+            self.x * o.y - self.y * o.x,
+        )
+    }
+
+    /// WGSL `normalize`: v / length(v).
+    pub fn normalize(self) -> V3<T> {
+        self * (T::ONE / self.dot(self).sqrt())
+    }
+
+    /// Widened to f64 components.
+    pub fn to_array_f64(self) -> [f64; 3] {
+        [self.x.to_f64(), self.y.to_f64(), self.z.to_f64()]
+    }
+}
+
+impl<T: Real> Add for V3<T> {
+    type Output = V3<T>;
+    fn add(self, o: V3<T>) -> V3<T> {
+        V3::new(self.x + o.x, self.y + o.y, self.z + o.z)
+    }
+}
+
+impl<T: Real> Sub for V3<T> {
+    type Output = V3<T>;
+    fn sub(self, o: V3<T>) -> V3<T> {
+        V3::new(self.x - o.x, self.y - o.y, self.z - o.z)
+    }
+}
+
+impl<T: Real> Mul<T> for V3<T> {
+    type Output = V3<T>;
+    fn mul(self, k: T) -> V3<T> {
+        V3::new(self.x * k, self.y * k, self.z * k)
+    }
+}
+
+impl From<glam::DVec3> for V3<f64> {
+    fn from(v: glam::DVec3) -> V3<f64> {
+        V3::new(v.x, v.y, v.z)
+    }
+}
+
+impl From<V3<f64>> for glam::DVec3 {
+    fn from(v: V3<f64>) -> glam::DVec3 {
+        glam::DVec3::new(v.x, v.y, v.z)
+    }
+}
+
+impl From<glam::Vec3> for V3<f32> {
+    fn from(v: glam::Vec3) -> V3<f32> {
+        V3::new(v.x, v.y, v.z)
+    }
+}
+
+impl From<V3<f32>> for glam::Vec3 {
+    fn from(v: V3<f32>) -> glam::Vec3 {
+        glam::Vec3::new(v.x, v.y, v.z)
+    }
+}
+
+/// A homogeneous light, `vec4`: w = 1 for a point light at xyz, w = 0 for a
+/// directional light towards xyz.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct V4<T> {
+    /// Position or direction.
+    pub xyz: V3<T>,
+    /// 1 or 0.
+    pub w: T,
+}
+
+impl<T: Real> V4<T> {
+    /// The light (x, y, z, w).
+    pub const fn new(x: T, y: T, z: T, w: T) -> V4<T> {
+        V4 {
+            xyz: V3::new(x, y, z),
+            w,
+        }
+    }
+}
+
+/// Result of [`reflection_point`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reflection<T> {
+    /// Unit outward normal N at the reflection point; NaN unless lit.
+    pub normal: V3<T>,
+    /// What the receiver sees.
+    pub status: Status,
+}
+
+/// Distance terms of one body (light or receiver) at distance d from the centre.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyTerms<T> {
+    /// 1/d; 0 for a light at infinity.
+    pub inv: T,
+    /// 1 − 1/d, accurate also when d is close to 1.
+    pub one_minus_inv: T,
+    /// tan(α/2) where cos α = 1/d: half the angular radius of the cap of
+    /// the sphere visible from the body.
+    pub tan_half_cap: T,
+    /// 1 − tan(α/2), accurate also for distant bodies.
+    pub one_minus_tan_half_cap: T,
+    /// |v|² − 1 ≤ 0: the body is inside the sphere or on it.
+    pub inside: bool,
+}
+
+/// The plane of S and L with everything the 1-D solve needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlaneFrame<T> {
+    /// Unit vector towards the light.
+    pub u: V3<T>,
+    /// Unit vector perpendicular to u, in the plane, towards S (0 when S ∥ L).
+    pub v: V3<T>,
+    /// (cos(σ/2), sin(σ/2)), σ the angle between S and L.
+    pub half_sigma: (T, T),
+}
+
+/// `a*b - c*d` accurate to a few ulp of the result however much the
+/// products cancel (Kahan's algorithm with a fused multiply-add).
+pub fn difference_of_products<T: Real>(a: T, b: T, c: T, d: T) -> T {
+    let cd = c * d;
+    let err = (-c).mul_add(d, cd);
+    let dop = a.mul_add(b, -cd);
+    dop + err
+}
+
+/// `a × b`, each component by [`difference_of_products`].
+pub fn cross_accurate<T: Real>(a: V3<T>, b: V3<T>) -> V3<T> {
+    V3::new(
+        difference_of_products(a.y, b.z, a.z, b.y),
+        difference_of_products(a.z, b.x, a.x, b.z),
+        difference_of_products(a.x, b.y, a.y, b.x),
+    )
+}
+
+/// `|v|² − 1` without the cancellation of forming `|v|²` first: exact
+/// squares (by fma) in a compensated sum.
+pub fn norm2_minus_one<T: Real>(v: V3<T>) -> T {
+    let mut sum = -T::ONE;
+    let mut comp = T::ZERO;
+    for x in [v.x, v.y, v.z] {
+        let p = x * x;
+        let e = x.mul_add(x, -p);
+        let s = sum + p;
+        let bb = s - sum;
+        let c = (sum - (s - bb)) + (p - bb);
+        sum = s;
+        comp = comp + (c + e);
+    }
+    sum + comp
+}
+
+/// Power of two k that brings the largest component of v into [0.5, 1),
+/// and 1/k.
+pub fn pow2_scale<T: Real>(v: V3<T>) -> (T, T) {
+    T::pow2_scale_of(v.x.abs().max(v.y.abs().max(v.z.abs())))
+}
+
+/// |v| without overflow or underflow, for any finite v.
+pub fn length_scaled<T: Real>(v: V3<T>) -> T {
+    let k = pow2_scale(v);
+    let vs = v * k.0;
+    vs.dot(vs).sqrt() * k.1
+}
+
+/// The terms of a body from 1/d and 1 − 1/d.
+pub fn body_terms_from_inv<T: Real>(inv: T, one_minus_inv: T, inside: bool) -> BodyTerms<T> {
+    let two = T::lit(2.0);
+    let r = T::ONE / (T::ONE + inv);
+    let t = (one_minus_inv.max(T::ZERO) * r).sqrt();
+    let one_minus_t = two * inv * r / (T::ONE + t);
+    BodyTerms {
+        inv,
+        one_minus_inv,
+        tan_half_cap: t,
+        one_minus_tan_half_cap: one_minus_t,
+        inside,
+    }
+}
+
+/// Distance terms of a point at v (a receiver, or a point light).
+pub fn body_terms<T: Real>(v: V3<T>) -> BodyTerms<T> {
+    let k = pow2_scale(v);
+    let vs = v * k.0;
+    let vs2 = vs.dot(vs);
+    let inv_scaled = vs2.inverse_sqrt();
+    let inv = inv_scaled * k.0;
+    if inv > T::lit(0.5) {
+        // |v| < 2: take |v| − 1 from the accurate |v|² − 1.
+        let d = vs2 * inv_scaled * k.1;
+        let d2m1 = norm2_minus_one(v);
+        return body_terms_from_inv(inv, d2m1 * inv / (d + T::ONE), d2m1 <= T::ZERO);
+    }
+    body_terms_from_inv(inv, T::ONE - inv, false)
+}
+
+/// Distance terms of a homogeneous light.
+pub fn light_terms<T: Real>(light: V4<T>) -> BodyTerms<T> {
+    if light.w == T::ZERO {
+        return body_terms_from_inv(T::ZERO, T::ONE, false);
+    }
+    body_terms(light.xyz)
+}
+
+/// Everything that depends on the light alone, computed once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PreparedLight<T> {
+    /// The light's xyz times a power of two, largest component in [0.5, 1).
+    pub dir: V3<T>,
+    /// Unit vector towards the light.
+    pub u: V3<T>,
+    /// Distance terms; 1/d = 0 for a directional light.
+    pub terms: BodyTerms<T>,
+}
+
+/// A homogeneous light prepared for [`reflection_point_prepared`].
+pub fn prepare_light<T: Real>(light: V4<T>) -> PreparedLight<T> {
+    let dir = light.xyz * pow2_scale(light.xyz).0;
+    PreparedLight {
+        dir,
+        u: dir.normalize(),
+        terms: light_terms(light),
+    }
+}
+
+/// The angle σ between S and the light as an unnormalised half-angle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SigmaFrame<T> {
+    /// S' × L' of the scaled S' and L', exact when S is nearly (anti)parallel to L.
+    pub w: V3<T>,
+    /// |w|².
+    pub w2: T,
+    /// |S'||L'| (1 + cos σ, sin σ); 0 only for σ = π exactly.
+    pub h: (T, T),
+}
+
+/// See the WGSL `sigma_frame`.
+pub fn sigma_frame<T: Real>(s: V3<T>, light: &PreparedLight<T>) -> SigmaFrame<T> {
+    let ss = s * pow2_scale(s).0;
+    let ls = light.dir;
+    let norms2 = ss.dot(ss) * ls.dot(ls);
+    let mut w = ss.cross(ls);
+    let mut w2 = w.dot(w);
+    if w2 < T::lit(0.01) * norms2 {
+        w = cross_accurate(ss, ls);
+        w2 = w.dot(w);
+    }
+    let norms = norms2.sqrt();
+    let c = ss.dot(ls);
+    let mut hx = norms + c;
+    if c < T::ZERO {
+        hx = w2 / (norms - c);
+    }
+    SigmaFrame {
+        w,
+        w2,
+        h: (hx, w2.sqrt()),
+    }
+}
+
+/// The plane of S and the light, with the half angle of σ.
+pub fn plane_frame<T: Real>(sigma: &SigmaFrame<T>, light: &PreparedLight<T>) -> PlaneFrame<T> {
+    let mut v = V3::ZERO;
+    if sigma.w2 > T::ZERO {
+        v = light.u.cross(sigma.w * sigma.w2.inverse_sqrt());
+    }
+    let (hx, hy) = sigma.h;
+    let h2 = hx * hx + hy * hy;
+    let mut half_sigma = (T::ZERO, T::ONE);
+    if h2 > T::ZERO {
+        let k = h2.inverse_sqrt();
+        half_sigma = (hx * k, hy * k);
+    }
+    PlaneFrame {
+        u: light.u,
+        v,
+        half_sigma,
+    }
+}
+
+/// True when S sees no point of the sphere that the light also sees.
+pub fn is_shadowed<T: Real>(h: (T, T), light: &BodyTerms<T>, receiver: &BodyTerms<T>) -> bool {
+    let one_minus_tt =
+        light.one_minus_tan_half_cap + light.tan_half_cap * receiver.one_minus_tan_half_cap;
+    let tan_sum = light.tan_half_cap + receiver.tan_half_cap;
+    h.1 * one_minus_tt >= h.0 * tan_sum
+}
+
+/// The division-free reflection residual and its derivative in τ = tan(φ/2).
+pub fn reflection_residual<T: Real>(
+    tau: T,
+    h: (T, T),
+    light: &BodyTerms<T>,
+    receiver: &BodyTerms<T>,
+) -> (T, T) {
+    let (hx, hy) = h;
+    let two = T::lit(2.0);
+    let a = hy - hx * tau;
+    let b = hy * (T::ONE - tau * tau) - two * hx * tau;
+    let c = hx + hy * tau;
+    let opt = T::ONE + tau * tau;
+    let m = light.one_minus_inv * a * c - receiver.one_minus_inv * tau;
+    let g = two * tau * a * b + opt * m;
+    let dm = light.one_minus_inv * (a * hy - hx * c) - receiver.one_minus_inv;
+    let dab = -hx * b - two * a * (hy * tau + hx);
+    let dg = two * (a * b + tau * dab) + two * tau * m + opt * dm;
+    (g, dg)
+}
+
+/// The arc that both the light and S see, as a τ bracket (lo, hi).
+pub fn visible_bracket<T: Real>(h: (T, T), light: &BodyTerms<T>, receiver: &BodyTerms<T>) -> (T, T) {
+    let (hx, hy) = h;
+    let mut hi = light.tan_half_cap;
+    if hy < light.tan_half_cap * hx {
+        hi = hy / hx;
+    }
+    let ts = receiver.tan_half_cap;
+    let lo = T::ZERO.max((hy - hx * ts) / (hx + hy * ts));
+    (lo, hi)
+}
+
+/// The flat-mirror split of the angle, clamped to the bracket.
+pub fn initial_guess<T: Real>(
+    h: (T, T),
+    light: &BodyTerms<T>,
+    receiver: &BodyTerms<T>,
+    bracket: (T, T),
+) -> T {
+    let wl = light.one_minus_inv;
+    let ws = receiver.one_minus_inv;
+    clamp(wl * h.1 / (ws + wl * h.0), bracket.0, bracket.1)
+}
+
+/// Root τ of the residual for a lit receiver: bracketed Newton from
+/// [`initial_guess`], at most [`Real::MAX_NEWTON_STEPS`] steps.
+pub fn solve_in_plane<T: Real>(h: (T, T), light: &BodyTerms<T>, receiver: &BodyTerms<T>) -> T {
+    let bracket = visible_bracket(h, light, receiver);
+    let (mut lo, mut hi) = bracket;
+    let mut tau = initial_guess(h, light, receiver, bracket);
+    let mut previous = T::ZERO;
+    for _ in 0..T::MAX_NEWTON_STEPS {
+        let r = reflection_residual(tau, h, light, receiver);
+        if r.0 == T::ZERO {
+            break;
+        }
+        if r.0 > T::ZERO {
+            lo = tau;
+        } else {
+            hi = tau;
+        }
+        let mut next = tau - r.0 / r.1;
+        let newton = next >= lo && next <= hi;
+        if !newton {
+            next = T::lit(0.5) * (lo + hi);
+        }
+        let step = next - tau;
+        tau = next;
+        let tolerance = T::NEWTON_TOLERANCE * tau;
+        if step.abs() <= tolerance || step.abs() * step * step <= tolerance * previous * previous {
+            break;
+        }
+        previous = if newton { step } else { T::ZERO };
+    }
+    tau
+}
+
+/// N = cos φ u + sin φ v from τ = tan(φ/2), without trigonometry.
+pub fn normal_from_tau<T: Real>(frame: &PlaneFrame<T>, tau: T) -> V3<T> {
+    let k2 = T::ONE / (T::ONE + tau * tau);
+    frame.u * ((T::ONE - tau) * (T::ONE + tau) * k2) + frame.v * (T::lit(2.0) * tau * k2)
+}
+
+/// Status of a receiver without solving for N.
+pub fn receiver_status_prepared<T: Real>(s: V3<T>, light: &PreparedLight<T>) -> Status {
+    let receiver = body_terms(s);
+    if receiver.inside {
+        return Status::Inside;
+    }
+    if is_shadowed(sigma_frame(s, light).h, &light.terms, &receiver) {
+        return Status::Shadowed;
+    }
+    Status::Lit
+}
+
+/// [`receiver_status_prepared`] for a homogeneous light.
+pub fn receiver_status<T: Real>(s: V3<T>, light: V4<T>) -> Status {
+    receiver_status_prepared(s, &prepare_light(light))
+}
+
+/// Point of reflection on the unit sphere for a receiver at sphere-local
+/// `s` and a prepared light: N, or why there is none.
+pub fn reflection_point_prepared<T: Real>(s: V3<T>, light: &PreparedLight<T>) -> Reflection<T> {
+    let none = |status| Reflection {
+        normal: V3::splat(T::nan()),
+        status,
+    };
+    let receiver = body_terms(s);
+    if receiver.inside {
+        return none(Status::Inside);
+    }
+    let sigma = sigma_frame(s, light);
+    if is_shadowed(sigma.h, &light.terms, &receiver) {
+        return none(Status::Shadowed);
+    }
+    let frame = plane_frame(&sigma, light);
+    let tau = solve_in_plane(frame.half_sigma, &light.terms, &receiver);
+    Reflection {
+        normal: normal_from_tau(&frame, tau),
+        status: Status::Lit,
+    }
+}
+
+/// Point of reflection for a receiver at `s` and a homogeneous light, both
+/// sphere-local.
+pub fn reflection_point<T: Real>(s: V3<T>, light: V4<T>) -> Reflection<T> {
+    reflection_point_prepared(s, &prepare_light(light))
+}

@@ -1,0 +1,277 @@
+//! `alhazen render`: a [`Scene`] in; PNG highlight maps, optional raw
+//! arrays (`.npz`) and a summary (`summary.json`) out.
+//!
+//! This module only orchestrates. A [`plan::Plan`] decides what is computed
+//! and where it goes; each grid is processed in bands of whole rows
+//! ([`crate::grid::Band`]): [`bands`] solves a band for every light through
+//! the backend's [`crate::solve::BandSolver`] (and the CPU reference for the
+//! error map), [`stats`] accumulates the statistics, [`maps`] colours the
+//! rows with the [`paint::Painter`]s and streams them into the PNGs, and
+//! [`arrays`] into the `.npz`. Nothing of full resolution is ever held, so
+//! memory stays bounded for grids up to 16384 × 16384. The colour bars of
+//! irradiance and path length are fixed before streaming starts, from a
+//! coarse CPU [`preview`] of the same grid.
+//!
+//! # Output files
+//!
+//! With one light, a grid set `NAME` gives `NAME.OUTPUT.png` for each map.
+//! With several lights, every per-light map is `NAME.lightK.OUTPUT.png`
+//! (K from 1), and `NAME.irradiance.png` is the irradiance summed over the
+//! lights (incoherent light adds). `--npz` adds `NAME.npz` (or
+//! `NAME.lightK.npz`) per light. Points sets have no raster: they give
+//! statistics and, with `--npz`, arrays. All files are written atomically.
+
+pub mod arrays;
+pub mod bands;
+pub mod canvas;
+pub mod key;
+pub mod labels;
+pub mod maps;
+pub mod options;
+pub mod paint;
+pub mod plan;
+pub mod preview;
+pub mod scale;
+pub mod stats;
+pub mod summary;
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use crate::error::{Error, Result};
+use crate::gpu::GpuSolver;
+use crate::grid::{Band, Grid};
+use crate::io::write_atomic;
+use crate::scene::{ReceiverSpec, Scene};
+use crate::shader::variant::ReceiverKind;
+use crate::solve::{Backend, BandSolver, CpuBands, GpuBands, local_points};
+
+pub use options::{NoProgress, Progress, RenderOptions, Rendered};
+
+use arrays::NpzFiles;
+use bands::Bands;
+use maps::MapSet;
+use plan::Plan;
+use stats::LightStats;
+use summary::{RenderTimes, SetSummary, Summary, ValueRange};
+
+/// Renders `scene` into `options.out_dir`. `gpu` is needed for the GPU
+/// backend; with [`Backend::Auto`] and no GPU the CPU reference renders the
+/// maps (and the error map, which compares the two, is skipped).
+///
+/// ```no_run
+/// use alhazen::render::{RenderOptions, render};
+/// let scene = alhazen::Scene::default_scene()?;
+/// let mut gpu = alhazen::gpu::GpuSolver::open()?;
+/// let rendered = render(&scene, &RenderOptions::new("out"), Some(&mut gpu))?;
+/// println!("{}", rendered.summary.report());
+/// # Ok::<(), alhazen::Error>(())
+/// ```
+pub fn render(
+    scene: &Scene,
+    options: &RenderOptions,
+    gpu: Option<&mut GpuSolver>,
+) -> Result<Rendered> {
+    let start = Instant::now();
+    scene.validate()?;
+    let backend = options.backend.unwrap_or(scene.backend);
+    let plan = Plan::new(scene, backend, gpu.is_some(), &options.out_dir, options.npz)?;
+    std::fs::create_dir_all(&options.out_dir).map_err(|source| Error::Write {
+        path: options.out_dir.clone(),
+        source,
+    })?;
+    let solver: Box<dyn BandSolver + '_> = match (plan.backend, gpu) {
+        (Backend::Gpu, Some(gpu)) => Box::new(GpuBands::new(gpu, scene.solver)),
+        _ => Box::new(CpuBands::default()),
+    };
+    let adapter = solver.adapter();
+    let mut renderer = Renderer {
+        scene,
+        plan: &plan,
+        options,
+        bands: Bands {
+            solver,
+            reference_time: Default::default(),
+        },
+        times: RenderTimes::default(),
+        files: Vec::new(),
+    };
+    let grid_work: u64 = scene
+        .receivers
+        .iter()
+        .filter_map(|r| r.resolution())
+        .map(|[w, h]| w as u64 * h as u64)
+        .sum();
+    options.progress.add_total(grid_work * plan.lights_len() as u64);
+    let mut sets = Vec::new();
+    for (index, spec) in scene.receivers.iter().enumerate() {
+        sets.push(renderer.render_set(index, spec)?);
+    }
+    options.progress.finish();
+    let mut times = renderer.times;
+    let solved = renderer.bands.solver.times();
+    times.gpu_kernel_s = solved.kernel.map(|k| k.as_secs_f64());
+    times.gpu_wall_s = solved.gpu_wall.as_secs_f64();
+    times.cpu_reference_s = (solved.cpu + renderer.bands.reference_time).as_secs_f64();
+    times.total_s = start.elapsed().as_secs_f64();
+    let summary = Summary {
+        scene: scene.display_name(),
+        source: scene.source.clone(),
+        adapter,
+        backend: plan.backend,
+        solver: scene.solver,
+        out_dir: options.out_dir.clone(),
+        receivers: sets,
+        timing: times,
+        notes: plan.notes.clone(),
+        scene_definition: scene.clone(),
+    };
+    let path = options.out_dir.join("summary.json");
+    plan.check_output(&path)?;
+    write_atomic(&path, |w| {
+        serde_json::to_writer_pretty(&mut *w, &summary).map_err(std::io::Error::other)?;
+        w.write_all(b"\n")
+    })?;
+    let mut files = renderer.files;
+    files.push(path);
+    Ok(Rendered { summary, files })
+}
+
+/// The state of one render while its sets are processed.
+struct Renderer<'a, 's> {
+    scene: &'a Scene,
+    plan: &'a Plan,
+    options: &'a RenderOptions,
+    bands: Bands<'s>,
+    times: RenderTimes,
+    files: Vec<PathBuf>,
+}
+
+impl Renderer<'_, '_> {
+    fn render_set(&mut self, index: usize, spec: &ReceiverSpec) -> Result<SetSummary> {
+        let sphere = self.scene.sphere;
+        if let Some(grid) = spec.grid(&sphere) {
+            return self.render_grid(spec, grid);
+        }
+        let ReceiverSpec::Points(p) = spec else {
+            unreachable!("every set but points has a grid")
+        };
+        let path = self.scene.resolve(&p.path);
+        let points = crate::io::read_points(&path)?;
+        let local = local_points(&sphere, &points).map_err(|e| {
+            self.scene
+                .err(format!("receivers[{index}].path"), e.to_string())
+        })?;
+        self.options
+            .progress
+            .add_total(points.len() as u64 * self.plan.lights_len() as u64);
+        self.render_points(spec, local)
+    }
+
+    fn render_grid(&mut self, spec: &ReceiverSpec, grid: Grid) -> Result<SetSummary> {
+        let plan = self.plan;
+        let start = Instant::now();
+        let preview = (plan.wanted.irradiance || plan.wanted.path_length)
+            .then(|| preview::preview(plan, &grid));
+        self.times.preview_s += start.elapsed().as_secs_f64();
+        let painters = labels::painters(self.scene, plan, preview.as_ref());
+        let scale = |l: usize, f: fn(&preview::Preview) -> &Vec<scale::Scale>| {
+            preview.as_ref().map(|p| f(p)[l])
+        };
+        let mut stats: Vec<LightStats> = (0..plan.lights_len())
+            .map(|l| {
+                LightStats::new(
+                    scale(l, |p| &p.irradiance).filter(|_| plan.wanted.irradiance),
+                    scale(l, |p| &p.path_length).filter(|_| plan.wanted.path_length),
+                )
+            })
+            .collect();
+        let multi = plan.wanted.irradiance && plan.lights_len() > 1;
+        let mut total = ValueRange::empty(preview.as_ref().map(|p| p.total).filter(|_| multi));
+        let name = spec.name();
+        let mut npz = NpzFiles::create(plan, name, grid.kind, [grid.height as u64, grid.width as u64])?;
+        let maps = MapSet::new(self.scene, plan, spec, &grid, painters)?;
+        let (written, png_time) = maps.stream(|rows| {
+            for band_rows in grid.band_rows(self.options.band_receivers.max(1)) {
+                let band = grid.band(band_rows);
+                let results = self.bands.solve(plan, &band, &*self.options.progress)?;
+                for (s, r) in stats.iter_mut().zip(&results) {
+                    s.accumulate(plan, &band, r);
+                }
+                if multi {
+                    for i in 0..band.len() {
+                        let sum: f64 = results.iter().map(|r| r.band.irradiance[i]).sum();
+                        if sum > 0.0 {
+                            total.add(sum);
+                        }
+                    }
+                }
+                rows.write(&band, &results)?;
+                let t = Instant::now();
+                npz.append(plan, &band, &results)?;
+                self.times.npz_s += t.elapsed().as_secs_f64();
+            }
+            Ok(())
+        })?;
+        self.times.png_s += png_time.as_secs_f64();
+        let mut written = written;
+        written.extend(self.finish_npz(npz)?);
+        self.files.extend(written.iter().cloned());
+        Ok(SetSummary {
+            name: name.to_string(),
+            kind: spec.kind(),
+            resolution: Some([grid.width, grid.height]),
+            receivers: grid.len(),
+            lights: self.summaries(stats),
+            total_irradiance: multi.then(|| total.finished()).flatten(),
+            files: written,
+        })
+    }
+
+    fn render_points(&mut self, spec: &ReceiverSpec, local: Vec<glam::DVec3>) -> Result<SetSummary> {
+        let plan = self.plan;
+        let n = local.len();
+        let mut stats: Vec<LightStats> = (0..plan.lights_len())
+            .map(|_| LightStats::new(None, None))
+            .collect();
+        let mut npz = NpzFiles::create(plan, spec.name(), ReceiverKind::Points, [n as u64, 1])?;
+        let chunk = self.options.band_receivers.clamp(1, u32::MAX as u64) as usize;
+        for (k, part) in local.chunks(chunk).enumerate() {
+            let band = Band::points(part.to_vec(), (k * chunk) as u32);
+            let results = self.bands.solve(plan, &band, &*self.options.progress)?;
+            for (s, r) in stats.iter_mut().zip(&results) {
+                s.accumulate(plan, &band, r);
+            }
+            let t = Instant::now();
+            npz.append(plan, &band, &results)?;
+            self.times.npz_s += t.elapsed().as_secs_f64();
+        }
+        let written = self.finish_npz(npz)?;
+        self.files.extend(written.iter().cloned());
+        Ok(SetSummary {
+            name: spec.name().to_string(),
+            kind: spec.kind(),
+            resolution: None,
+            receivers: n as u64,
+            lights: self.summaries(stats),
+            total_irradiance: None,
+            files: written,
+        })
+    }
+
+    fn finish_npz(&mut self, npz: NpzFiles) -> Result<Vec<PathBuf>> {
+        let t = Instant::now();
+        let written = npz.finish()?;
+        self.times.npz_s += t.elapsed().as_secs_f64();
+        Ok(written)
+    }
+
+    fn summaries(&self, stats: Vec<LightStats>) -> Vec<summary::LightSummary> {
+        stats
+            .into_iter()
+            .enumerate()
+            .map(|(l, s)| s.summary(self.plan, l))
+            .collect()
+    }
+}

@@ -1,0 +1,84 @@
+//! How to render, and what a render gives back.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use crate::grid::BAND_RECEIVERS;
+use crate::render::summary::Summary;
+use crate::solve::Backend;
+
+/// Where a long render reports how far it is (the CLI draws a bar).
+pub trait Progress: Send + Sync {
+    /// `more` receivers × lights of work are known (grids at the start,
+    /// each points set once its file is read).
+    fn add_total(&self, more: u64);
+    /// `done` more receivers × lights are solved.
+    fn advance(&self, done: u64);
+    /// The render is over.
+    fn finish(&self) {}
+}
+
+/// No progress report.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoProgress;
+
+impl Progress for NoProgress {
+    fn add_total(&self, _: u64) {}
+    fn advance(&self, _: u64) {}
+}
+
+/// How to render.
+///
+/// ```
+/// let mut options = alhazen::render::RenderOptions::new("out/quick");
+/// options.npz = true;
+/// assert_eq!(options.band_receivers, alhazen::grid::BAND_RECEIVERS);
+/// ```
+#[derive(Clone)]
+pub struct RenderOptions {
+    /// Directory for the maps and `summary.json`; created if missing.
+    pub out_dir: PathBuf,
+    /// Also write the raw per-receiver arrays as `.npz`.
+    pub npz: bool,
+    /// Overrides the scene's backend.
+    pub backend: Option<Backend>,
+    /// Told of the work in all, and of each band solved.
+    pub progress: Arc<dyn Progress>,
+    /// Receivers per band (see [`BAND_RECEIVERS`]): host memory is
+    /// proportional to it. Tests lower it to exercise streaming.
+    pub band_receivers: u64,
+}
+
+impl std::fmt::Debug for RenderOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RenderOptions")
+            .field("out_dir", &self.out_dir)
+            .field("npz", &self.npz)
+            .field("backend", &self.backend)
+            .field("band_receivers", &self.band_receivers)
+            .finish_non_exhaustive()
+    }
+}
+
+impl RenderOptions {
+    /// Options writing to `out_dir`, no `.npz`, the scene's backend, no progress report.
+    pub fn new(out_dir: impl Into<PathBuf>) -> RenderOptions {
+        RenderOptions {
+            out_dir: out_dir.into(),
+            npz: false,
+            backend: None,
+            progress: Arc::new(NoProgress),
+            band_receivers: BAND_RECEIVERS,
+        }
+    }
+}
+
+/// The result of [`render`].
+#[derive(Debug, Clone)]
+pub struct Rendered {
+    /// What was done; also written to `summary.json`.
+    pub summary: Summary,
+    /// Every file written, `summary.json` last.
+    pub files: Vec<PathBuf>,
+}
+

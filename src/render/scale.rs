@@ -1,0 +1,152 @@
+//! Colour-bar scales and colormaps, shared by the maps and their keys.
+
+use serde::Serialize;
+
+use crate::render::canvas::{self, Rgb, WHITE};
+
+/// Background of the padding and the key panel.
+pub const BACKGROUND: Rgb = WHITE;
+
+/// The colour at `t` in 0..1 of a colormap (0 for a non-finite `t`).
+pub fn gradient_colour(gradient: colorous::Gradient, t: f64) -> Rgb {
+    let c = gradient.eval_continuous(if t.is_finite() { t } else { 0.0 });
+    [c.r, c.g, c.b]
+}
+
+/// How values map to positions 0..1 along a colour bar.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "scale", rename_all = "snake_case")]
+pub enum Scale {
+    /// log10(v) from `lo` to `hi` (both > 0).
+    Log {
+        /// Value at the bottom of the bar.
+        lo: f64,
+        /// Value at the top.
+        hi: f64,
+    },
+    /// v from `lo` to `hi`.
+    Linear {
+        /// Value at the bottom of the bar.
+        lo: f64,
+        /// Value at the top.
+        hi: f64,
+    },
+}
+
+impl Scale {
+    /// Position of `v` along the bar, clamped to 0..1.
+    pub fn position(&self, v: f64) -> f64 {
+        let t = match *self {
+            Scale::Log { lo, hi } => (v.log10() - lo.log10()) / (hi.log10() - lo.log10()),
+            Scale::Linear { lo, hi } => (v - lo) / (hi - lo),
+        };
+        if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) }
+    }
+
+    /// A log scale for positive `samples`: from the 2nd percentile (at most
+    /// six decades below the top) to the largest, widened to 1-2-5 values.
+    pub fn log_from_samples(samples: &[f64]) -> Scale {
+        let mut v: Vec<f64> = samples
+            .iter()
+            .copied()
+            .filter(|x| x.is_finite() && *x > 0.0)
+            .collect();
+        if v.is_empty() {
+            return Scale::Log { lo: 1e-3, hi: 1.0 };
+        }
+        v.sort_by(f64::total_cmp);
+        let hi = v[v.len() - 1];
+        let lo = v[(v.len() - 1) / 50].max(hi * 1e-6);
+        let (lo, hi) = (nice_below(lo), nice_above(hi));
+        let lo = if lo < hi { lo } else { hi / 10.0 };
+        Scale::Log { lo, hi }
+    }
+
+    /// A linear scale for finite `samples`, widened to round values.
+    pub fn linear_from_samples(samples: &[f64]) -> Scale {
+        let finite = samples.iter().copied().filter(|x| x.is_finite());
+        let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+        if !(lo.is_finite() && hi.is_finite()) {
+            return Scale::Linear { lo: 0.0, hi: 1.0 };
+        }
+        let step = nice_step(((hi - lo) / 5.0).max(hi.abs() * 1e-6).max(1e-12));
+        let (lo, hi) = ((lo / step).floor() * step, (hi / step).ceil() * step);
+        let hi = if hi > lo { hi } else { lo + step };
+        Scale::Linear { lo, hi }
+    }
+
+    /// Tick labels and their positions: decades (and 2, 5 when the range
+    /// is narrow) or round steps, plus the two ends.
+    pub fn ticks(&self) -> Vec<(String, f64)> {
+        let mut values = Vec::new();
+        match *self {
+            Scale::Log { lo, hi } => {
+                let (a, b) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+                let decades = b - a;
+                let step = (decades / 8).max(1);
+                let mantissas: &[f64] = if decades <= 2 {
+                    &[1.0, 2.0, 5.0]
+                } else {
+                    &[1.0]
+                };
+                for e in (a..=b).step_by(step as usize) {
+                    for m in mantissas {
+                        values.push(m * 10f64.powi(e));
+                    }
+                }
+            }
+            Scale::Linear { lo, hi } => {
+                let step = nice_step((hi - lo) / 5.0);
+                let mut k = (lo / step).ceil();
+                while k * step <= hi + step * 1e-9 {
+                    values.push(k * step);
+                    k += 1.0;
+                }
+            }
+        }
+        let (lo, hi) = match *self {
+            Scale::Log { lo, hi } | Scale::Linear { lo, hi } => (lo, hi),
+        };
+        let mut ticks: Vec<(String, f64)> = vec![(canvas::format_tick(lo), 0.0)];
+        for v in values {
+            let t = self.position(v);
+            if v > lo && v < hi && ticks.iter().all(|(_, u)| (t - u).abs() > 0.06) {
+                ticks.push((canvas::format_tick(v), t));
+            }
+        }
+        ticks.retain(|(_, t)| (1.0 - t).abs() > 0.06);
+        ticks.push((canvas::format_tick(hi), 1.0));
+        ticks
+    }
+}
+
+/// 1, 2 or 5 × 10ᵏ, the smallest at or above `v` (> 0).
+fn nice_above(v: f64) -> f64 {
+    let e = 10f64.powf(v.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * e)
+        .find(|&x| x >= v * (1.0 - 1e-12))
+        .unwrap_or(10.0 * e)
+}
+
+/// 1, 2 or 5 × 10ᵏ, the largest at or below `v` (> 0).
+fn nice_below(v: f64) -> f64 {
+    let e = 10f64.powf(v.log10().floor());
+    [5.0, 2.0, 1.0]
+        .iter()
+        .map(|m| m * e)
+        .find(|&x| x <= v * (1.0 + 1e-12))
+        .unwrap_or(e)
+}
+
+/// A round step (1, 2 or 5 × 10ᵏ) close to `v`.
+fn nice_step(v: f64) -> f64 {
+    if !(v.is_finite() && v > 0.0) {
+        return 1.0;
+    }
+    nice_above(v)
+}
+

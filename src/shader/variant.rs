@@ -1,0 +1,354 @@
+//! What selects a compiled kernel: where the receivers come from, which
+//! outputs are written, the kind of light and the root finder. Plain values,
+//! no wgpu: the scene format and the GPU host both stand on them.
+//!
+//! A [`Variant`] declares its WGSL as `//#if` features (kept or dropped by
+//! [`crate::shader::assemble`]) and pipeline-overridable constants (set when
+//! the pipeline is created): the light kind and the number of fixed Newton
+//! steps are `override`s, so point and directional pipelines, and every
+//! `newton-K`, share one WGSL text.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::problem::LocalLight;
+use crate::shader::assemble::{Feature, Features};
+
+/// Where a kernel's receivers come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReceiverKind {
+    /// A storage buffer of sphere-local points.
+    Points,
+    /// A plane grid generated in the shader from `origin`, `axis_u`, `axis_v`.
+    PlaneGrid,
+    /// An equirectangular environment grid generated in the shader from the
+    /// grid table and the map axes.
+    EnvGrid,
+}
+
+impl ReceiverKind {
+    /// Every kind.
+    pub const ALL: [ReceiverKind; 3] = [
+        ReceiverKind::Points,
+        ReceiverKind::PlaneGrid,
+        ReceiverKind::EnvGrid,
+    ];
+
+    fn feature(self) -> Feature {
+        match self {
+            ReceiverKind::Points => Feature::ReceiversPoints,
+            ReceiverKind::PlaneGrid => Feature::ReceiversPlane,
+            ReceiverKind::EnvGrid => Feature::ReceiversEnv,
+        }
+    }
+}
+
+/// One kind of per-receiver output.
+///
+/// ```
+/// use alhazen::Output;
+/// assert_eq!(Output::PathLength.name(), "path_length");
+/// assert_eq!(Output::Normal.stride(), 16);
+/// assert!(!Output::Mask.needs_solve());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Output {
+    /// Unit normal N (`vec4<f32>`).
+    Normal,
+    /// Status only (`u32`).
+    Mask,
+    /// World reflection point C + R·N (`vec4<f32>`).
+    Point,
+    /// Path length |L − P| + |P − S| in world units (`f32`). For a
+    /// directional light the first leg is measured from the plane through C
+    /// normal to the beam.
+    PathLength,
+    /// cos θ, the cosine of the angle of incidence (`f32`).
+    Incidence,
+    /// Reflected irradiance at the receiver (`f32`).
+    Irradiance,
+}
+
+impl Output {
+    /// All outputs, in binding order.
+    pub const ALL: [Output; 6] = [
+        Output::Normal,
+        Output::Mask,
+        Output::Point,
+        Output::PathLength,
+        Output::Incidence,
+        Output::Irradiance,
+    ];
+
+    /// Bytes per receiver in this output's buffer.
+    pub fn stride(self) -> u64 {
+        match self {
+            Output::Normal | Output::Point => 16,
+            _ => 4,
+        }
+    }
+
+    /// Name, as used in scene files and output file names.
+    pub fn name(self) -> &'static str {
+        match self {
+            Output::Normal => "normal",
+            Output::Mask => "mask",
+            Output::Point => "point",
+            Output::PathLength => "path_length",
+            Output::Incidence => "incidence",
+            Output::Irradiance => "irradiance",
+        }
+    }
+
+    /// The name of this output's storage buffer in `kernel.wgsl`
+    /// (`out_normal`, …): the kernel's bind-group layout is read from the
+    /// compiled module by these names.
+    pub fn global_name(self) -> &'static str {
+        self.feature().name()
+    }
+
+    fn feature(self) -> Feature {
+        match self {
+            Output::Normal => Feature::OutNormal,
+            Output::Mask => Feature::OutMask,
+            Output::Point => Feature::OutPoint,
+            Output::PathLength => Feature::OutPathLength,
+            Output::Incidence => Feature::OutIncidence,
+            Output::Irradiance => Feature::OutIrradiance,
+        }
+    }
+
+    /// True when this output needs N, i.e. a solve.
+    pub fn needs_solve(self) -> bool {
+        self != Output::Mask
+    }
+
+    /// True when this output is a world-space quantity computed from N.
+    pub fn needs_world(self) -> bool {
+        !matches!(self, Output::Normal | Output::Mask)
+    }
+}
+
+/// Which kind of light a pipeline is compiled for (the `LIGHT_W` override).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LightKind {
+    /// A point light at a finite position.
+    #[default]
+    Point,
+    /// A light at infinity.
+    Directional,
+}
+
+impl LightKind {
+    /// The kind of a sphere-local light.
+    pub fn of(light: &LocalLight) -> LightKind {
+        if light.is_directional() {
+            LightKind::Directional
+        } else {
+            LightKind::Point
+        }
+    }
+
+    /// The light's homogeneous w: 1 for a point light, 0 for a directional one.
+    pub fn w(self) -> f32 {
+        match self {
+            LightKind::Point => 1.0,
+            LightKind::Directional => 0.0,
+        }
+    }
+}
+
+/// How the kernel finds the root. All but the default exist for the
+/// error-against-run-time report. In scene files and on the command line a
+/// solver is its [`Solver::name`]: `robust`, `newton-K`, `closed-form`,
+/// `f64` or `store-only`.
+///
+/// ```
+/// use alhazen::Solver;
+/// assert_eq!(Solver::from_name("newton-3"), Some(Solver::FixedNewton(3)));
+/// assert_eq!(Solver::FixedNewton(3).name(), "newton-3");
+/// assert_eq!(Solver::from_name("newton-17"), None);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub enum Solver {
+    /// The default: factored residual, bracketed Newton to convergence, f32.
+    #[default]
+    Robust,
+    /// The same residual and guess with exactly this many Newton steps
+    /// (1 to 16), clamped to the bracket, no convergence test.
+    FixedNewton(u8),
+    /// Eberly's scaled quartic solved in closed form (Ferrari) in f32.
+    ClosedForm,
+    /// The robust method in f64 (needs `Features::SHADER_F64`); f32 in and out.
+    F64,
+    /// Writes the same outputs without solving anything: the timing floor.
+    StoreOnly,
+}
+
+/// What a bad solver name is told.
+const SOLVER_NAMES: &str = "robust, newton-1 … newton-16, closed-form, f64 or store-only";
+
+impl TryFrom<String> for Solver {
+    type Error = String;
+
+    fn try_from(name: String) -> Result<Solver, String> {
+        Solver::parse(&name)
+    }
+}
+
+impl From<Solver> for String {
+    fn from(solver: Solver) -> String {
+        solver.name()
+    }
+}
+
+impl Solver {
+    /// Name, as used on the command line and in reports.
+    pub fn name(self) -> String {
+        match self {
+            Solver::Robust => "robust".into(),
+            Solver::FixedNewton(k) => format!("newton-{k}"),
+            Solver::ClosedForm => "closed-form".into(),
+            Solver::F64 => "f64".into(),
+            Solver::StoreOnly => "store-only".into(),
+        }
+    }
+
+    /// Parses a [`Solver::name`].
+    pub fn from_name(name: &str) -> Option<Solver> {
+        match name {
+            "robust" => Some(Solver::Robust),
+            "closed-form" => Some(Solver::ClosedForm),
+            "f64" => Some(Solver::F64),
+            "store-only" => Some(Solver::StoreOnly),
+            _ => name
+                .strip_prefix("newton-")
+                .and_then(|k| k.parse().ok())
+                .filter(|&k| (1..=16).contains(&k))
+                .map(Solver::FixedNewton),
+        }
+    }
+
+    /// [`Solver::from_name`] with the message the CLI and scene files give.
+    pub fn parse(name: &str) -> Result<Solver, String> {
+        Solver::from_name(name).ok_or_else(|| format!("unknown solver '{name}': {SOLVER_NAMES}"))
+    }
+
+    fn feature(self) -> Feature {
+        match self {
+            Solver::Robust => Feature::SolverRobust,
+            Solver::FixedNewton(_) => Feature::SolverFixed,
+            Solver::ClosedForm => Feature::SolverClosedForm,
+            Solver::F64 => Feature::SolverF64,
+            Solver::StoreOnly => Feature::StoreOnly,
+        }
+    }
+}
+
+/// Everything that selects a compiled pipeline.
+///
+/// ```
+/// use alhazen::{Output, ReceiverKind, Variant};
+/// let v = Variant::new(ReceiverKind::Points, &[Output::Mask, Output::Normal, Output::Mask]).unwrap();
+/// assert_eq!(v.outputs, [Output::Normal, Output::Mask]);
+/// assert!(v.wgsl().unwrap().contains("fn main("));
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct Variant {
+    /// Where receivers come from.
+    pub receivers: ReceiverKind,
+    /// Outputs, sorted and without duplicates.
+    pub outputs: Vec<Output>,
+    /// Point or directional light.
+    pub light: LightKind,
+    /// Root finder.
+    pub solver: Solver,
+}
+
+impl Variant {
+    /// A variant with the given receivers and outputs and the default solver.
+    pub fn new(receivers: ReceiverKind, outputs: &[Output]) -> Result<Variant> {
+        let mut outputs = outputs.to_vec();
+        outputs.sort();
+        outputs.dedup();
+        if outputs.is_empty() {
+            return Err(Error::InvalidInput(
+                "a kernel needs at least one output".into(),
+            ));
+        }
+        Ok(Variant {
+            receivers,
+            outputs,
+            light: LightKind::default(),
+            solver: Solver::default(),
+        })
+    }
+
+    /// The same variant for another kind of light.
+    pub fn with_light(mut self, light: LightKind) -> Variant {
+        self.light = light;
+        self
+    }
+
+    /// The same variant with another solver.
+    pub fn with_solver(mut self, solver: Solver) -> Variant {
+        self.solver = solver;
+        self
+    }
+
+    /// True when this variant contains an output.
+    pub fn has(&self, output: Output) -> bool {
+        self.outputs.contains(&output)
+    }
+
+    /// The `//#if` features of this variant's WGSL. The light kind and the
+    /// number of Newton steps are not among them: see [`Variant::overrides`].
+    pub fn features(&self) -> Features {
+        let mut features = Features::default();
+        features.insert(self.receivers.feature());
+        for o in &self.outputs {
+            features.insert(o.feature());
+        }
+        if self.outputs.iter().any(|o| o.needs_solve()) {
+            features.insert(Feature::NeedsSolve);
+        }
+        if self.outputs.iter().any(|o| o.needs_world()) {
+            features.insert(Feature::NeedsWorld);
+        }
+        features.insert(self.solver.feature());
+        features
+    }
+
+    /// The pipeline-overridable constants of this variant, by WGSL name:
+    /// `LIGHT_W` (the light's homogeneous w) and, for `newton-K`,
+    /// `FIXED_NEWTON_STEPS`.
+    pub fn overrides(&self) -> Vec<(&'static str, f64)> {
+        let mut constants = vec![("LIGHT_W", f64::from(self.light.w()))];
+        if let Solver::FixedNewton(k) = self.solver {
+            constants.push(("FIXED_NEWTON_STEPS", f64::from(k)));
+        }
+        constants
+    }
+
+    /// A short name, used in labels and reports.
+    pub fn name(&self) -> String {
+        let outputs: Vec<_> = self.outputs.iter().map(|o| o.name()).collect();
+        format!(
+            "{:?}/{:?}/{}/{}",
+            self.receivers,
+            self.light,
+            outputs.join("+"),
+            self.solver.name()
+        )
+    }
+
+    /// The complete WGSL of this variant: the maths, the solver it needs,
+    /// and the specialised entry shader.
+    pub fn wgsl(&self) -> Result<String> {
+        crate::shader::assemble::variant_wgsl(&self.features(), self.solver)
+    }
+}
