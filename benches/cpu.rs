@@ -1,9 +1,11 @@
-//! CPU paths: the f64 reference on one thread and on all cores, and the
-//! `roots` baseline, on the report scene's environment grid.
+//! CPU paths: the f64 reference (the kernel's twin) on one thread and on all
+//! cores, Eberly's quartic and the `roots` baseline, on the report scene's
+//! environment grid.
 
-use alhazen::baseline::roots_baseline;
-use alhazen::reference;
-use alhazen::report::Workload;
+use alhazen::eval::report::Workload;
+use alhazen::math::baseline::roots_baseline;
+use alhazen::math::eberly;
+use alhazen::math::reference;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::DVec3;
 
@@ -19,6 +21,9 @@ fn cpu(c: &mut Criterion) {
     });
     group.bench_function("f64 reference, rayon", |b| {
         b.iter(|| reference::reflection_points(&local, &light))
+    });
+    group.bench_function("eberly quartic, rayon", |b| {
+        b.iter(|| eberly::reflection_points(&local, &light))
     });
     group.bench_function("roots baseline, rayon", |b| {
         b.iter(|| roots_baseline(&local, &light))

@@ -2,9 +2,9 @@
 //! dispatch, readback), for the default solver and the store-only floor.
 //! `alhazen report` gives the timestamp-query kernel times.
 
+use alhazen::eval::report::Workload;
 use alhazen::gpu::{GpuSolver, Job};
-use alhazen::kernel::{Output, ReceiverKind, Solver, Variant};
-use alhazen::report::Workload;
+use alhazen::{Output, ReceiverKind, Solver, Variant};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
 fn gpu(c: &mut Criterion) {

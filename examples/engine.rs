@@ -16,8 +16,8 @@ use bytemuck::{Pod, Zeroable};
 use glam::{DVec3, Vec3};
 use wgpu::util::DeviceExt;
 
-use alhazen::kernel::{Kernel, KernelBindings, KernelParams, Output, ReceiverKind, Variant};
-use alhazen::scene::{Light, Setup, Sphere};
+use alhazen::gpu::kernel::KernelBindings;
+use alhazen::{Kernel, KernelParams, Light, Output, ReceiverKind, Setup, Sphere, Variant};
 
 /// Floor grid resolution for the reflected-light texture.
 const FLOOR_RES: u32 = 384;
@@ -137,7 +137,7 @@ fn main() -> Result<()> {
 
     // The engine owns its device; alhazen only borrows it.
     let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
-    descriptor.backends = alhazen::device::requested_backends();
+    descriptor.backends = alhazen::gpu::device::requested_backends();
     let instance = wgpu::Instance::new(descriptor);
     let adapter = pollster::block_on(instance.request_adapter(&Default::default()))
         .context("no GPU adapter (install lavapipe: apt-get install mesa-vulkan-drivers)")?;

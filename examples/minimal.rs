@@ -1,6 +1,8 @@
 //! The kernel in an engine, in 20 lines: your device, your buffers, your encoder.
-use alhazen::kernel::{self, Kernel, KernelBindings, KernelParams, Output, ReceiverKind, Variant};
-use alhazen::{GpuContext, Light, Setup, Sphere, gpu::download};
+use alhazen::gpu::{download, kernel, kernel::KernelBindings};
+use alhazen::{
+    GpuContext, Kernel, KernelParams, Light, Output, ReceiverKind, Setup, Sphere, Variant,
+};
 use glam::DVec3;
 
 fn main() -> anyhow::Result<()> {

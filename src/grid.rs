@@ -322,4 +322,3 @@ pub fn receiver_position(
         }
     }
 }
-

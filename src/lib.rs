@@ -20,7 +20,7 @@
 //! * [`problem`]: the value types ([`Status`], [`Sphere`], [`Light`],
 //!   [`LocalLight`], [`Setup`]) and the world-to-local map.
 //! * [`math`]: CPU maths, no GPU: the kernel's twin in f32 and f64
-//!   ([`math::twin`], with [`reference`] its f64 batch form), Eberly's quartic
+//!   ([`math::twin`], with [`mod@reference`] its f64 batch form), Eberly's quartic
 //!   ([`math::eberly`]), the double-double ground truth ([`math::truth`]), the
 //!   world outputs ([`math::optics`]), comparison ([`math::compare`]), the
 //!   `roots` baseline and the crate's one random generator.
@@ -30,7 +30,7 @@
 //! * [`gpu`]: wgpu: [`GpuContext`], [`Kernel`] on the caller's device, and
 //!   [`gpu::GpuSolver`], which uploads, tiles, dispatches and reads back.
 //! * [`grid`]: plane and environment grids cut into bands.
-//! * [`solve`]: one interface for a band on the GPU or the CPU
+//! * [`mod@solve`]: one interface for a band on the GPU or the CPU
 //!   ([`solve::BandSolver`]), and [`solve()`]: world points in, normals and
 //!   statuses out.
 //! * [`scene`]: the TOML scene format.

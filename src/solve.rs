@@ -17,7 +17,7 @@ use crate::grid::Band;
 use crate::io::Normals;
 use crate::math::optics::optics;
 use crate::math::reference::{self, Reflection};
-use crate::problem::{LocalLight, Setup, Sphere, Status, StatusCounts, local_f32};
+use crate::problem::{BeyondF32, LocalLight, Setup, Sphere, Status, StatusCounts, local_f32};
 use crate::shader::variant::{LightKind, Output, ReceiverKind, Solver, Variant};
 
 /// Where to solve.
@@ -269,7 +269,11 @@ impl BandSolver for CpuBands {
                 .map(|(&s, x)| optics(s, &light.light, x, &light.sphere, light.intensity))
                 .collect();
             let pick = |on: bool, f: &dyn Fn(&crate::math::optics::Optics) -> f64| {
-                if on { o.iter().map(f).collect() } else { Vec::new() }
+                if on {
+                    o.iter().map(f).collect()
+                } else {
+                    Vec::new()
+                }
             };
             if wanted.point {
                 r.point = o.iter().map(|x| x.point).collect();
@@ -328,16 +332,17 @@ pub fn solve_local(
 }
 
 /// World receivers in sphere-local f64, each checked for the f32 kernel's
-/// range ([`local_f32`]); the error names the row.
-pub fn local_points(sphere: &Sphere, points: &[DVec3]) -> Result<Vec<DVec3>> {
+/// range ([`local_f32`]); the error gives the first row out of range.
+pub fn local_points(
+    sphere: &Sphere,
+    points: &[DVec3],
+) -> std::result::Result<Vec<DVec3>, (usize, BeyondF32)> {
     points
         .iter()
         .enumerate()
         .map(|(row, &p)| {
             let local = sphere.to_local(p);
-            local_f32(local)
-                .map(|_| local)
-                .map_err(|e| Error::InvalidInput(format!("receiver row {row} {e}")))
+            local_f32(local).map(|_| local).map_err(|e| (row, e))
         })
         .collect()
 }
@@ -401,7 +406,9 @@ pub fn solve_with(
         sphere: setup.sphere,
         intensity: 1.0,
     };
-    let band = Band::points(local_points(&setup.sphere, points)?, 0);
+    let local = local_points(&setup.sphere, points)
+        .map_err(|(row, e)| Error::InvalidInput(format!("receiver row {row} {e}")))?;
+    let band = Band::points(local, 0);
     let wanted = Wanted {
         normal: true,
         ..Default::default()

@@ -2,6 +2,8 @@
 
 mod common;
 
+use common::temp_dir;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -10,12 +12,6 @@ use glam::DVec3;
 
 fn alhazen() -> Command {
     Command::new(env!("CARGO_BIN_EXE_alhazen"))
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("alhazen-cli-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 fn run(args: &[&str]) -> (i32, String, String) {
@@ -43,7 +39,8 @@ fn gpu_tests_skipped() -> bool {
 
 #[test]
 fn solve_writes_normal_and_status_for_both_backends() {
-    let dir = temp_dir("ok");
+    let tmp = temp_dir("ok");
+    let dir = tmp.path().to_path_buf();
     let points = [
         DVec3::new(3.0, 4.0, 0.0),  // lit, close to the shadow cone
         DVec3::new(-5.0, 0.0, 0.0), // right behind the sphere: shadowed
@@ -91,7 +88,8 @@ fn solve_writes_normal_and_status_for_both_backends() {
 
 #[test]
 fn solve_accepts_empty_input_and_directional_light() {
-    let dir = temp_dir("empty");
+    let tmp = temp_dir("empty");
+    let dir = tmp.path().to_path_buf();
     let input = points_file(&dir, &[]);
     let out = dir.join("out.npz");
     let (code, stdout, stderr) = run(&[
@@ -110,12 +108,12 @@ fn solve_accepts_empty_input_and_directional_light() {
     assert!(stdout.contains("0 receivers"));
     assert_eq!(read_npz_f64(&out, "normal").unwrap().0, [0, 3]);
     assert_eq!(read_npz_f64(&out, "status").unwrap().0, [0]);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn bad_input_gets_a_clear_error_and_exit_code_2() {
-    let dir = temp_dir("bad");
+    let tmp = temp_dir("bad");
+    let dir = tmp.path().to_path_buf();
     let good = points_file(&dir, &[DVec3::new(3.0, 0.0, 0.0)]);
     let nan = dir.join("nan.npy");
     write_points_npy(
@@ -251,12 +249,12 @@ fn bad_input_gets_a_clear_error_and_exit_code_2() {
         );
     }
     assert!(!out.exists(), "no output on failure");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn missing_gpu_backend_exits_3_with_an_install_hint_and_auto_falls_back() {
-    let dir = temp_dir("nogpu");
+    let tmp = temp_dir("nogpu");
+    let dir = tmp.path().to_path_buf();
     let input = points_file(&dir, &[DVec3::new(2.0, 0.0, 2.0)]);
     let out = dir.join("out.npz");
     let args = [
@@ -294,5 +292,4 @@ fn missing_gpu_backend_exits_3_with_an_install_hint_and_auto_falls_back() {
     );
     assert!(String::from_utf8_lossy(&auto.stdout).contains("(cpu)"));
     assert_eq!(npz_dtype(&out, "normal").unwrap(), "<f8");
-    let _ = std::fs::remove_dir_all(&dir);
 }

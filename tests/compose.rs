@@ -118,3 +118,68 @@ fn reflection_function_composes_into_an_engine_shader() {
     }
     assert!(lit > 100, "the test needs lit probes, got {lit}");
 }
+
+/// `Kernel::record` checks the caller's buffers against the layout it read
+/// from the shader: too small, missing or extra bindings are refused before
+/// anything is recorded.
+#[test]
+fn record_refuses_bindings_that_do_not_fit_the_dispatch() {
+    use alhazen::gpu::kernel::{self, KernelBindings};
+    use alhazen::{Kernel, KernelParams, Output, ReceiverKind, Sphere, Variant};
+    let Some(gpu) = common::gpu("record_refuses_bindings_that_do_not_fit_the_dispatch") else {
+        return;
+    };
+    let device = &gpu.context.device;
+    let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask]).unwrap();
+    let kernel = Kernel::new(device, &variant).unwrap();
+    assert_eq!(kernel.binding(Output::Normal), Some(2));
+    assert_eq!(kernel.binding(Output::Point), None);
+    let light = LocalLight(DVec4::new(0.0, 0.0, 3.0, 1.0));
+    let receivers = kernel::receivers_buffer(device, &[[2.0, 0.0, 2.0, 0.0]; 4]);
+    let normal = kernel::output_buffer(device, Output::Normal, 4);
+    let mask = kernel::output_buffer(device, Output::Mask, 3); // one short
+    let point = kernel::output_buffer(device, Output::Point, 4);
+    let record = |count: u32, bindings: &KernelBindings<'_>| {
+        let params = KernelParams::points(&light, &Sphere::UNIT, 1.0, count);
+        let mut encoder = device.create_command_encoder(&Default::default());
+        kernel.record(device, &mut encoder, &params, bindings)
+    };
+    let good = || {
+        KernelBindings::points(&receivers)
+            .with_output(Output::Normal, normal.as_entire_buffer_binding())
+            .with_output(Output::Mask, mask.as_entire_buffer_binding())
+    };
+    record(3, &good()).unwrap();
+    let e = record(4, &good()).unwrap_err().to_string();
+    assert!(e.contains("out_mask") && e.contains("12 bytes"), "{e}");
+    let e = record(5, &good()).unwrap_err().to_string();
+    assert!(e.contains("`receivers` binding holds 64 bytes"), "{e}");
+    let missing = KernelBindings::points(&receivers)
+        .with_output(Output::Normal, normal.as_entire_buffer_binding());
+    assert!(
+        record(1, &missing)
+            .unwrap_err()
+            .to_string()
+            .contains("mask output binding is missing")
+    );
+    let extra = good().with_output(Output::Point, point.as_entire_buffer_binding());
+    assert!(
+        record(1, &extra)
+            .unwrap_err()
+            .to_string()
+            .contains("no point output")
+    );
+    // A directional light on a pipeline compiled for a point light.
+    let params = KernelParams::points(
+        &LocalLight(DVec4::new(0.0, 0.0, 1.0, 0.0)),
+        &Sphere::UNIT,
+        1.0,
+        1,
+    );
+    let mut encoder = device.create_command_encoder(&Default::default());
+    assert!(
+        kernel
+            .record(device, &mut encoder, &params, &good())
+            .is_err()
+    );
+}

@@ -18,14 +18,7 @@ use alhazen::scene::{Light, ReceiverSpec, Scene, Setup, Sphere, Status};
 use alhazen::{Backend, Error};
 use glam::DVec3;
 
-use common::{Rng, gpu};
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("alhazen-maps-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use common::{Rng, gpu, temp_dir};
 
 fn parse(text: &str) -> alhazen::Result<Scene> {
     Scene::from_toml(text, "test.toml", Path::new("."))
@@ -744,7 +737,8 @@ fn decode(path: &Path) -> image::RgbImage {
 
 #[test]
 fn every_map_is_written_and_decodes() {
-    let dir = temp_dir("all");
+    let tmp = temp_dir("all");
+    let dir = tmp.path().to_path_buf();
     let points = dir.join("probes.npy");
     alhazen::io::write_points_npy(
         &points,
@@ -893,7 +887,8 @@ fn streaming_in_small_bands_gives_the_same_images() {
     scene.lights.truncate(1);
     scene.set_grid_resolution([48, 24]).unwrap();
     let (mut gpu, backend) = backend_for("streaming_in_small_bands_gives_the_same_images");
-    let dir = temp_dir("bands");
+    let tmp = temp_dir("bands");
+    let dir = tmp.path().to_path_buf();
     let mut files = Vec::new();
     for (name, band) in [("whole", maps::BAND_RECEIVERS), ("bands", 48 * 5 + 7)] {
         let mut options = RenderOptions::new(dir.join(name));
@@ -963,6 +958,8 @@ const PIXEL_TOLERANCE: u8 = 2;
 /// lie on the shadow boundary flipping status.
 const MAX_DIFFERING_FRACTION: f64 = 0.005;
 
+/// Compares the map area of two images (the key panel beside it is text
+/// and legend, not results, and may change without changing a map).
 fn compare_to_golden(rendered: &Path, golden: &Path) -> Result<(), String> {
     let (a, b) = (decode(rendered), decode(golden));
     if a.dimensions() != b.dimensions() {
@@ -972,6 +969,11 @@ fn compare_to_golden(rendered: &Path, golden: &Path) -> Result<(), String> {
             b.dimensions()
         ));
     }
+    // The golden grids are 48 × 24.
+    let layout = Layout::new(48, 24);
+    let (w, h) = (layout.map_width, layout.map_height);
+    let map = |img: &image::RgbImage| image::imageops::crop_imm(img, 0, 0, w, h).to_image();
+    let (a, b) = (map(&a), map(&b));
     let differing = a
         .pixels()
         .zip(b.pixels())
@@ -981,7 +983,7 @@ fn compare_to_golden(rendered: &Path, golden: &Path) -> Result<(), String> {
                 .any(|(&x, y)| x.abs_diff(y) > PIXEL_TOLERANCE)
         })
         .count();
-    let fraction = differing as f64 / (a.width() * a.height()) as f64;
+    let fraction = differing as f64 / (w * h) as f64;
     if fraction > MAX_DIFFERING_FRACTION {
         return Err(format!(
             "{differing} pixels ({:.2}%) differ",
@@ -995,7 +997,8 @@ fn compare_to_golden(rendered: &Path, golden: &Path) -> Result<(), String> {
 fn mask_and_normal_maps_match_the_golden_images() {
     let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden");
     let scene = parse(GOLDEN_SCENE).unwrap();
-    let dir = temp_dir("golden");
+    let tmp = temp_dir("golden");
+    let dir = tmp.path().to_path_buf();
     let names = [
         "wall.normal.png",
         "wall.mask.png",
@@ -1022,10 +1025,14 @@ fn mask_and_normal_maps_match_the_golden_images() {
     for run in &runs {
         for n in names {
             compare_to_golden(&run.join(n), &golden.join(n)).unwrap_or_else(|e| {
+                // Beside the golden image, for a look.
+                let new = golden.join(n.replace(".png", ".new.png"));
+                let _ = std::fs::copy(run.join(n), &new);
                 panic!(
-                    "{}: {e}; if the change is intended, rerun with {UPDATE_GOLDEN}=1 and \
-                     look at the new images",
-                    run.join(n).display()
+                    "{}: {e}; the image is in {}. If the change is intended, rerun with \
+                     {UPDATE_GOLDEN}=1 and look at the new images",
+                    run.join(n).display(),
+                    new.display()
                 )
             });
         }

@@ -6,8 +6,8 @@
 
 mod common;
 
-use alhazen::scene::{Light, LocalLight, Setup, Sphere};
-use alhazen::stress::{Category, Scene, run_scenes};
+use alhazen::eval::stress::{Category, Scene, run_scenes};
+use alhazen::{Light, LocalLight, Setup, Sphere};
 use glam::DVec3;
 use proptest::prelude::*;
 
@@ -64,10 +64,11 @@ proptest! {
 
     #[test]
     fn gpu_and_reference_meet_their_tolerances_across_scales(scenes in proptest::collection::vec(scene(), 4)) {
-        let Some(mut gpu) = common::gpu("gpu_and_reference_meet_their_tolerances_across_scales") else {
-            return Ok(());
-        };
-        let report = run_scenes(&scenes, Some(&mut gpu)).expect("stress run");
+        // Without a GPU (ALHAZEN_SKIP_GPU_TESTS=1) the reference is still
+        // measured against the truth.
+        let mut gpu = common::gpu("gpu_and_reference_meet_their_tolerances_across_scales (GPU part)");
+        let report = run_scenes(&scenes, gpu.as_deref_mut()).expect("stress run");
+        prop_assert_eq!(report.adapter.is_some(), gpu.is_some());
         let failures = report.failures();
         prop_assert!(
             failures.is_empty(),

@@ -206,3 +206,39 @@ fn eberly_quartic_alone_is_close_before_polish() {
         );
     }
 }
+
+/// The reference (the kernel's method in f64) and Eberly's quartic, which
+/// share only the statement of the problem, agree to a few f64 ulp of angle
+/// (measured 9.7e-16 at worst on the default scene's grid).
+const MAX_DISAGREEMENT_WITH_EBERLY: f64 = 4e-15;
+
+#[test]
+fn reference_agrees_with_eberly_quartic() {
+    for directional in [false, true] {
+        for (s, light) in lit_random_cases(17, 2000, directional) {
+            let twin = reflection_point(s, &light);
+            let quartic = eberly::reflection_point(s, &light);
+            assert_eq!(twin.status, quartic.status, "S {s} L {:?}", light.0);
+            let e = angle_between(twin.normal, quartic.normal);
+            assert!(
+                e < MAX_DISAGREEMENT_WITH_EBERLY,
+                "S {s} L {:?}: {e:e}",
+                light.0
+            );
+        }
+    }
+}
+
+/// The f32 twin meets the f32 kernel's accuracy floor against the f64 one on
+/// well-conditioned random cases.
+#[test]
+fn f32_twin_is_close_to_the_f64_twin() {
+    for (s, light) in lit_random_cases(19, 2000, false) {
+        let (s, light) = (s.as_vec3().as_dvec3(), light.rounded_to_f32());
+        let (n32, status) = reference::reflection_point_f32(s.as_vec3(), &light);
+        let r = reflection_point(s, &light);
+        assert_eq!(status, r.status, "S {s}");
+        let e = angle_between(n32.as_dvec3(), r.normal);
+        assert!(e < 1e-6, "S {s} L {:?}: {e:e}", light.0);
+    }
+}

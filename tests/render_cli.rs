@@ -3,15 +3,10 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use common::temp_dir;
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("alhazen-render-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use std::path::Path;
+use std::process::Command;
 
 /// Runs the binary in `cwd`; returns (exit code, stdout, stderr).
 fn run(cwd: &Path, args: &[&str]) -> (i32, String, String) {
@@ -44,7 +39,8 @@ fn json(path: &Path) -> serde_json::Value {
 
 #[test]
 fn bare_alhazen_renders_the_default_scene_into_out() {
-    let dir = temp_dir("bare");
+    let tmp = temp_dir("bare");
+    let dir = tmp.path().to_path_buf();
     let mut args = vec!["--resolution", "32x16"];
     args.extend(backend_args());
     let (code, stdout, stderr) = run(&dir, &args);
@@ -96,7 +92,8 @@ fn bare_alhazen_renders_the_default_scene_into_out() {
 
 #[test]
 fn render_a_scene_file_with_npz_into_a_directory() {
-    let dir = temp_dir("scene");
+    let tmp = temp_dir("scene");
+    let dir = tmp.path().to_path_buf();
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/sun.toml");
     let out = dir.join("maps");
     let mut args = vec![
@@ -128,7 +125,8 @@ fn render_a_scene_file_with_npz_into_a_directory() {
 
 #[test]
 fn default_scene_prints_a_scene_that_renders() {
-    let dir = temp_dir("print");
+    let tmp = temp_dir("print");
+    let dir = tmp.path().to_path_buf();
     let (code, stdout, _) = run(&dir, &["default-scene"]);
     assert_eq!(code, 0);
     assert_eq!(stdout, alhazen::scene::DEFAULT_SCENE_TOML);
@@ -138,7 +136,8 @@ fn default_scene_prints_a_scene_that_renders() {
 
 #[test]
 fn bad_scenes_and_arguments_exit_with_2_and_say_why() {
-    let dir = temp_dir("bad");
+    let tmp = temp_dir("bad");
+    let dir = tmp.path().to_path_buf();
     let write = |name: &str, text: &str| {
         let path = dir.join(name);
         std::fs::write(&path, text).unwrap();

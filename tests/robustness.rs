@@ -15,15 +15,14 @@ use proptest::prelude::*;
 const MAX_LAW_RESIDUAL: f64 = 1e-12;
 
 fn valid_npy_bytes() -> Vec<u8> {
-    let path = std::env::temp_dir().join(format!("alhazen-fuzz-{}.npy", std::process::id()));
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("valid.npy");
     write_points_npy(
         &path,
         &[DVec3::new(1.0, 2.0, 3.0), DVec3::new(-4.0, 5.0, 6.5)],
     )
     .unwrap();
-    let bytes = std::fs::read(&path).unwrap();
-    let _ = std::fs::remove_file(&path);
-    bytes
+    std::fs::read(&path).unwrap()
 }
 
 proptest! {

@@ -70,15 +70,37 @@ fn twin_constants_are_those_of_the_wgsl_files() {
             .lines()
             .find(|l| l.starts_with(&format!("const {name}:")))
             .unwrap_or_else(|| panic!("no const {name}"));
-        line.split('=').nth(1).unwrap().trim().trim_end_matches(';').to_string()
+        line.split('=')
+            .nth(1)
+            .unwrap()
+            .trim()
+            .trim_end_matches(';')
+            .to_string()
     };
-    let f32_tol: f32 = constant(REFLECTION_WGSL, "NEWTON_TOLERANCE").parse().unwrap();
-    let f32_steps: usize = constant(REFLECTION_WGSL, "MAX_NEWTON_STEPS").parse().unwrap();
-    let f64_tol: f64 = constant(REFLECTION_F64_WGSL, "NEWTON_TOLERANCE_f64").parse().unwrap();
-    let f64_steps: usize = constant(REFLECTION_F64_WGSL, "MAX_NEWTON_STEPS_f64").parse().unwrap();
-    assert_eq!((f32_tol, f32_steps), (f32::NEWTON_TOLERANCE, f32::MAX_NEWTON_STEPS));
-    assert_eq!((f64_tol, f64_steps), (f64::NEWTON_TOLERANCE, f64::MAX_NEWTON_STEPS));
-    let wg: u32 = constant(KERNEL_WGSL, "WORKGROUP_SIZE").trim_end_matches('u').parse().unwrap();
+    let f32_tol: f32 = constant(REFLECTION_WGSL, "NEWTON_TOLERANCE")
+        .parse()
+        .unwrap();
+    let f32_steps: usize = constant(REFLECTION_WGSL, "MAX_NEWTON_STEPS")
+        .parse()
+        .unwrap();
+    let f64_tol: f64 = constant(REFLECTION_F64_WGSL, "NEWTON_TOLERANCE_f64")
+        .parse()
+        .unwrap();
+    let f64_steps: usize = constant(REFLECTION_F64_WGSL, "MAX_NEWTON_STEPS_f64")
+        .parse()
+        .unwrap();
+    assert_eq!(
+        (f32_tol, f32_steps),
+        (f32::NEWTON_TOLERANCE, f32::MAX_NEWTON_STEPS)
+    );
+    assert_eq!(
+        (f64_tol, f64_steps),
+        (f64::NEWTON_TOLERANCE, f64::MAX_NEWTON_STEPS)
+    );
+    let wg: u32 = constant(KERNEL_WGSL, "WORKGROUP_SIZE")
+        .trim_end_matches('u')
+        .parse()
+        .unwrap();
     assert_eq!(wg, WORKGROUP_SIZE);
     assert!(KERNEL_WGSL.contains(&format!("@workgroup_size({WORKGROUP_SIZE})")));
 }
@@ -154,7 +176,10 @@ fn every_kernel_variant_validates() {
 fn preprocessor_selects_branches_and_rejects_unbalanced_directives() {
     let src = "a\n//#if out_mask\nb\n//#if !out_point\nc\n//#else\nd\n//#endif\n//#else\ne\n//#endif\nf\n";
     let on = |features: &[Feature]| features.iter().copied().collect::<Features>();
-    assert_eq!(preprocess("t", src, &on(&[Feature::OutMask])).unwrap(), "a\nb\nc\nf\n");
+    assert_eq!(
+        preprocess("t", src, &on(&[Feature::OutMask])).unwrap(),
+        "a\nb\nc\nf\n"
+    );
     assert_eq!(
         preprocess("t", src, &on(&[Feature::OutMask, Feature::OutPoint])).unwrap(),
         "a\nb\nd\nf\n"
@@ -169,11 +194,17 @@ fn an_unknown_feature_or_directive_is_an_error_naming_it() {
     let none = Features::default();
     // A misspelt feature would otherwise silently drop its block.
     let e = preprocess("k.wgsl", "//#if out_normals\nx\n//#endif\n", &none).unwrap_err();
-    assert!(e.to_string().contains("out_normals") && e.to_string().contains("k.wgsl line 1"), "{e}");
+    assert!(
+        e.to_string().contains("out_normals") && e.to_string().contains("k.wgsl line 1"),
+        "{e}"
+    );
     assert!(preprocess("k.wgsl", "//#if !light_directional\n//#endif\n", &none).is_err());
     assert!(preprocess("k.wgsl", "//#elif out_mask\n", &none).is_err());
     // Every directive of the shipped files names a known feature.
-    for (name, source) in [("kernel.wgsl", KERNEL_WGSL), ("variants.wgsl", VARIANTS_WGSL)] {
+    for (name, source) in [
+        ("kernel.wgsl", KERNEL_WGSL),
+        ("variants.wgsl", VARIANTS_WGSL),
+    ] {
         preprocess(name, source, &none).unwrap();
     }
 }
@@ -186,7 +217,10 @@ fn point_and_directional_pipelines_share_one_text() {
     assert_eq!(v.overrides(), [("LIGHT_W", 1.0)]);
     assert_eq!(directional.overrides(), [("LIGHT_W", 0.0)]);
     let k3 = v.clone().with_solver(Solver::FixedNewton(3));
-    assert_eq!(k3.wgsl().unwrap(), v.with_solver(Solver::FixedNewton(9)).wgsl().unwrap());
+    assert_eq!(
+        k3.wgsl().unwrap(),
+        v.with_solver(Solver::FixedNewton(9)).wgsl().unwrap()
+    );
     assert!(k3.overrides().contains(&("FIXED_NEWTON_STEPS", 3.0)));
 }
 
@@ -214,7 +248,10 @@ fn documented_bindings_and_strides_are_those_of_the_shader() {
         let module = validate_wgsl(&variant.name(), &variant.wgsl().unwrap()).unwrap();
         for b in reflect(&variant.name(), &module).unwrap() {
             let row = (b.binding, b.name.clone(), b.size);
-            assert!(documented.contains(&row), "{row:?} is not in the table {documented:?}");
+            assert!(
+                documented.contains(&row),
+                "{row:?} is not in the table {documented:?}"
+            );
             match b.role {
                 Role::Params => assert_eq!(b.size, std::mem::size_of::<KernelParams>() as u64),
                 Role::Output(o) => {
@@ -227,7 +264,10 @@ fn documented_bindings_and_strides_are_those_of_the_shader() {
         }
     }
     for row in &documented {
-        assert!(seen.contains(row), "{row:?} documented but not in any variant");
+        assert!(
+            seen.contains(row),
+            "{row:?} documented but not in any variant"
+        );
     }
 }
 

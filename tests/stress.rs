@@ -346,10 +346,11 @@ fn directional_solve_in_world_coordinates_matches_the_truth() {
 
 #[test]
 fn cli_prints_the_table_writes_the_chart_and_passes() {
-    let dir = std::env::temp_dir().join(format!("alhazen-stress-{}", std::process::id()));
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
     let out = Command::new(env!("CARGO_BIN_EXE_alhazen"))
         .args(["stress", "--backend", "cpu", "--out"])
-        .arg(&dir)
+        .arg(dir)
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -367,5 +368,4 @@ fn cli_prints_the_table_writes_the_chart_and_passes() {
     let json: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join(stress::JSON_FILE)).unwrap()).unwrap();
     assert_eq!(json["passed"], true);
-    std::fs::remove_dir_all(&dir).unwrap();
 }

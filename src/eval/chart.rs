@@ -15,8 +15,8 @@ use crate::io::write_atomic;
 /// An sRGB colour.
 pub type Rgb = [u8; 3];
 
-/// Distinct colours for chart series (Tableau 10).
-pub const PALETTE: [Rgb; 10] = [
+/// Distinct colours for chart series (Tableau 10, and two more).
+pub const PALETTE: [Rgb; 12] = [
     [31, 119, 180],
     [255, 127, 14],
     [44, 160, 44],
@@ -27,6 +27,8 @@ pub const PALETTE: [Rgb; 10] = [
     [127, 127, 127],
     [188, 189, 34],
     [23, 190, 207],
+    [31, 31, 110],
+    [120, 120, 0],
 ];
 
 /// The embedded font, under the family name the charts use.
@@ -111,9 +113,35 @@ fn decades(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (10f64.powf(a), 10f64.powf(b.max(a + 1.0)))
 }
 
-/// A tick label on a log axis: `1e-6`, `0.01`, `100`.
+/// `v` written as a power of ten with a superscript exponent (`10⁻⁶`) when
+/// it is one, else as a short decimal (`0.02`, `2.5e-7`).
+///
+/// ```
+/// use alhazen::eval::chart::power_of_ten;
+/// assert_eq!(power_of_ten(1e-17), "10⁻¹⁷");
+/// assert_eq!(power_of_ten(100.0), "100");
+/// assert_eq!(power_of_ten(2e-7), "2.0e-7");
+/// ```
+pub fn power_of_ten(v: f64) -> String {
+    let e = v.abs().log10().round();
+    let exact = v > 0.0 && (v / 10f64.powf(e) - 1.0).abs() < 1e-9;
+    if !exact || (-2.0..=3.0).contains(&e) {
+        return crate::render::canvas::format_tick(v);
+    }
+    let digits: String = (e as i32)
+        .to_string()
+        .chars()
+        .map(|c| match c {
+            '-' => '⁻',
+            d => ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'][d as usize - '0' as usize],
+        })
+        .collect();
+    format!("10{digits}")
+}
+
+/// A tick label on a log axis.
 fn tick(v: &f64) -> String {
-    crate::render::canvas::format_tick(*v)
+    power_of_ten(*v)
 }
 
 fn colour(c: Rgb) -> RGBColor {
@@ -142,9 +170,21 @@ impl LogLogChart {
         let root = BitMapBackend::with_buffer(buffer, (width, height)).into_drawing_area();
         root.fill(&WHITE)?;
         let (header, body) = root.split_vertically(56);
-        header.draw_text(&self.title, &(FAMILY, 20).into_font().color(&BLACK), (70, 8))?;
-        header.draw_text(&self.subtitle, &(FAMILY, 12).into_font().color(&RGBColor(90, 90, 90)), (70, 34))?;
-        let points = || self.series.iter().flat_map(|s| s.points.iter().copied().filter(valid));
+        header.draw_text(
+            &self.title,
+            &(FAMILY, 20).into_font().color(&BLACK),
+            (70, 8),
+        )?;
+        header.draw_text(
+            &self.subtitle,
+            &(FAMILY, 12).into_font().color(&RGBColor(90, 90, 90)),
+            (70, 34),
+        )?;
+        let points = || {
+            self.series
+                .iter()
+                .flat_map(|s| s.points.iter().copied().filter(valid))
+        };
         let (x0, x1) = decades(points().map(|p| p.0));
         let (y0, y1) = decades(points().map(|p| p.1));
         let (plot, legend) = body.split_horizontally(width as i32 - 250);
@@ -187,7 +227,9 @@ impl LogLogChart {
             let y = 16 + 16 * i as i32;
             let c = colour(s.colour);
             match s.style {
-                SeriesStyle::Line => area.draw(&Rectangle::new([(6, y + 5), (20, y + 7)], c.filled()))?,
+                SeriesStyle::Line => {
+                    area.draw(&Rectangle::new([(6, y + 5), (20, y + 7)], c.filled()))?
+                }
                 _ => area.draw(&Circle::new((13, y + 6), 4, c.filled()))?,
             }
             area.draw_text(&s.name, &(FAMILY, 12).into_font().color(&BLACK), (26, y))?;
@@ -206,7 +248,9 @@ impl LogLogChart {
             encoder.set_color(png::ColorType::Rgb);
             encoder.set_depth(png::BitDepth::Eight);
             let mut writer = encoder.write_header().map_err(std::io::Error::other)?;
-            writer.write_image_data(&rgb).map_err(std::io::Error::other)?;
+            writer
+                .write_image_data(&rgb)
+                .map_err(std::io::Error::other)?;
             writer.finish().map_err(std::io::Error::other)
         })
     }

@@ -22,7 +22,9 @@ pub fn utc_now() -> String {
 /// assert_eq!(alhazen::eval::clock::utc_date(UNIX_EPOCH + Duration::from_secs(951_782_400)), "2000-02-29");
 /// ```
 pub fn utc_date(t: SystemTime) -> String {
-    let days = t.duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs() / 86_400) as i64;
+    let days = t
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs() / 86_400) as i64;
     // Howard Hinnant's civil_from_days.
     let z = days + 719_468;
     let era = z.div_euclid(146_097);

@@ -363,11 +363,12 @@ impl Kernel {
             Role::Input => bindings.receivers.clone().ok_or_else(|| {
                 Error::InvalidInput(format!("{label}: the `{}` binding is missing", b.name))
             })?,
-            Role::Output(o) => bindings.outputs[output_index(o)]
-                .clone()
-                .ok_or_else(|| {
-                    Error::InvalidInput(format!("{label}: the {} output binding is missing", o.name()))
-                })?,
+            Role::Output(o) => bindings.outputs[output_index(o)].clone().ok_or_else(|| {
+                Error::InvalidInput(format!(
+                    "{label}: the {} output binding is missing",
+                    o.name()
+                ))
+            })?,
         };
         if b.role != Role::Params {
             let need = self.needed_elements(b, params) * b.size;

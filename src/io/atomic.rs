@@ -112,3 +112,43 @@ pub fn refuse_overwrite(output: &Path, inputs: &[&Path]) -> Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+
+    #[test]
+    fn two_writers_of_one_target_do_not_share_a_temporary_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.txt");
+        let mut a = AtomicFile::create(&path).unwrap();
+        let mut b = AtomicFile::create(&path).unwrap();
+        assert_ne!(a.temp_path(), b.temp_path());
+        a.writer().write_all(b"first").unwrap();
+        b.writer().write_all(b"second").unwrap();
+        a.commit().unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"first");
+        b.commit().unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"second");
+        // Nothing else is left in the directory.
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn a_dropped_or_failed_write_leaves_the_target_and_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.txt");
+        std::fs::write(&path, b"old").unwrap();
+        let mut dropped = AtomicFile::create(&path).unwrap();
+        dropped.writer().write_all(b"partial").unwrap();
+        drop(dropped);
+        let failed = write_atomic(&path, |w| {
+            w.write_all(b"partial")?;
+            Err(std::io::Error::other("disk full"))
+        });
+        assert!(failed.is_err());
+        assert_eq!(std::fs::read(&path).unwrap(), b"old");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+}

@@ -12,4 +12,3 @@ pub mod npz;
 pub use atomic::{AtomicFile, TempWriter, refuse_overwrite, write_atomic};
 pub use npy::{parse_points, read_points, write_points_npy};
 pub use npz::{DType, Normals, NpyStream, npz_dtype, read_npz_f64, write_npz, write_solve_npz};
-

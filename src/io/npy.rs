@@ -19,7 +19,8 @@ pub fn read_points(path: &Path) -> Result<Vec<DVec3>> {
 /// Parses the bytes of an (n, 3) float32/float64 `.npy` file. `path` only
 /// names the source in errors. Never panics, whatever the bytes.
 pub fn parse_points(path: &Path, bytes: &[u8]) -> Result<Vec<DVec3>> {
-    let npy = npyz::NpyFile::new(bytes).map_err(|e| Error::bad_file(path, format!("not a .npy file: {e}")))?;
+    let npy = npyz::NpyFile::new(bytes)
+        .map_err(|e| Error::bad_file(path, format!("not a .npy file: {e}")))?;
     let shape = npy.shape().to_vec();
     if shape.len() != 2 || shape[1] != 3 {
         return Err(Error::bad_file(

@@ -65,7 +65,8 @@ fn with_array<T>(
     name: &str,
     f: impl FnOnce(npyz::NpyFile<npyz::zip::read::ZipFile<'_>>) -> Result<T>,
 ) -> Result<T> {
-    let mut archive = npyz::npz::NpzArchive::open(path).map_err(|e| Error::bad_file(path, e.to_string()))?;
+    let mut archive =
+        npyz::npz::NpzArchive::open(path).map_err(|e| Error::bad_file(path, e.to_string()))?;
     let npy = archive
         .by_name(name)
         .map_err(|e| Error::bad_file(path, e.to_string()))?
@@ -78,7 +79,10 @@ pub fn read_npz_f64(path: &Path, name: &str) -> Result<(Vec<u64>, Vec<f64>)> {
     with_array(path, name, |npy| {
         let shape = npy.shape().to_vec();
         let npyz::DType::Plain(ts) = npy.dtype() else {
-            return Err(Error::bad_file(path, format!("{name}: unexpected dtype {:?}", npy.dtype())));
+            return Err(Error::bad_file(
+                path,
+                format!("{name}: unexpected dtype {:?}", npy.dtype()),
+            ));
         };
         let e = |e: std::io::Error| Error::bad_file(path, e.to_string());
         let widen = |v: Vec<f32>| v.into_iter().map(f64::from).collect();
@@ -91,7 +95,12 @@ pub fn read_npz_f64(path: &Path, name: &str) -> Result<(Vec<u64>, Vec<f64>)> {
                 .into_iter()
                 .map(f64::from)
                 .collect(),
-            _ => return Err(Error::bad_file(path, format!("{name}: unexpected dtype {ts}"))),
+            _ => {
+                return Err(Error::bad_file(
+                    path,
+                    format!("{name}: unexpected dtype {ts}"),
+                ));
+            }
         };
         Ok((shape, values))
     })

@@ -7,6 +7,7 @@ pub mod baseline;
 pub mod compare;
 pub mod eberly;
 pub mod optics;
+pub mod real;
 pub mod reference;
 pub mod rng;
 pub mod truth;

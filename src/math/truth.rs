@@ -347,17 +347,23 @@ fn solve_tau(plane: &Plane) -> (Dd, f64) {
         cos_sigma: plane.cos_sigma,
         sin_sigma: plane.sin_sigma,
     };
+    if plane.hi <= plane.lo {
+        // Lit by a margin below double-double resolution: the arc is a point.
+        return (plane.hi, 0.0);
+    }
+    let (a, b) = bisect_f64(plane, &dd);
+    let (lo, hi) = dd_bracket(plane, &dd, a, b);
+    certify(&dd, lo, hi)
+}
+
+/// Bisection in f64 to adjacent values (or to f64 noise).
+fn bisect_f64(plane: &Plane, dd: &Coefficients<Dd>) -> (f64, f64) {
     let f64c = Coefficients {
         p: dd.p.hi(),
         q: dd.q.hi(),
         cos_sigma: dd.cos_sigma.hi(),
         sin_sigma: dd.sin_sigma.hi(),
     };
-    if plane.hi <= plane.lo {
-        // Lit by a margin below double-double resolution: the arc is a point.
-        return (plane.hi, 0.0);
-    }
-    // Bisection in f64 to adjacent values (or to f64 noise).
     let (mut a, mut b) = (plane.lo.hi(), plane.hi.hi());
     for _ in 0..MAX_BISECTION_STEPS {
         let mid = 0.5 * (a + b);
@@ -370,24 +376,33 @@ fn solve_tau(plane: &Plane) -> (Dd, f64) {
             b = mid;
         }
     }
-    // Double-double bracket around it, widened until the signs are right:
-    // f64 noise can put the f64 bracket off by more than its width.
+    (a, b)
+}
+
+/// A double-double bracket around the f64 one [a, b], widened until the
+/// signs are right: f64 noise can put the f64 bracket off by more than its
+/// width. The whole arc when no widening does.
+fn dd_bracket(plane: &Plane, dd: &Coefficients<Dd>, a: f64, b: f64) -> (Dd, Dd) {
     let centre = Dd::from(0.5 * (a + b));
     let mut half = (b - a).max(f64::EPSILON * b);
-    let (mut lo, mut hi) = (plane.lo, plane.hi);
     for _ in 0..MAX_WIDENINGS {
         let l = clamp_dd(centre - half, plane.lo, plane.hi);
         let h = clamp_dd(centre + half, plane.lo, plane.hi);
-        let ok_lo = l == plane.lo || residual(l, &dd).hi() > 0.0;
-        let ok_hi = h == plane.hi || residual(h, &dd).hi() < 0.0;
+        let ok_lo = l == plane.lo || residual(l, dd).hi() > 0.0;
+        let ok_hi = h == plane.hi || residual(h, dd).hi() < 0.0;
         if ok_lo && ok_hi {
-            (lo, hi) = (l, h);
-            break;
+            return (l, h);
         }
         half *= 16.0;
     }
-    let mut f_lo = residual(lo, &dd);
-    let mut f_hi = residual(hi, &dd);
+    (plane.lo, plane.hi)
+}
+
+/// Narrows [lo, hi] in double-double until its relative width is
+/// [`CERTIFIED_RELATIVE_WIDTH`], checking the residual's sign on each side.
+fn certify(dd: &Coefficients<Dd>, mut lo: Dd, mut hi: Dd) -> (Dd, f64) {
+    let mut f_lo = residual(lo, dd);
+    let mut f_hi = residual(hi, dd);
     let mut bisect = false;
     for _ in 0..MAX_SECANT_STEPS {
         let width = hi - lo;
@@ -404,7 +419,7 @@ fn solve_tau(plane: &Plane) -> (Dd, f64) {
         }
         let eps = Dd::from(0.5 * CERTIFIED_RELATIVE_WIDTH * x.hi());
         let (xl, xr) = (x - eps, x + eps);
-        let (fl, fr) = (residual(xl, &dd), residual(xr, &dd));
+        let (fl, fr) = (residual(xl, dd), residual(xr, dd));
         if xl > lo && fl.hi() > 0.0 {
             lo = xl;
             f_lo = fl;
@@ -416,7 +431,7 @@ fn solve_tau(plane: &Plane) -> (Dd, f64) {
         bisect = !(fl.hi() > 0.0 && fr.hi() < 0.0);
         if bisect {
             // The root is more than eps from x: x itself narrows the bracket.
-            let fx = residual(x, &dd);
+            let fx = residual(x, dd);
             if fx.hi() > 0.0 {
                 lo = x;
                 f_lo = fx;

@@ -74,7 +74,9 @@ impl Array {
             Array::PathLength => out.extend(&b.path_length),
             Array::CosIncidence => out.extend(&b.cos_incidence),
             Array::Irradiance => out.extend(&b.irradiance),
-            Array::ReferenceNormal => out.extend(r.reference.iter().flat_map(|x| x.normal.to_array())),
+            Array::ReferenceNormal => {
+                out.extend(r.reference.iter().flat_map(|x| x.normal.to_array()))
+            }
             Array::ReferenceStatus => {
                 out.extend(r.reference.iter().map(|x| f64::from(x.status.code())))
             }

@@ -151,3 +151,31 @@ pub fn colour_bar(
     canvas.text(x, y - 14, label, BLACK, 1);
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_are_short_and_exact_where_they_can_be() {
+        assert_eq!(format_tick(0.0), "0");
+        assert_eq!(format_tick(1e-6), "1e-6");
+        assert_eq!(format_tick(2.5e-7), "2.5e-7");
+        assert_eq!(format_tick(0.01), "0.01");
+        assert_eq!(format_tick(0.001), "0.001");
+        assert_eq!(format_tick(250.0), "250");
+        assert_eq!(format_tick(12.5), "12.5");
+        assert_eq!(format_tick(-0.5), "-0.5");
+        assert_eq!(format_tick(1e5), "1e5");
+        assert_eq!(format_tick(123_456.0), "1.2e5");
+        assert_eq!(format_tick(10.0), "10");
+    }
+
+    #[test]
+    fn text_is_eight_pixels_a_glyph_and_clipped() {
+        let mut c = Canvas::new(20, 10, WHITE);
+        assert_eq!(c.text(0, 0, "abc", BLACK, 1), 24);
+        assert_eq!(Canvas::text_width("abc", 2), 48);
+        assert!(c.pixels.contains(&BLACK));
+        c.set(-1, 50, BLACK); // outside: ignored
+    }
+}

@@ -21,7 +21,12 @@ fn fmt_vec(v: DVec3) -> String {
 
 /// The lines of a key panel that describe the receivers and the light
 /// (`light`; `None` for a map of all lights).
-pub fn key_lines(scene: &Scene, spec: &ReceiverSpec, layout: &Layout, light: Option<usize>) -> Vec<String> {
+pub fn key_lines(
+    scene: &Scene,
+    spec: &ReceiverSpec,
+    layout: &Layout,
+    light: Option<usize>,
+) -> Vec<String> {
     let mut lines = vec![
         format!("scene: {}", scene.display_name()),
         format!("receivers: {}", spec.name()),
@@ -107,7 +112,6 @@ pub fn mark_lights(
         }
     }
 }
-
 
 /// The maps of one grid, per light and then the total irradiance, with
 /// their colour bars from `preview` (needed for irradiance and path length).

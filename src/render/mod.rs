@@ -103,7 +103,9 @@ pub fn render(
         .filter_map(|r| r.resolution())
         .map(|[w, h]| w as u64 * h as u64)
         .sum();
-    options.progress.add_total(grid_work * plan.lights_len() as u64);
+    options
+        .progress
+        .add_total(grid_work * plan.lights_len() as u64);
     let mut sets = Vec::new();
     for (index, spec) in scene.receivers.iter().enumerate() {
         sets.push(renderer.render_set(index, spec)?);
@@ -151,17 +153,16 @@ struct Renderer<'a, 's> {
 impl Renderer<'_, '_> {
     fn render_set(&mut self, index: usize, spec: &ReceiverSpec) -> Result<SetSummary> {
         let sphere = self.scene.sphere;
-        if let Some(grid) = spec.grid(&sphere) {
-            return self.render_grid(spec, grid);
-        }
-        let ReceiverSpec::Points(p) = spec else {
-            unreachable!("every set but points has a grid")
+        let p = match spec {
+            ReceiverSpec::Plane(p) => return self.render_grid(spec, p.grid(&sphere)),
+            ReceiverSpec::Environment(e) => return self.render_grid(spec, e.grid(&sphere)),
+            ReceiverSpec::Points(p) => p,
         };
         let path = self.scene.resolve(&p.path);
         let points = crate::io::read_points(&path)?;
-        let local = local_points(&sphere, &points).map_err(|e| {
+        let local = local_points(&sphere, &points).map_err(|(row, e)| {
             self.scene
-                .err(format!("receivers[{index}].path"), e.to_string())
+                .err(format!("receivers[{index}].path"), format!("row {row} {e}"))
         })?;
         self.options
             .progress
@@ -190,7 +191,12 @@ impl Renderer<'_, '_> {
         let multi = plan.wanted.irradiance && plan.lights_len() > 1;
         let mut total = ValueRange::empty(preview.as_ref().map(|p| p.total).filter(|_| multi));
         let name = spec.name();
-        let mut npz = NpzFiles::create(plan, name, grid.kind, [grid.height as u64, grid.width as u64])?;
+        let mut npz = NpzFiles::create(
+            plan,
+            name,
+            grid.kind,
+            [grid.height as u64, grid.width as u64],
+        )?;
         let maps = MapSet::new(self.scene, plan, spec, &grid, painters)?;
         let (written, png_time) = maps.stream(|rows| {
             for band_rows in grid.band_rows(self.options.band_receivers.max(1)) {
@@ -229,7 +235,11 @@ impl Renderer<'_, '_> {
         })
     }
 
-    fn render_points(&mut self, spec: &ReceiverSpec, local: Vec<glam::DVec3>) -> Result<SetSummary> {
+    fn render_points(
+        &mut self,
+        spec: &ReceiverSpec,
+        local: Vec<glam::DVec3>,
+    ) -> Result<SetSummary> {
         let plan = self.plan;
         let n = local.len();
         let mut stats: Vec<LightStats> = (0..plan.lights_len())

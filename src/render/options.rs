@@ -73,7 +73,7 @@ impl RenderOptions {
     }
 }
 
-/// The result of [`render`].
+/// The result of [`crate::render::render`].
 #[derive(Debug, Clone)]
 pub struct Rendered {
     /// What was done; also written to `summary.json`.
@@ -81,4 +81,3 @@ pub struct Rendered {
     /// Every file written, `summary.json` last.
     pub files: Vec<PathBuf>,
 }
-

@@ -62,7 +62,6 @@ pub fn mask_colour(status: Status) -> Rgb {
     }
 }
 
-
 /// What one map shows, and for which light.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Painter {
@@ -245,4 +244,3 @@ fn irradiance_colour(e: f64, scale: Scale) -> Rgb {
         NO_LIGHT
     }
 }
-

@@ -145,3 +145,56 @@ impl Plan {
             .join(format!("{}.npz", self.file_stem(set, Some(l))))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan(backend: Backend, have_gpu: bool) -> Result<Plan> {
+        let scene = Scene::default_scene()?;
+        Plan::new(&scene, backend, have_gpu, Path::new("out"), false)
+    }
+
+    #[test]
+    fn the_backend_that_runs_and_what_the_user_is_told() {
+        let gpu = plan(Backend::Gpu, true).unwrap();
+        assert_eq!(gpu.backend, Backend::Gpu);
+        assert!(gpu.error && gpu.wanted.normal && gpu.notes.is_empty());
+        // No GPU: `gpu` fails, `auto` falls back and says so, and the error
+        // map, which needs both, is skipped with a note.
+        assert!(matches!(
+            plan(Backend::Gpu, false),
+            Err(Error::NoAdapter { .. })
+        ));
+        let auto = plan(Backend::Auto, false).unwrap();
+        assert_eq!(auto.backend, Backend::Cpu);
+        assert!(!auto.error);
+        assert_eq!(auto.notes.len(), 2, "{:?}", auto.notes);
+        let cpu = plan(Backend::Cpu, true).unwrap();
+        assert_eq!(
+            (cpu.backend, cpu.error, cpu.notes.len()),
+            (Backend::Cpu, false, 1)
+        );
+    }
+
+    #[test]
+    fn file_names_carry_the_light_only_when_there_are_several() {
+        let one = plan(Backend::Cpu, false).unwrap();
+        assert_eq!(one.file_stem("wall", Some(0)), "wall");
+        assert_eq!(
+            one.map_path("wall", &Painter::Mask(0)),
+            Path::new("out/wall.mask.png")
+        );
+        let mut two = one.clone();
+        two.lights.push(two.lights[0]);
+        assert_eq!(two.file_stem("wall", Some(1)), "wall.light2");
+        assert_eq!(two.npz_path("wall", 0), Path::new("out/wall.light1.npz"));
+        assert_eq!(
+            two.map_path(
+                "wall",
+                &Painter::TotalIrradiance(crate::render::scale::Scale::Linear { lo: 0.0, hi: 1.0 })
+            ),
+            Path::new("out/wall.irradiance.png")
+        );
+    }
+}

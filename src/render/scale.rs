@@ -150,3 +150,74 @@ fn nice_step(v: f64) -> f64 {
     nice_above(v)
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn assert_ticks_ordered(ticks: &[(String, f64)]) {
+        assert!(ticks.len() >= 2, "{ticks:?}");
+        assert_eq!(ticks[0].1, 0.0, "{ticks:?}");
+        assert_eq!(ticks[ticks.len() - 1].1, 1.0, "{ticks:?}");
+        for w in ticks.windows(2) {
+            assert!(
+                w[1].1 - w[0].1 > 0.06 - 1e-12,
+                "crowded or unordered: {ticks:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn log_ticks_are_decades_between_the_ends() {
+        let ticks = Scale::Log { lo: 1e-9, hi: 1e-3 }.ticks();
+        assert_ticks_ordered(&ticks);
+        let labels: Vec<&str> = ticks.iter().map(|t| t.0.as_str()).collect();
+        assert_eq!(
+            labels,
+            ["1e-9", "1e-8", "1e-7", "1e-6", "1e-5", "1e-4", "0.001"]
+        );
+        // A narrow range gets 2 and 5 as well.
+        let narrow = Scale::Log { lo: 1.0, hi: 100.0 }.ticks();
+        assert_ticks_ordered(&narrow);
+        assert!(narrow.iter().any(|t| t.0 == "5"), "{narrow:?}");
+    }
+
+    #[test]
+    fn linear_ticks_are_round_steps() {
+        let ticks = Scale::Linear { lo: 0.0, hi: 90.0 }.ticks();
+        assert_ticks_ordered(&ticks);
+        let labels: Vec<&str> = ticks.iter().map(|t| t.0.as_str()).collect();
+        assert_eq!(labels, ["0", "20", "40", "60", "80", "90"]);
+    }
+
+    #[test]
+    fn positions_clamp_and_nan_takes_the_bottom() {
+        let s = Scale::Log { lo: 1e-3, hi: 1.0 };
+        assert_eq!(s.position(1e-6), 0.0);
+        assert_eq!(s.position(10.0), 1.0);
+        assert!((s.position(0.031_622_776_601_683_79) - 0.5).abs() < 1e-12);
+        assert_eq!(s.position(f64::NAN), 0.0);
+        assert_eq!(Scale::Linear { lo: 0.0, hi: 4.0 }.position(1.0), 0.25);
+    }
+
+    #[test]
+    fn scales_from_samples_cover_them_with_round_ends() {
+        let samples: Vec<f64> = (1..=1000).map(f64::from).collect();
+        let Scale::Log { lo, hi } = Scale::log_from_samples(&samples) else {
+            unreachable!()
+        };
+        // From the 2nd percentile (20) down to a 1-2-5 value, up to 1000.
+        assert_eq!((lo, hi), (20.0, 1000.0));
+        let Scale::Linear { lo, hi } = Scale::linear_from_samples(&[0.3, 7.9, f64::NAN]) else {
+            unreachable!()
+        };
+        assert!(
+            lo <= 0.3 && hi >= 7.9 && lo >= 0.0 && hi <= 10.0,
+            "{lo} {hi}"
+        );
+        // Nothing positive: a default decade range.
+        assert_eq!(
+            Scale::log_from_samples(&[0.0, -1.0]),
+            Scale::Log { lo: 1e-3, hi: 1.0 }
+        );
+    }
+}

@@ -31,7 +31,13 @@ fn error_key(x: &ReceiverRef) -> f64 {
 }
 
 /// The [`ReceiverRef`] of receiver `i` of `band`.
-fn receiver_ref(band: &Band, sphere: &Sphere, r: &LightResults, i: usize, error: Option<f64>) -> ReceiverRef {
+fn receiver_ref(
+    band: &Band,
+    sphere: &Sphere,
+    r: &LightResults,
+    i: usize,
+    error: Option<f64>,
+) -> ReceiverRef {
     let p = match band.kind {
         ReceiverKind::Points => band.points[i].as_vec3(),
         _ => receiver_position(band.kind, &band.geometry, &band.table, &[], i as u32),
@@ -96,7 +102,8 @@ impl LightStats {
             if r.band.status[i] != r.reference[i].status {
                 self.mismatches += 1;
                 if self.mismatch_list.len() < ErrorSummary::LISTED {
-                    self.mismatch_list.push(receiver_ref(band, sphere, r, i, None));
+                    self.mismatch_list
+                        .push(receiver_ref(band, sphere, r, i, None));
                 }
                 continue;
             }

@@ -344,3 +344,64 @@ impl Summary {
         s
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The histogram's quantiles are upper bin edges: at or above the exact
+    /// nearest-rank quantile, by at most one bin (10^(1/100) − 1 < 2.33 %).
+    const BIN: f64 = 1.0233;
+
+    #[test]
+    fn quantiles_are_within_one_bin_above_the_exact_ones() {
+        let mut h = ErrorHistogram::default();
+        for k in 1..=100 {
+            h.add(k as f64 * 1e-6);
+        }
+        assert_eq!(h.count(), 100);
+        for (q, exact) in [(0.5, 50e-6), (0.99, 99e-6), (0.01, 1e-6)] {
+            let v = h.quantile(q);
+            assert!(v >= exact && v <= exact * BIN, "q {q}: {v:e} vs {exact:e}");
+        }
+        // Never above the maximum, which is exact.
+        let top = 100.0 * 1e-6;
+        assert_eq!(h.quantile(1.0), top);
+        assert_eq!(h.stats().max, top);
+    }
+
+    #[test]
+    fn empty_zero_tiny_huge_and_nan_errors() {
+        assert_eq!(ErrorHistogram::default().quantile(0.5), 0.0);
+        let mut h = ErrorHistogram::default();
+        for v in [0.0, 0.0, 0.0, 1e-3] {
+            h.add(v);
+        }
+        assert_eq!(h.quantile(0.5), 0.0);
+        assert!(h.quantile(1.0) >= 1e-3);
+        // Below the floor: counted in the first bin, at most its edge.
+        let mut tiny = ErrorHistogram::default();
+        tiny.add(1e-25);
+        assert!(tiny.quantile(0.5) <= HISTOGRAM_FLOOR * BIN);
+        // Beyond the bins, and NaN: never hidden.
+        let mut big = ErrorHistogram::default();
+        big.add(1e-7);
+        big.add(100.0);
+        assert_eq!(big.quantile(1.0), 100.0);
+        big.add(f64::NAN);
+        assert_eq!(big.stats().max, f64::INFINITY);
+        assert_eq!(big.quantile(1.0), f64::INFINITY);
+        assert_eq!(big.count(), 3);
+    }
+
+    #[test]
+    fn value_ranges_ignore_what_is_not_finite() {
+        let mut r = ValueRange::empty(None);
+        assert_eq!(r.finished(), None);
+        for v in [f64::NAN, 3.0, f64::INFINITY, -1.0] {
+            r.add(v);
+        }
+        let r = r.finished().unwrap();
+        assert_eq!((r.min, r.max), (-1.0, 3.0));
+    }
+}

@@ -172,9 +172,6 @@ pub struct LitSetup {
 }
 
 impl Scene {
-
-
-
     /// The name shown in summaries: `name`, else the file stem of `source`.
     pub fn display_name(&self) -> String {
         if let Some(name) = &self.name {
@@ -186,7 +183,6 @@ impl Scene {
             .filter(|s| !s.is_empty() && self.source != "built-in default")
             .unwrap_or_else(|| "default".into())
     }
-
 
     /// True when the scene asks for `output`.
     pub fn wants(&self, output: SceneOutput) -> bool {

@@ -108,7 +108,13 @@ pub enum ReceiverSetKind {
 impl PlaneSpec {
     /// The receiver grid of this set.
     pub fn grid(&self, sphere: &Sphere) -> Grid {
-        Grid::plane(self.corner, self.edge_u, self.edge_v, self.resolution, sphere)
+        Grid::plane(
+            self.corner,
+            self.edge_u,
+            self.edge_v,
+            self.resolution,
+            sphere,
+        )
     }
 }
 
@@ -260,4 +266,3 @@ impl TryFrom<ReceiverTable> for ReceiverSpec {
         })
     }
 }
-

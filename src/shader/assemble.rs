@@ -5,7 +5,8 @@
 //! `//#if` must be one of [`Feature`]: an unknown name, as an unbalanced
 //! directive, is an error rather than a block silently dropped. Nothing else
 //! is spliced into the text: constants that vary between pipelines of one
-//! text are WGSL `override`s (see [`crate::shader::variant::Variant::overrides`]).
+//! text are WGSL `override`s (`Variant::overrides` in
+//! [`crate::shader::variant`]).
 //!
 //! Generated variants rather than overrides for the rest: an override leaves
 //! the disabled code and its bindings in the module, where only the driver
@@ -16,8 +17,6 @@
 use std::collections::BTreeSet;
 
 use crate::error::{Error, Result};
-use crate::shader::variant::Solver;
-use crate::shader::sources::{KERNEL_WGSL, REFLECTION_F64_WGSL, REFLECTION_WGSL, VARIANTS_WGSL};
 
 /// A name that a `//#if` directive may test.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -188,24 +187,4 @@ pub fn preprocess(file: &str, source: &str, features: &Features) -> Result<Strin
         });
     }
     Ok(out)
-}
-
-/// The WGSL of a variant: `reflection.wgsl`, the solver's extra file, and
-/// `kernel.wgsl`, each preprocessed for `features`.
-pub fn variant_wgsl(features: &Features, solver: Solver) -> Result<String> {
-    let mut source = preprocess("reflection.wgsl", REFLECTION_WGSL, features)?;
-    match solver {
-        Solver::FixedNewton(_) | Solver::ClosedForm => {
-            source.push('\n');
-            source.push_str(&preprocess("variants.wgsl", VARIANTS_WGSL, features)?);
-        }
-        Solver::F64 => {
-            source.push('\n');
-            source.push_str(REFLECTION_F64_WGSL);
-        }
-        Solver::Robust | Solver::StoreOnly => {}
-    }
-    source.push('\n');
-    source.push_str(&preprocess("kernel.wgsl", KERNEL_WGSL, features)?);
-    Ok(source)
 }

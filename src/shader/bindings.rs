@@ -76,8 +76,8 @@ pub fn reflect(variant: &str, module: &naga::Module) -> Result<Vec<Binding>> {
         if rb.group != 0 {
             return Err(err(variant, format!("`{name}` is in group {}", rb.group)));
         }
-        let role = role_of(&name)
-            .ok_or_else(|| err(variant, format!("unknown binding `{name}`")))?;
+        let role =
+            role_of(&name).ok_or_else(|| err(variant, format!("unknown binding `{name}`")))?;
         let ty = &module.types[global.ty].inner;
         let (size, writable) = match (global.space, ty) {
             (naga::AddressSpace::Uniform, inner) => (inner.size(module.to_ctx()) as u64, false),

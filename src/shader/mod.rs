@@ -27,4 +27,3 @@ use crate::error::Result;
 pub fn reflection_wgsl_f64() -> Result<String> {
     precision::generate()
 }
-

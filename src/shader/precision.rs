@@ -37,7 +37,11 @@ fn err(message: String) -> Error {
 
 /// The text between `// #region NAME` and `// #endregion NAME`, with the
 /// byte range of the whole region, markers included.
-fn region<'a>(file: &str, source: &'a str, name: &str) -> Result<(&'a str, std::ops::Range<usize>)> {
+fn region<'a>(
+    file: &str,
+    source: &'a str,
+    name: &str,
+) -> Result<(&'a str, std::ops::Range<usize>)> {
     let start_marker = format!("// #region {name}\n");
     let end_marker = format!("// #endregion {name}\n");
     let start = source

@@ -12,7 +12,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::problem::LocalLight;
-use crate::shader::assemble::{Feature, Features};
+use crate::shader::assemble::{Feature, Features, preprocess};
+use crate::shader::sources::{KERNEL_WGSL, REFLECTION_F64_WGSL, REFLECTION_WGSL, VARIANTS_WGSL};
 
 /// Where a kernel's receivers come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -346,9 +347,25 @@ impl Variant {
         )
     }
 
-    /// The complete WGSL of this variant: the maths, the solver it needs,
-    /// and the specialised entry shader.
+    /// The complete WGSL of this variant: `reflection.wgsl`, the solver's
+    /// extra file (`variants.wgsl` or `reflection_f64.wgsl`) and
+    /// `kernel.wgsl`, each preprocessed for [`Variant::features`].
     pub fn wgsl(&self) -> Result<String> {
-        crate::shader::assemble::variant_wgsl(&self.features(), self.solver)
+        let features = self.features();
+        let mut source = preprocess("reflection.wgsl", REFLECTION_WGSL, &features)?;
+        match self.solver {
+            Solver::FixedNewton(_) | Solver::ClosedForm => {
+                source.push('\n');
+                source.push_str(&preprocess("variants.wgsl", VARIANTS_WGSL, &features)?);
+            }
+            Solver::F64 => {
+                source.push('\n');
+                source.push_str(REFLECTION_F64_WGSL);
+            }
+            Solver::Robust | Solver::StoreOnly => {}
+        }
+        source.push('\n');
+        source.push_str(&preprocess("kernel.wgsl", KERNEL_WGSL, &features)?);
+        Ok(source)
     }
 }

@@ -69,7 +69,10 @@ pub(super) fn error_rows(
     let local: Vec<DVec3> = grid.iter().map(|p| p.as_dvec3()).collect();
     let workload = format!("default scene grid {}²", options.error_size);
     for (name, cmp) in compare_all(gpu, variants, &local, light)? {
-        progress(&format!("{name:<26} {workload}: max {:.2e} rad", cmp.error.max));
+        progress(&format!(
+            "{name:<26} {workload}: max {:.2e} rad",
+            cmp.error.max
+        ));
         errors.push(ErrorRow {
             name,
             workload: workload.clone(),

@@ -2,7 +2,7 @@
 //! gets a row, timed the same way on the same receivers, and a point on one
 //! chart. This is what `alhazen report` runs.
 //!
-//! Timing ([`timing`]): every configuration is compiled and warmed up, then
+//! Timing: every configuration is compiled and warmed up, then
 //! the timed runs go round all configurations in turn, at least
 //! [`MIN_RUNS`] rounds, and each row gives the median with min and max. GPU
 //! kernel time comes from timestamp queries around the compute pass; wall
@@ -12,7 +12,7 @@
 //! same outputs and solves nothing: it is the floor on this adapter, and
 //! every GPU row is also given as a ratio to it.
 //!
-//! Error ([`errors`]): every variant against the CPU f64 reference, on the
+//! Error: every variant against the CPU f64 reference, on the
 //! same f32 receivers, for the report scene's grid and (when given) the
 //! stress suite.
 
@@ -58,7 +58,13 @@ pub fn run_report(
         .collect();
     let mut timing = Vec::new();
     for &size in &options.sizes {
-        timing.extend(timing::gpu_rows(gpu, options, &variants, size, &mut progress)?);
+        timing.extend(timing::gpu_rows(
+            gpu,
+            options,
+            &variants,
+            size,
+            &mut progress,
+        )?);
         timing.extend(timing::cpu_rows(options, size, &light, &mut progress)?);
     }
     let errors = errors::error_rows(gpu, options, &variants, stress, &light, &mut progress)?;

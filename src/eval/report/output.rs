@@ -121,7 +121,7 @@ impl Report {
         LogLogChart {
             title: "Error against run time".into(),
             subtitle: format!(
-                "{} - {} (reference drawn at 1e-16)",
+                "{} - {} (reference drawn at 10⁻¹⁶)",
                 self.adapter, self.date
             ),
             x_label: "time per receiver (ns; GPU kernel time, CPU wall time)".into(),

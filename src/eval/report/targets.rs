@@ -29,8 +29,12 @@ pub(super) fn targets(timing: &[TimingRow]) -> Vec<Target> {
                 0.4,
             );
         }
+        // The f64 reference is the kernel's own method in f64 since the
+        // layers redesign; Eberly's quartic is the method it had before, the
+        // one the 5× target was set against.
         for (name, required) in [
             ("cpu f64 reference rayon", 5.0),
+            ("cpu f64 eberly quartic rayon", 5.0),
             ("cpu roots baseline rayon", 10.0),
         ] {
             if let Some(cpu) = find(name, "points") {

@@ -103,7 +103,12 @@ pub(super) fn gpu_rows(
             .map(|f| f.2);
         let row = TimingRow {
             name: c.name.to_string(),
-            receivers: if c.kind == ReceiverKind::Points { "points" } else { "grid" }.into(),
+            receivers: if c.kind == ReceiverKind::Points {
+                "points"
+            } else {
+                "grid"
+            }
+            .into(),
             outputs: outputs_key,
             size,
             count,

@@ -203,4 +203,3 @@ pub(crate) fn outputs_name(outputs: &[Output]) -> String {
         .collect::<Vec<_>>()
         .join("+")
 }
-

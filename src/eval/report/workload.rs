@@ -33,9 +33,7 @@ impl Workload {
                 ReceiverSpec::Environment(e) => Some(e),
                 _ => None,
             })
-            .ok_or_else(|| {
-                Error::InvalidInput("default scene has no environment map".into())
-            })?;
+            .ok_or_else(|| Error::InvalidInput("default scene has no environment map".into()))?;
         spec.resolution = [width, height];
         let spec = spec.clone();
         let lit = scene
@@ -66,4 +64,3 @@ impl Workload {
         self.points.is_empty()
     }
 }
-

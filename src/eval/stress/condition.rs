@@ -149,4 +149,3 @@ pub fn judge(candidate: Candidate, c: &Conditioned, status: Status, normal: DVec
         ok: error <= tolerance,
     }
 }
-

@@ -60,7 +60,7 @@ pub use condition::{condition, judge, terminator_margin};
 pub use suite::suite;
 pub use types::*;
 
-use table::row_for;
+use table::rows;
 
 /// The default kernel on the GPU for sphere-local receivers: the same
 /// variant and packing as `alhazen solve`.
@@ -145,23 +145,10 @@ pub fn run_scenes(scenes: &[Scene], gpu: Option<&mut GpuSolver>) -> Result<Stres
         })
         .collect();
 
-    let mut rows = Vec::new();
-    let mut categories: Vec<Category> = scenes.iter().map(|s| s.category).collect();
-    categories.sort();
-    categories.dedup();
-    for candidate in [Candidate::Gpu, Candidate::Reference] {
-        for &category in &categories {
-            let in_category: Vec<&PointResult> =
-                points.iter().filter(|p| p.category == category).collect();
-            rows.extend(row_for(&in_category, Some(category), candidate));
-        }
-        let all: Vec<&PointResult> = points.iter().collect();
-        rows.extend(row_for(&all, None, candidate));
-    }
     Ok(StressReport {
         adapter,
         date: crate::eval::clock::utc_date(SystemTime::now()),
-        rows,
+        rows: rows(&points),
         points,
         times,
     })
@@ -234,4 +221,3 @@ mod tests {
         assert_eq!(F64_PER_F32_ROUNDING, 2f64.powi(-29));
     }
 }
-

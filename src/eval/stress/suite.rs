@@ -347,4 +347,3 @@ pub fn suite() -> Result<Vec<Scene>> {
     scenes.extend(random(&mut rng));
     Ok(scenes)
 }
-

@@ -118,24 +118,24 @@ impl StressReport {
             }
         }
         LogLogChart {
-            title: "alhazen stress: angular error against conditioning".into(),
+            title: "alhazen stress: angular error against conditioning κ".into(),
             subtitle: format!(
                 "{}, {}",
                 self.date,
                 self.adapter.as_deref().unwrap_or("no GPU")
             ),
             x_label: format!(
-                "kappa (rad per 2^-24 input move); errors below {CHART_ERROR_FLOOR_RAD:e} drawn at it"
+                "κ: how far N turns (rad) when S or L moves by 2⁻²⁴ of its length; \
+                 errors below {} are drawn at it",
+                crate::eval::chart::power_of_ten(CHART_ERROR_FLOOR_RAD)
             ),
-            // Short: the label shares the top left corner with the subtitle.
-            y_label: "rad".into(),
+            y_label: "angle to the truth (rad)".into(),
             series,
         }
     }
 }
 
-
-pub(super) fn row_for(
+fn row_for(
     points: &[&PointResult],
     category: Option<Category>,
     candidate: Candidate,
@@ -183,3 +183,20 @@ pub(super) fn row_for(
     })
 }
 
+/// One row per category present and solver, then one per solver over all.
+pub(super) fn rows(points: &[PointResult]) -> Vec<CategoryRow> {
+    let mut categories: Vec<Category> = points.iter().map(|p| p.category).collect();
+    categories.sort();
+    categories.dedup();
+    let mut rows = Vec::new();
+    for candidate in [Candidate::Gpu, Candidate::Reference] {
+        for &category in &categories {
+            let in_category: Vec<&PointResult> =
+                points.iter().filter(|p| p.category == category).collect();
+            rows.extend(row_for(&in_category, Some(category), candidate));
+        }
+        let all: Vec<&PointResult> = points.iter().collect();
+        rows.extend(row_for(&all, None, candidate));
+    }
+    rows
+}

@@ -266,7 +266,7 @@ pub struct StageTimes {
     pub gpu: Duration,
 }
 
-/// Everything [`run`] measured.
+/// Everything [`crate::eval::stress::run`] measured.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StressReport {
     /// The GPU adapter, when the GPU ran.
@@ -281,4 +281,3 @@ pub struct StressReport {
     /// Time per stage.
     pub times: StageTimes,
 }
-
