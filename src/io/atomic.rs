@@ -48,25 +48,9 @@ pub struct AtomicFile {
 impl AtomicFile {
     /// Creates the temporary file for `path`, in its directory.
     pub fn create(path: &Path) -> Result<AtomicFile> {
-        let err = |source| Error::Write {
-            path: path.to_path_buf(),
-            source,
-        };
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        let name = path
-            .file_name()
-            .ok_or_else(|| err(std::io::Error::other("not a file name")))?;
-        let tmp = tempfile::Builder::new()
-            .prefix(&format!(".{}.", name.to_string_lossy()))
-            .suffix(".tmp")
-            .tempfile_in(dir)
-            .map_err(err)?;
         Ok(AtomicFile {
             path: path.to_path_buf(),
-            writer: BufWriter::new(tmp),
+            writer: BufWriter::new(temp_file_beside(path, "")?),
         })
     }
 
@@ -96,6 +80,27 @@ impl AtomicFile {
         tmp.persist(&self.path).map_err(|e| err(e.error))?;
         Ok(())
     }
+}
+
+/// A new temporary file in the directory of `path`, named after it
+/// (`.NAME.TAG….tmp`, unique), removed when dropped unless persisted.
+pub fn temp_file_beside(path: &Path, tag: &str) -> Result<NamedTempFile> {
+    let err = |source| Error::Write {
+        path: path.to_path_buf(),
+        source,
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| err(std::io::Error::other("not a file name")))?;
+    tempfile::Builder::new()
+        .prefix(&format!(".{}.{tag}", name.to_string_lossy()))
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(err)
 }
 
 /// Fails if `output` names the same file as any of `inputs`.

@@ -9,7 +9,7 @@ use npyz::WriterBuilder;
 use tempfile::TempPath;
 
 use crate::error::{Error, Result};
-use crate::io::atomic::write_atomic;
+use crate::io::atomic::{temp_file_beside, write_atomic};
 
 /// Per-receiver normals for an `.npz` file: f32 from the GPU, f64 from the CPU.
 #[derive(Debug, Clone, PartialEq)]
@@ -27,36 +27,30 @@ pub fn write_solve_npz(path: &Path, normals: &Normals, status: &[u8]) -> Result<
 
 fn write_npz_to<W: Write + Seek>(w: W, normals: &Normals, status: &[u8]) -> std::io::Result<()> {
     let mut npz = npyz::npz::NpzWriter::new(w);
-    let options = npyz::zip::write::FileOptions::default();
     match normals {
-        Normals::F32(n) => {
-            let mut a = npz
-                .array::<f32>("normal", options)?
-                .default_dtype()
-                .shape(&[n.len() as u64, 3])
-                .begin_nd()?;
-            a.extend(n.iter().flatten().copied())?;
-            a.finish()?;
-        }
-        Normals::F64(n) => {
-            let mut a = npz
-                .array::<f64>("normal", options)?
-                .default_dtype()
-                .shape(&[n.len() as u64, 3])
-                .begin_nd()?;
-            a.extend(n.iter().flatten().copied())?;
-            a.finish()?;
-        }
+        Normals::F32(n) => add_array(&mut npz, "normal", &[n.len() as u64, 3], n.iter().flatten())?,
+        Normals::F64(n) => add_array(&mut npz, "normal", &[n.len() as u64, 3], n.iter().flatten())?,
     }
-    let mut s = npz
-        .array::<u8>("status", options)?
-        .default_dtype()
-        .shape(&[status.len() as u64])
-        .begin_nd()?;
-    s.extend(status.iter().copied())?;
-    s.finish()?;
+    add_array(&mut npz, "status", &[status.len() as u64], status.iter())?;
     npz.zip_writer().finish()?;
     Ok(())
+}
+
+/// Adds one array, deflated, to an `.npz` being written.
+fn add_array<'a, T: npyz::AutoSerialize + Copy + 'a, W: Write + Seek>(
+    npz: &mut npyz::npz::NpzWriter<W>,
+    name: &str,
+    shape: &[u64],
+    values: impl Iterator<Item = &'a T>,
+) -> std::io::Result<()> {
+    let options = npyz::zip::write::FileOptions::default();
+    let mut a = npz
+        .array::<T>(name, options)?
+        .default_dtype()
+        .shape(shape)
+        .begin_nd()?;
+    a.extend(values.copied())?;
+    a.finish()
 }
 
 /// Runs `f` on the array `name` of the `.npz` at `path`.
@@ -172,20 +166,7 @@ impl NpyStream {
             path: npz.to_path_buf(),
             source,
         };
-        let dir = match npz.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        let file_name = npz
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let (file, temp) = tempfile::Builder::new()
-            .prefix(&format!(".{file_name}.{name}."))
-            .suffix(".npy.tmp")
-            .tempfile_in(dir)
-            .map_err(err)?
-            .into_parts();
+        let (file, temp) = temp_file_beside(npz, &format!("{name}.npy."))?.into_parts();
         let file = BufWriter::new(file);
         let writer = match dtype {
             DType::U8 => NpyWriter::U8(begin(file, shape).map_err(err)?),

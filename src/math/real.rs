@@ -55,35 +55,42 @@ pub trait Real:
     fn pow2_scale_of(m: Self) -> (Self, Self);
 }
 
+/// The methods that are the same builtin in both precisions.
+macro_rules! real_builtins {
+    ($t:ty) => {
+        fn lit(x: f64) -> $t {
+            x as $t
+        }
+        fn to_f64(self) -> f64 {
+            self as f64
+        }
+        fn sqrt(self) -> $t {
+            <$t>::sqrt(self)
+        }
+        fn abs(self) -> $t {
+            <$t>::abs(self)
+        }
+        fn max(self, other: $t) -> $t {
+            <$t>::max(self, other)
+        }
+        fn min(self, other: $t) -> $t {
+            <$t>::min(self, other)
+        }
+        fn mul_add(self, a: $t, b: $t) -> $t {
+            <$t>::mul_add(self, a, b)
+        }
+        fn nan() -> $t {
+            <$t>::NAN
+        }
+    };
+}
+
 impl Real for f32 {
     const ZERO: f32 = 0.0;
     const ONE: f32 = 1.0;
     const NEWTON_TOLERANCE: f32 = 1.2e-7;
     const MAX_NEWTON_STEPS: usize = 8;
-    fn lit(x: f64) -> f32 {
-        x as f32
-    }
-    fn to_f64(self) -> f64 {
-        self as f64
-    }
-    fn sqrt(self) -> f32 {
-        f32::sqrt(self)
-    }
-    fn abs(self) -> f32 {
-        f32::abs(self)
-    }
-    fn max(self, other: f32) -> f32 {
-        f32::max(self, other)
-    }
-    fn min(self, other: f32) -> f32 {
-        f32::min(self, other)
-    }
-    fn mul_add(self, a: f32, b: f32) -> f32 {
-        f32::mul_add(self, a, b)
-    }
-    fn nan() -> f32 {
-        f32::NAN
-    }
+    real_builtins!(f32);
     fn pow2_scale_of(m: f32) -> (f32, f32) {
         // m in [2^(b-127), 2^(b-126)) for biased exponent b: k = 2^(126-b)
         // has biased exponent 253 - b and 1/k has b + 1.
@@ -100,30 +107,7 @@ impl Real for f64 {
     const ONE: f64 = 1.0;
     const NEWTON_TOLERANCE: f64 = 4.4e-16;
     const MAX_NEWTON_STEPS: usize = 16;
-    fn lit(x: f64) -> f64 {
-        x
-    }
-    fn to_f64(self) -> f64 {
-        self
-    }
-    fn sqrt(self) -> f64 {
-        f64::sqrt(self)
-    }
-    fn abs(self) -> f64 {
-        f64::abs(self)
-    }
-    fn max(self, other: f64) -> f64 {
-        f64::max(self, other)
-    }
-    fn min(self, other: f64) -> f64 {
-        f64::min(self, other)
-    }
-    fn mul_add(self, a: f64, b: f64) -> f64 {
-        f64::mul_add(self, a, b)
-    }
-    fn nan() -> f64 {
-        f64::NAN
-    }
+    real_builtins!(f64);
     fn pow2_scale_of(m: f64) -> (f64, f64) {
         // m in [2^(b-1023), 2^(b-1022)): k = 2^(1022-b) has biased exponent
         // 2045 - b and 1/k has b + 1.
