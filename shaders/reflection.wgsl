@@ -5,10 +5,12 @@
 // shaders: it is exported as `alhazen::shader::REFLECTION_WGSL`. Its f64
 // version, `reflection_f64.wgsl`, is generated from it (src/shader/precision.rs).
 //
-// CPU twins: `src/math/twin.rs` has a function of the same name, the same
-// stages and the same operations for every function here except `split_f32`,
-// `two_sum` and `nan_f32` (the twin's exact products use a fused multiply-add
-// instead); its header lists them. It is written once for f32 and f64.
+// CPU twins: `src/math/twin.rs` has a function of the same name and the same
+// stages for every function here but `split_f32`, `two_sum` and `nan_f32`,
+// with the same operations in the same order except in the exact-arithmetic
+// region, where `difference_of_products`, `cross_accurate` and
+// `norm2_minus_one` are exact by a fused multiply-add instead of 12-bit
+// splits. Its header lists every pair. It is written once for f32 and f64.
 //
 // Everything is in sphere-local coordinates: the sphere is the unit sphere at
 // the origin. The host maps world coordinates with (X - C) / R in f64.

@@ -16,7 +16,8 @@
 //! Each module stands on the ones above it in this list and imports nothing
 //! from those below:
 //!
-//! * [`error`]: [`Error`], [`Result`].
+//! * [`error`]: [`Error`], [`Result`] (it names the wgpu errors a GPU run
+//!   can give, the one place below [`gpu`] that mentions wgpu).
 //! * [`problem`]: the value types ([`Status`], [`Sphere`], [`Light`],
 //!   [`LocalLight`], [`Setup`]) and the world-to-local map.
 //! * [`math`]: CPU maths, no GPU: the kernel's twin in f32 and f64
@@ -29,12 +30,12 @@
 //!   [`Variant`], assembly and the bindings read back from naga.
 //! * [`gpu`]: wgpu: [`GpuContext`], [`Kernel`] on the caller's device, and
 //!   [`gpu::GpuSolver`], which uploads, tiles, dispatches and reads back.
+//! * [`io`]: `.npy` in, `.npz` out, atomic writes (it needs only [`error`]).
 //! * [`grid`]: plane and environment grids cut into bands.
 //! * [`mod@solve`]: one interface for a band on the GPU or the CPU
 //!   ([`solve::BandSolver`]), and [`solve()`]: world points in, normals and
 //!   statuses out.
 //! * [`scene`]: the TOML scene format.
-//! * [`io`]: `.npy` in, `.npz` out, atomic writes.
 //! * [`render`]: a [`Scene`] in, highlight maps (PNG), raw arrays and a
 //!   summary out.
 //! * [`eval`]: the stress suite and the error-against-run-time report.
@@ -119,6 +120,13 @@ pub use render::summary;
 pub mod kernel {
     pub use crate::gpu::kernel::*;
     pub use crate::shader::variant::*;
+}
+
+/// Drawing (now [`render::canvas`] for the map keys and [`eval::chart`] for
+/// the charts): this path is kept for code written against it.
+pub mod plot {
+    pub use crate::eval::chart::*;
+    pub use crate::render::canvas::*;
 }
 
 /// Grids and map colours (now [`grid`] and [`render::paint`]): this path is

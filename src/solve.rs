@@ -304,7 +304,7 @@ impl BandSolver for CpuBands {
 
 /// The f64 reference at exactly the receivers and the light the f32 kernel
 /// solved (both rounded to f32), so that a difference from the kernel is the
-/// solver's alone: what the error map and the GPU tests compare with.
+/// solver's alone: what the error map compares with.
 pub fn reference_at_kernel_inputs(band: &Band, light: &LocalLight) -> Vec<Reflection> {
     let local: Vec<DVec3> = band.positions().iter().map(|p| p.as_dvec3()).collect();
     reference::reflection_points(&local, &light.rounded_to_f32())

@@ -28,8 +28,13 @@ const BOUNDS: [(Solver, f64, f64); 6] = [
 ];
 
 /// The GPU against its f32 twin on the CPU (the same stages in f32; they
-/// differ only by the few ulp of `inverseSqrt` and fused multiply-adds).
+/// differ only by the few ulp of `inverseSqrt` and fused multiply-adds):
+/// the largest angle (measured 3.2e-7, about as far as the f64 reference)
+/// and the fraction of lit receivers whose normals are equal bit for bit
+/// (measured 92 to 93 %, where against the f64 reference rounded to f32
+/// the median angle alone is 4.8e-8).
 const MAX_F32_TWIN_DISAGREEMENT: f64 = 1e-6;
+const MIN_F32_TWIN_BIT_EQUAL: f64 = 0.85;
 
 fn gpu_solve(
     gpu: &mut alhazen::gpu::GpuSolver,
@@ -135,8 +140,24 @@ fn gpu_agrees_with_its_f32_twin() {
                 (n.as_dvec3(), status)
             })
             .collect();
-        let cmp = Comparison::new(&gpu_solve(&mut gpu, &local, &light), &twin);
+        let gpu_result = gpu_solve(&mut gpu, &local, &light);
+        let cmp = Comparison::new(&gpu_result, &twin);
+        let vs_f64 = Comparison::new(&gpu_result, &reference_pairs(&local, &light));
+        let exact = gpu_result
+            .iter()
+            .zip(&twin)
+            .filter(|(a, b)| a.1 == Status::Lit && a.0 == b.0)
+            .count();
+        let fraction = exact as f64 / cmp.error.count as f64;
+        eprintln!(
+            "twin {k}: {:?}, {:.1} % bit-equal; against f64: {:?}",
+            cmp.error,
+            100.0 * fraction,
+            vs_f64.error
+        );
         assert_mismatches_in_band(&cmp, &local, &light, &format!("twin scene {k}"));
+        assert!(fraction >= MIN_F32_TWIN_BIT_EQUAL, "scene {k}: {fraction}");
+        assert_eq!(cmp.error.median, 0.0, "scene {k}");
         assert!(
             cmp.error.max <= MAX_F32_TWIN_DISAGREEMENT,
             "scene {k}: {:?}",

@@ -60,6 +60,13 @@ fn f64_generation_fails_loudly_on_a_missing_region_or_name() {
     assert!(e.to_string().contains("BISECTION_STEPS_f64"), "{e}");
     // The same constant, unused outside its region, needs no f64 twin.
     generate_from(&new_constant, REFLECTION_F64_REGIONS_WGSL).unwrap();
+    // An f32 constant outside the regions would keep its f32 value.
+    let stray = REFLECTION_WGSL.replace(
+        "// #region precision",
+        "const SMALL: f32 = 1e-7;\n// #region precision",
+    );
+    let e = generate_from(&stray, REFLECTION_F64_REGIONS_WGSL).unwrap_err();
+    assert!(e.to_string().contains("SMALL"), "{e}");
 }
 
 /// The twin's per-precision constants are the ones of the WGSL files.
@@ -222,6 +229,55 @@ fn point_and_directional_pipelines_share_one_text() {
         v.with_solver(Solver::FixedNewton(9)).wgsl().unwrap()
     );
     assert!(k3.overrides().contains(&("FIXED_NEWTON_STEPS", 3.0)));
+}
+
+/// The overrides a pipeline sets, applied as wgpu applies them: the
+/// directional and `newton-K` pipelines are checked without a GPU too.
+#[test]
+fn every_pipeline_validates_with_its_overrides_applied() {
+    use naga::valid::{Capabilities, ValidationFlags, Validator};
+    let mut checked = 0;
+    for receivers in ReceiverKind::ALL {
+        for solver in [
+            Solver::Robust,
+            Solver::FixedNewton(1),
+            Solver::FixedNewton(16),
+            Solver::ClosedForm,
+        ] {
+            for light in [LightKind::Point, LightKind::Directional] {
+                let v = Variant::new(receivers, &Output::ALL)
+                    .unwrap()
+                    .with_solver(solver)
+                    .with_light(light);
+                let module = validate_wgsl(&v.name(), &v.wgsl().unwrap()).unwrap();
+                let info = Validator::new(ValidationFlags::all(), Capabilities::all())
+                    .validate(&module)
+                    .unwrap();
+                let constants = v
+                    .overrides()
+                    .into_iter()
+                    .map(|(k, x)| (k.to_string(), x))
+                    .collect();
+                let (processed, _) = naga::back::pipeline_constants::process_overrides(
+                    &module,
+                    &info,
+                    Some((naga::ShaderStage::Compute, "main")),
+                    &constants,
+                )
+                .unwrap_or_else(|e| panic!("{}: {e}", v.name()));
+                Validator::new(ValidationFlags::all(), Capabilities::all())
+                    .validate(&processed)
+                    .unwrap_or_else(|e| panic!("{}: {e:?}", v.name()));
+                assert!(
+                    processed.overrides.iter().all(|(_, o)| o.init.is_some()),
+                    "{}",
+                    v.name()
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(checked, 24);
 }
 
 /// The binding table of the `gpu::kernel` docs, read from its source.

@@ -12,8 +12,7 @@ use plotters::style::FontStyle;
 use crate::error::{Error, Result};
 use crate::io::write_atomic;
 
-/// An sRGB colour.
-pub type Rgb = [u8; 3];
+pub use crate::render::canvas::Rgb;
 
 /// Distinct colours for chart series (Tableau 10, and two more).
 pub const PALETTE: [Rgb; 12] = [

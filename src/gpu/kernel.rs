@@ -306,8 +306,11 @@ impl Kernel {
     /// so no queue write is needed) and one bind group. `count` may be up to
     /// 65535 × 65535 × 64. Every binding must hold `count` elements (the
     /// grid table: `width` + the rows up to the last one dispatched), or it
-    /// is refused; all must be within the device's storage-binding limit,
-    /// which [`crate::gpu::GpuSolver`] ensures by tiling.
+    /// is refused, as is a binding the variant does not have (a receivers
+    /// buffer for a plane grid, an output it lacks); all must be within the
+    /// device's storage-binding limit, which [`crate::gpu::GpuSolver`]
+    /// ensures by tiling. An empty dispatch (`count` 0) records an empty
+    /// pass and checks no sizes.
     pub fn record(
         &self,
         device: &wgpu::Device,
@@ -370,7 +373,7 @@ impl Kernel {
                 ))
             })?,
         };
-        if b.role != Role::Params {
+        if b.role != Role::Params && params.count > 0 {
             let need = self.needed_elements(b, params) * b.size;
             let have = binding_len(&buffer);
             if have < need {

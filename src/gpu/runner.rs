@@ -15,11 +15,9 @@ use glam::DVec3;
 
 use crate::error::{Error, Result};
 use crate::gpu::device::GpuContext;
-use crate::gpu::kernel::{
-    Kernel, KernelBindings, KernelParams, MAX_WORKGROUPS_PER_DIMENSION, pack_receivers,
-};
-use crate::problem::{LocalLight, Sphere, Status};
-use crate::shader::variant::{LightKind, Output, ReceiverKind, Solver, Variant};
+use crate::gpu::kernel::{Kernel, KernelBindings, KernelParams, MAX_WORKGROUPS_PER_DIMENSION};
+use crate::problem::Status;
+use crate::shader::variant::{Output, ReceiverKind, Variant};
 
 /// Upper bound on receivers per tile, whatever the device allows: 4 Mi
 /// receivers is 64 MiB per `vec4` output, which keeps host memory bounded.
@@ -209,28 +207,6 @@ impl GpuSolver {
         }
         stats.wall_time = start.elapsed();
         Ok(stats)
-    }
-
-    /// Normal and mask for sphere-local receivers with the points variant of
-    /// `solver`: what `alhazen solve`, the stress suite and the report run.
-    pub fn solve_points(
-        &mut self,
-        local: &[DVec3],
-        light: &LocalLight,
-        sphere: &Sphere,
-        solver: Solver,
-    ) -> Result<OutputData> {
-        let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])?
-            .with_light(LightKind::of(light))
-            .with_solver(solver);
-        let packed = pack_receivers(local);
-        let job = Job {
-            params: KernelParams::points(light, sphere, 1.0, 0),
-            total: packed.len() as u64,
-            receivers: Some(&packed),
-            table: None,
-        };
-        Ok(self.run_collect(&variant, &job)?.0)
     }
 
     /// Runs `job` and concatenates all tiles.

@@ -83,7 +83,8 @@ impl AtomicFile {
 }
 
 /// A new temporary file in the directory of `path`, named after it
-/// (`.NAME.TAG….tmp`, unique), removed when dropped unless persisted.
+/// (`.NAME.TAG….tmp`, unique), removed when dropped unless persisted, with
+/// the permissions of a newly created file (0666 less the umask on Unix).
 pub fn temp_file_beside(path: &Path, tag: &str) -> Result<NamedTempFile> {
     let err = |source| Error::Write {
         path: path.to_path_buf(),
@@ -96,11 +97,14 @@ pub fn temp_file_beside(path: &Path, tag: &str) -> Result<NamedTempFile> {
     let name = path
         .file_name()
         .ok_or_else(|| err(std::io::Error::other("not a file name")))?;
-    tempfile::Builder::new()
-        .prefix(&format!(".{}.{tag}", name.to_string_lossy()))
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(err)
+    let prefix = format!(".{}.{tag}", name.to_string_lossy());
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix).suffix(".tmp");
+    // An output is a file like any other (0666 less the umask), not the
+    // owner-only file that `tempfile` makes by default.
+    #[cfg(unix)]
+    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+    builder.tempfile_in(dir).map_err(err)
 }
 
 /// Fails if `output` names the same file as any of `inputs`.
@@ -138,6 +142,18 @@ mod tests {
         assert_eq!(std::fs::read(&path).unwrap(), b"second");
         // Nothing else is left in the directory.
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+        // Readable by others where the umask allows it, as any new file.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let umask_allows_read = {
+                let probe = dir.path().join("probe");
+                std::fs::write(&probe, b"").unwrap();
+                std::fs::metadata(&probe).unwrap().permissions().mode() & 0o044
+            };
+            let mode = std::fs::metadata(&path).unwrap().permissions().mode();
+            assert_eq!(mode & 0o044, umask_allows_read, "{mode:o}");
+        }
     }
 
     #[test]

@@ -6,11 +6,17 @@
 //! ([`eberly_roots`]), solved for all real roots with the `roots` crate, and
 //! the root with x > 0, y > 0 inside the arc that both the light and S see
 //! is polished by bracketed Newton in f64 on the reflection residual
-//! divided by 1 + τ². The plane of S and L and the distance terms are set up
-//! here from the inputs directly, without the kernel's scalings or its
-//! prepared light, so that this solver shares only the statement of the
-//! problem with [`crate::math::twin`]. The stress suite measures both against
-//! the double-double truth; the report times both.
+//! divided by 1 + τ². This was the crate's CPU reference before the kernel's
+//! own method in f64 ([`crate::math::twin`]) took its place.
+//!
+//! What it shares with the twin: the factored residual (in its divided
+//! form), the visible bracket, the shadow test and the formulas of the
+//! distance terms, and the exact helpers `norm2_minus_one` and
+//! `difference_of_products`. What it does not: the root (the quartic's, not
+//! Newton from the flat-mirror guess), the plane of S and L (set up from the
+//! inputs directly, without the kernel's power-of-two scalings or prepared
+//! light) and the stopping rule. The independent check of both is the
+//! double-double truth ([`crate::math::truth`]); the report times both.
 //!
 //! Visibility is classified explicitly ([`is_shadowed`]): x > 0, y > 0 alone
 //! does not detect shadow, because a receiver just below the horizon still
@@ -31,7 +37,7 @@ use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
 use crate::math::reference::Reflection;
-use crate::math::twin::BodyTerms;
+use crate::math::twin::{BodyTerms, V3, cross_accurate, norm2_minus_one};
 use crate::problem::{LocalLight, Status};
 
 /// Newton steps after the quartic's root; the bracket guarantees progress.
@@ -60,25 +66,11 @@ fn terms_from_inv(inv: f64, one_minus_inv: f64, inside: bool) -> BodyTerms<f64> 
     }
 }
 
-/// `|v|² − 1` by a compensated sum of exact squares.
-fn norm2_minus_one(v: DVec3) -> f64 {
-    let (mut sum, mut comp) = (-1.0f64, 0.0f64);
-    for x in v.to_array() {
-        let p = x * x;
-        let e = x.mul_add(x, -p);
-        let s = sum + p;
-        let bb = s - sum;
-        comp += ((sum - (s - bb)) + (p - bb)) + e;
-        sum = s;
-    }
-    sum + comp
-}
-
 /// Distance terms of a point at `v`, from its length.
 pub fn body_terms(v: DVec3) -> BodyTerms<f64> {
     let d = v.length();
     if d < 2.0 {
-        let d2m1 = norm2_minus_one(v);
+        let d2m1 = norm2_minus_one(V3::from(v));
         terms_from_inv(1.0 / d, (d2m1 / (d + 1.0)) / d, d2m1 <= 0.0)
     } else {
         terms_from_inv(1.0 / d, 1.0 - 1.0 / d, false)
@@ -94,23 +86,10 @@ pub fn light_terms(light: &LocalLight) -> BodyTerms<f64> {
     }
 }
 
-/// `a × b` with each component a fused difference of products.
-fn cross_fused(a: DVec3, b: DVec3) -> DVec3 {
-    let dop = |a: f64, b: f64, c: f64, d: f64| {
-        let cd = c * d;
-        a.mul_add(b, -cd) + (-c).mul_add(d, cd)
-    };
-    DVec3::new(
-        dop(a.y, b.z, a.z, b.y),
-        dop(a.z, b.x, a.x, b.z),
-        dop(a.x, b.y, a.y, b.x),
-    )
-}
-
 /// The plane of `s` and the light direction `l`, with σ/2.
 pub fn frame(s: DVec3, l: DVec3) -> Frame {
     let u = l.normalize();
-    let w = cross_fused(s, l);
+    let w = DVec3::from(cross_accurate(V3::from(s), V3::from(l)));
     let w_len = w.length();
     let v = if w_len > 0.0 {
         u.cross(w / w_len)

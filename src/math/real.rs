@@ -163,7 +163,9 @@ impl<T: Real> V3<T> {
         )
     }
 
-    /// WGSL `normalize`: v / length(v).
+    /// WGSL `normalize`, as v · (1 / length(v)): the f64 host preparation of
+    /// the crate's kernel has always normalised this way (the WGSL spec
+    /// writes v / length(v); the two differ by at most an ulp).
     pub fn normalize(self) -> V3<T> {
         self * (T::ONE / self.dot(self).sqrt())
     }

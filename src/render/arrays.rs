@@ -157,11 +157,11 @@ impl NpzFiles {
             return Ok(());
         }
         let sphere = plan.lights[0].sphere;
-        let solved = match plan.backend {
-            Backend::Gpu => band.positions().iter().map(|p| p.as_dvec3()).collect(),
-            _ => band.exact_positions(),
-        };
-        let world: Vec<DVec3> = solved.iter().map(|&p| sphere.to_world(p)).collect();
+        let world: Vec<DVec3> = band
+            .exact_positions()
+            .iter()
+            .map(|&p| sphere.to_world(p))
+            .collect();
         for (set, r) in self.sets.iter_mut().zip(results) {
             for (a, stream) in &mut set.arrays {
                 a.values(r, &world, &mut self.buffer);

@@ -164,6 +164,9 @@ impl Renderer<'_, '_> {
             self.scene
                 .err(format!("receivers[{index}].path"), format!("row {row} {e}"))
         })?;
+        // Both backends solve the receivers as the f32 kernel sees them, so
+        // that their maps and arrays compare.
+        let local = local.iter().map(|p| p.as_vec3().as_dvec3()).collect();
         self.options
             .progress
             .add_total(points.len() as u64 * self.plan.lights_len() as u64);

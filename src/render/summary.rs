@@ -8,7 +8,8 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 use crate::math::compare::ErrorStats;
-use crate::problem::{Status, StatusCounts};
+use crate::problem::Status;
+pub use crate::problem::StatusCounts;
 use crate::render::scale::Scale;
 use crate::scene::Scene;
 use crate::shader::variant::Solver;
@@ -221,6 +222,10 @@ pub struct SetSummary {
     /// Files written for this set.
     pub files: Vec<PathBuf>,
 }
+
+/// The first release's name of [`RenderTimes`].
+#[deprecated(note = "renamed RenderTimes")]
+pub type Timing = RenderTimes;
 
 /// Where the time of a render went, in seconds (`_s`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]

@@ -46,7 +46,12 @@ fn err(variant: &str, message: String) -> Error {
 fn role_of(name: &str) -> Option<Role> {
     match name {
         "params" => Some(Role::Params),
-        "receivers" | "grid_table" => Some(Role::Input),
+        _ if ReceiverKind::ALL
+            .into_iter()
+            .any(|k| input_name(k) == Some(name)) =>
+        {
+            Some(Role::Input)
+        }
         _ => Output::ALL
             .into_iter()
             .find(|o| o.global_name() == name)

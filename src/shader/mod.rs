@@ -15,6 +15,7 @@ pub mod sources;
 pub mod validate;
 pub mod variant;
 
+pub use assemble::preprocess;
 pub use sources::{
     KERNEL_WGSL, REFLECTION_F64_REGIONS_WGSL, REFLECTION_F64_WGSL, REFLECTION_WGSL, VARIANTS_WGSL,
 };

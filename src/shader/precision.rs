@@ -165,6 +165,22 @@ pub fn generate_from(f32_source: &str, f64_regions: &str) -> Result<String> {
         cuts.push((range, name, f64_body));
     }
     cuts.sort_by_key(|(range, _, _)| range.start);
+    // An f32 constant outside the regions would keep its f32 value in the
+    // f64 file: such constants belong in the `precision` region.
+    let mut outside = f32_source.to_string();
+    for (range, _, _) in cuts.iter().rev() {
+        outside.replace_range(range.clone(), "");
+    }
+    if let Some(line) = strip_comments(&outside)
+        .lines()
+        .find(|l| l.trim_start().starts_with("const ") && l.contains(": f32"))
+    {
+        return Err(err(format!(
+            "`{}` is an f32 constant outside the `precision` region: the f64 file would \
+             keep its f32 value",
+            line.trim()
+        )));
+    }
     let mut out = String::from(HEADER);
     // The f32 file's own header describes the method; the f64 file has its own.
     let mut at = f32_source

@@ -10,7 +10,7 @@ use super::types::{
     Candidate, Conditioned, F32_ROUNDING_UNIT, Outcome, STATUS_BAND_ROUNDING_UNITS,
 };
 use crate::error::{Error, Result};
-use crate::math::compare::angle_between;
+use crate::math::compare::{angle_between, pair_error};
 use crate::math::truth;
 use crate::math::twin::{V3, norm2_minus_one};
 use crate::problem::{LocalLight, Status};
@@ -139,9 +139,8 @@ pub fn judge(candidate: Candidate, c: &Conditioned, status: Status, normal: DVec
             ok: true,
         };
     }
-    let error = angle_between(normal, c.truth.normal);
     // A NaN normal for a lit point is the worst error there is.
-    let error = if error.is_nan() { f64::INFINITY } else { error };
+    let error = pair_error((normal, status), (c.truth.normal, c.truth.status));
     Outcome {
         status,
         error,
