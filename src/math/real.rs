@@ -169,11 +169,6 @@ impl<T: Real> V3<T> {
     pub fn normalize(self) -> V3<T> {
         self * (T::ONE / self.dot(self).sqrt())
     }
-
-    /// Widened to f64 components.
-    pub fn to_array_f64(self) -> [f64; 3] {
-        [self.x.to_f64(), self.y.to_f64(), self.z.to_f64()]
-    }
 }
 
 impl<T: Real> Add for V3<T> {
