@@ -372,6 +372,148 @@ impl Solved {
     }
 }
 
+/// One chunk of a [`PointSolve`]: normals (world orientation, NaN where not
+/// lit) and status codes, one per receiver of the chunk.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SolvedChunk {
+    /// Normals: f32 from the GPU, f64 from the CPU.
+    pub normals: Normals,
+    /// Status codes (see [`Status`]).
+    pub status: Vec<u8>,
+}
+
+/// A solve of world receivers that arrive in chunks, for one sphere and one
+/// light: the device, the pipelines and the prepared light are kept across
+/// chunks, so that a file or an array of any length is solved in bounded
+/// memory. [`solve`] is one chunk of this.
+///
+/// ```
+/// use alhazen::solve::PointSolve;
+/// use alhazen::{Backend, Light, Setup, Solver, Sphere};
+/// use glam::DVec3;
+/// let setup = Setup::new(Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0)?, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
+/// let mut solve = PointSolve::new(&setup, Backend::Cpu, None, Solver::default())?;
+/// let a = solve.solve_chunk(&[DVec3::new(14.0, 0.0, 4.0)])?;
+/// let b = solve.solve_chunk(&[DVec3::new(10.0, 0.0, -6.0)])?;
+/// assert_eq!((a.status[0], b.status[0]), (0, 1));
+/// assert_eq!(solve.rows(), 2);
+/// # Ok::<(), alhazen::Error>(())
+/// ```
+pub struct PointSolve<'a> {
+    setup: Setup,
+    light: BandLight,
+    solver: Box<dyn BandSolver + Send + 'a>,
+    rows: usize,
+    time: Duration,
+}
+
+impl std::fmt::Debug for PointSolve<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PointSolve")
+            .field("setup", &self.setup)
+            .field("backend", &self.solver.backend())
+            .field("rows", &self.rows)
+            .finish()
+    }
+}
+
+impl<'a> PointSolve<'a> {
+    /// A solve for `setup` on `backend`. `gpu` is used for the GPU backend;
+    /// for [`Backend::Auto`] a missing `gpu` (`None`) means the CPU. The
+    /// CPU always runs the f64 reference; `solver` picks the GPU's root
+    /// finder, and a benchmark-only one (store-only) is refused.
+    pub fn new(
+        setup: &Setup,
+        backend: Backend,
+        gpu: Option<&'a mut GpuSolver>,
+        solver: Solver,
+    ) -> Result<PointSolve<'a>> {
+        if solver.is_benchmark_only() {
+            return Err(Error::InvalidInput(format!(
+                "solver {} is a benchmark variant that computes no reflection; \
+                 choose robust, newton-K, closed-form or f64",
+                solver.name()
+            )));
+        }
+        let light = BandLight {
+            light: setup.local_light()?,
+            sphere: setup.sphere,
+            intensity: 1.0,
+        };
+        let solver: Box<dyn BandSolver + Send + 'a> = match (backend, gpu) {
+            (Backend::Gpu | Backend::Auto, Some(gpu)) => Box::new(GpuBands::new(gpu, solver)),
+            (Backend::Gpu, None) => {
+                return Err(Error::NoAdapter {
+                    backend: "GPU".into(),
+                });
+            }
+            (Backend::Cpu | Backend::Auto, _) => Box::new(CpuBands::default()),
+        };
+        Ok(PointSolve {
+            setup: *setup,
+            light,
+            solver,
+            rows: 0,
+            time: Duration::ZERO,
+        })
+    }
+
+    /// Solves the next chunk of world receivers. Rows are numbered on from
+    /// the earlier chunks in errors, e.g. a receiver beyond the f32 range.
+    pub fn solve_chunk(&mut self, points: &[DVec3]) -> Result<SolvedChunk> {
+        let local = local_points(&self.setup.sphere, points).map_err(|(row, e)| {
+            Error::InvalidInput(format!("receiver row {} {e}", self.rows + row))
+        })?;
+        let band = Band::points(local, 0);
+        let wanted = Wanted {
+            normal: true,
+            ..Default::default()
+        };
+        let start = Instant::now();
+        let r = self.solver.solve_band(&band, &self.light, wanted)?;
+        self.time += start.elapsed();
+        self.rows += points.len();
+        let normals = match self.solver.backend() {
+            // Exact: the f32 values the GPU wrote, widened and narrowed again.
+            Backend::Gpu => Normals::F32(r.normal.iter().map(|n| n.as_vec3().to_array()).collect()),
+            _ => Normals::F64(r.normal.iter().map(|n| n.to_array()).collect()),
+        };
+        Ok(SolvedChunk {
+            normals,
+            status: r.status.iter().map(|s| s.code()).collect(),
+        })
+    }
+
+    /// Receivers solved so far.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Time spent in [`PointSolve::solve_chunk`]'s solves (upload and
+    /// readback included for the GPU), summed over the chunks.
+    pub fn time(&self) -> Duration {
+        self.time
+    }
+
+    /// The backend that runs: [`Backend::Gpu`] or [`Backend::Cpu`].
+    pub fn backend(&self) -> Backend {
+        self.solver.backend()
+    }
+
+    /// The GPU adapter, for the GPU.
+    pub fn adapter(&self) -> Option<String> {
+        self.solver.adapter()
+    }
+
+    /// The element type of the normals this solve writes.
+    pub fn normal_dtype(&self) -> crate::io::DType {
+        match self.backend() {
+            Backend::Gpu => crate::io::DType::F32,
+            _ => crate::io::DType::F64,
+        }
+    }
+}
+
 /// Solves for world-space receivers. `gpu` is used for the GPU backend; for
 /// [`Backend::Auto`] a failure to provide it (`None`) falls back to the CPU.
 ///
@@ -393,7 +535,8 @@ pub fn solve(
     solve_with(setup, points, backend, gpu, Solver::default())
 }
 
-/// [`solve`] with a chosen GPU solver variant (the CPU always runs the f64 reference).
+/// [`solve`] with a chosen GPU solver variant (the CPU always runs the f64
+/// reference): one chunk of a [`PointSolve`].
 pub fn solve_with(
     setup: &Setup,
     points: &[DVec3],
@@ -401,40 +544,14 @@ pub fn solve_with(
     gpu: Option<&mut GpuSolver>,
     solver: Solver,
 ) -> Result<Solved> {
-    let light = BandLight {
-        light: setup.local_light()?,
-        sphere: setup.sphere,
-        intensity: 1.0,
-    };
-    let local = local_points(&setup.sphere, points)
-        .map_err(|(row, e)| Error::InvalidInput(format!("receiver row {row} {e}")))?;
-    let band = Band::points(local, 0);
-    let wanted = Wanted {
-        normal: true,
-        ..Default::default()
-    };
-    let start = Instant::now();
-    let mut solver: Box<dyn BandSolver + '_> = match (backend, gpu) {
-        (Backend::Gpu | Backend::Auto, Some(gpu)) => Box::new(GpuBands::new(gpu, solver)),
-        (Backend::Gpu, None) => {
-            return Err(Error::NoAdapter {
-                backend: "GPU".into(),
-            });
-        }
-        (Backend::Cpu | Backend::Auto, _) => Box::new(CpuBands::default()),
-    };
-    let r = solver.solve_band(&band, &light, wanted)?;
-    let normals = match solver.backend() {
-        // Exact: the f32 values the GPU wrote, widened and narrowed again.
-        Backend::Gpu => Normals::F32(r.normal.iter().map(|n| n.as_vec3().to_array()).collect()),
-        _ => Normals::F64(r.normal.iter().map(|n| n.to_array()).collect()),
-    };
+    let mut solve = PointSolve::new(setup, backend, gpu, solver)?;
+    let chunk = solve.solve_chunk(points)?;
     Ok(Solved {
-        normals,
-        status: r.status.iter().map(|s| s.code()).collect(),
-        backend: solver.backend(),
-        time: start.elapsed(),
-        adapter: solver.adapter(),
+        normals: chunk.normals,
+        status: chunk.status,
+        backend: solve.backend(),
+        time: solve.time(),
+        adapter: solve.adapter(),
     })
 }
 

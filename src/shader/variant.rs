@@ -219,6 +219,19 @@ impl Solver {
         }
     }
 
+    /// True for a variant that only times the kernel's memory traffic and
+    /// computes no reflection (store-only): the report runs it, `solve` and
+    /// `render` refuse it.
+    ///
+    /// ```
+    /// use alhazen::Solver;
+    /// assert!(Solver::StoreOnly.is_benchmark_only());
+    /// assert!(!Solver::Robust.is_benchmark_only());
+    /// ```
+    pub fn is_benchmark_only(self) -> bool {
+        self == Solver::StoreOnly
+    }
+
     /// Parses a [`Solver::name`].
     pub fn from_name(name: &str) -> Option<Solver> {
         match name {
