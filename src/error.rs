@@ -54,13 +54,17 @@ pub enum Error {
     },
 
     /// An output could not be written.
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}: {error}")]
     Write {
         /// The output file.
         path: PathBuf,
-        /// The underlying I/O error.
-        source: std::io::Error,
+        /// The underlying I/O error (in the message, so not also a source).
+        error: std::io::Error,
     },
+
+    /// An I/O error not yet tied to a file; [`Error::with_path`] names it.
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
 
     /// The output path is also an input of this run.
     #[error("refusing to overwrite the input file {0}")]
@@ -113,6 +117,24 @@ pub enum Error {
 }
 
 impl Error {
+    /// An [`Error::Io`] as an [`Error::Write`] of the output `path`; any
+    /// other error unchanged.
+    ///
+    /// ```
+    /// use alhazen::Error;
+    /// let e = Error::from(std::io::Error::other("disk full")).with_path("out.npz".as_ref());
+    /// assert_eq!(e.to_string(), "cannot write out.npz: disk full");
+    /// ```
+    pub fn with_path(self, path: &std::path::Path) -> Error {
+        match self {
+            Error::Io(error) => Error::Write {
+                path: path.to_path_buf(),
+                error: io_error_once(error),
+            },
+            e => e,
+        }
+    }
+
     /// [`Error::BadFile`] for the file at `path`.
     pub fn bad_file(path: &std::path::Path, message: impl Into<String>) -> Error {
         Error::BadFile {
@@ -134,6 +156,18 @@ impl Error {
             Error::NoAdapter { .. } | Error::RequestDevice(_) | Error::MissingFeature(_) => 3,
             _ => 1,
         }
+    }
+}
+
+/// An I/O error whose message says its cause once: one that wraps another
+/// error (as zip and npyz wrap `std::io::Error`) is replaced by the inner one.
+fn io_error_once(e: std::io::Error) -> std::io::Error {
+    match e
+        .get_ref()
+        .and_then(|inner| inner.downcast_ref::<std::io::Error>())
+    {
+        Some(inner) => std::io::Error::new(inner.kind(), inner.to_string()),
+        None => e,
     }
 }
 

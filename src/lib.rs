@@ -16,6 +16,7 @@
 //! Each module stands on the ones above it in this list and imports nothing
 //! from those below:
 //!
+//! * [`progress`]: the [`progress::Progress`] trait long runs report to.
 //! * [`error`]: [`Error`], [`Result`] (it names the wgpu errors a GPU run
 //!   can give, the one place below [`gpu`] that mentions wgpu).
 //! * [`problem`]: the value types ([`Status`], [`Sphere`], [`Light`],
@@ -35,6 +36,8 @@
 //! * [`mod@solve`]: one interface for a band on the GPU or the CPU
 //!   ([`solve::BandSolver`]), and [`solve()`]: world points in, normals and
 //!   statuses out.
+//! * [`batch`]: a points file solved in chunks into an `.npz`, in bounded
+//!   memory, reading, solving and writing at once (`alhazen solve`).
 //! * [`scene`]: the TOML scene format.
 //! * [`render`]: a [`Scene`] in, highlight maps (PNG), raw arrays and a
 //!   summary out.
@@ -89,6 +92,7 @@
 //! the light a mirrored ball reflects onto the floor, and calls
 //! `reflection_point` from its own camera shader for the exact glint).
 
+pub mod batch;
 pub mod error;
 pub mod eval;
 pub mod gpu;
@@ -96,6 +100,7 @@ pub mod grid;
 pub mod io;
 pub mod math;
 pub mod problem;
+pub mod progress;
 pub mod render;
 pub mod scene;
 pub mod shader;

@@ -5,6 +5,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
+use std::time::Instant;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
@@ -35,8 +36,27 @@ impl From<BackendArg> for Backend {
     }
 }
 
-/// A progress bar on stdout, for renders.
+/// A progress bar on stderr, drawn only when stderr is a terminal.
 struct Bar(indicatif::ProgressBar);
+
+impl Bar {
+    /// A bar counting `unit`s, or `None` when stderr is not a terminal.
+    fn on_terminal(unit: &str) -> anyhow::Result<Option<Arc<Bar>>> {
+        if !std::io::stderr().is_terminal() {
+            return Ok(None);
+        }
+        let style = indicatif::ProgressStyle::with_template(&format!(
+            "{{spinner}} {{wide_bar}} {{percent:>3}}% {{human_pos}}/{{human_len}} {unit}, {{eta}} left"
+        ))
+        .context("progress bar template")?;
+        let bar = indicatif::ProgressBar::with_draw_target(
+            Some(0),
+            indicatif::ProgressDrawTarget::stderr(),
+        )
+        .with_style(style);
+        Ok(Some(Arc::new(Bar(bar))))
+    }
+}
 
 impl Progress for Bar {
     fn add_total(&self, more: u64) {
@@ -147,19 +167,42 @@ struct SolveArgs {
     /// Receivers: float32 or float64 array of shape (n, 3), world coordinates.
     #[arg(long)]
     points: PathBuf,
-    /// Output .npz with `normal` (n, 3) and `status` (n,) uint8.
+    /// Output .npz with `normal` (n, 3) and `status` (n,) uint8; `-` for
+    /// stdout. A device or FIFO is written to, never replaced.
     #[arg(long)]
     out: PathBuf,
+    /// Deflate the .npz entries (stored by default).
+    #[arg(long)]
+    compress: bool,
     /// Where to solve.
     #[arg(long, value_enum, default_value_t = BackendArg::Gpu)]
     backend: BackendArg,
-    /// GPU solver: robust (default), newton-K (K fixed Newton steps), closed-form, f64, store-only.
-    #[arg(long, value_parser = parse_solver, default_value = "robust")]
-    solver: Solver,
+    /// GPU solver: robust (the default), newton-K (K fixed Newton steps),
+    /// closed-form or f64. Not for --backend cpu, which always runs the f64
+    /// reference.
+    #[arg(long, value_parser = parse_solver)]
+    solver: Option<Solver>,
 }
 
 fn parse_solver(s: &str) -> Result<Solver, String> {
-    Solver::parse(s)
+    let solver = Solver::parse(s)?;
+    if solver.is_benchmark_only() {
+        return Err(format!(
+            "'{s}' is a benchmark variant of `alhazen report` that computes no reflection"
+        ));
+    }
+    Ok(solver)
+}
+
+/// Refuses `--solver` where it would not apply: the CPU runs the f64 reference.
+fn check_solver(solver: Option<Solver>, backend: Backend) -> anyhow::Result<Solver> {
+    match solver {
+        Some(s) if backend == Backend::Cpu => anyhow::bail!(
+            "--solver {} applies to the GPU kernel; --backend cpu always runs the f64 reference",
+            s.name()
+        ),
+        s => Ok(s.unwrap_or_default()),
+    }
 }
 
 fn parse_numbers<const N: usize>(s: &str) -> Result<[f64; N], String> {
@@ -216,21 +259,39 @@ fn open_gpu(backend: Backend, verbose: bool) -> anyhow::Result<Option<GpuSolver>
     }
 }
 
-fn run_solve(args: &SolveArgs, verbose: bool) -> anyhow::Result<()> {
+fn run_solve(args: &SolveArgs, verbose: bool, started: Instant) -> anyhow::Result<()> {
     let light = if args.directional {
         Light::Directional(args.light)
     } else {
         Light::Point(args.light)
     };
     let setup = Setup::new(args.sphere, light)?;
-    alhazen::io::refuse_overwrite(&args.out, &[&args.points])?;
-    let points = alhazen::io::read_points(&args.points)?;
     let backend = args.backend.into();
+    let solver = check_solver(args.solver, backend)?;
+    let mut options = alhazen::batch::FileOptions {
+        compress: args.compress,
+        ..Default::default()
+    };
+    if let Some(bar) = Bar::on_terminal("receivers")? {
+        options.progress = bar;
+    }
     let mut gpu = open_gpu(backend, verbose)?;
-    let solved = alhazen::solve::solve_with(&setup, &points, backend, gpu.as_mut(), args.solver)?;
-    alhazen::io::write_solve_npz(&args.out, &solved.normals, &solved.status)
-        .with_context(|| format!("writing {}", args.out.display()))?;
-    println!("{}", alhazen::solve::summary_line(&solved));
+    let solved = alhazen::batch::solve_file(
+        &args.points,
+        &args.out,
+        &setup,
+        backend,
+        gpu.as_mut(),
+        solver,
+        &options,
+    )?;
+    let line = solved.summary_line(started.elapsed());
+    if args.out.as_os_str() == "-" {
+        // stdout carries the .npz.
+        eprintln!("{line}");
+    } else {
+        println!("{line}");
+    }
     Ok(())
 }
 
@@ -331,18 +392,8 @@ fn run_render(scene: Option<&PathBuf>, args: &RenderFlags, verbose: bool) -> any
     let mut options = RenderOptions::new(out);
     options.npz = args.npz;
     options.backend = backend_arg;
-    if std::io::stdout().is_terminal() {
-        let bar = indicatif::ProgressBar::with_draw_target(
-            Some(0),
-            indicatif::ProgressDrawTarget::stdout(),
-        )
-        .with_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} {wide_bar} {percent:>3}% {human_pos}/{human_len} receivers, {eta} left",
-            )
-            .context("progress bar template")?,
-        );
-        options.progress = Arc::new(Bar(bar));
+    if let Some(bar) = Bar::on_terminal("receivers")? {
+        options.progress = bar;
     }
     let rendered = render(&scene, &options, gpu.as_mut())
         .with_context(|| format!("rendering into {}", out.display()))?;
@@ -361,11 +412,51 @@ fn exit_code(error: &anyhow::Error) -> u8 {
         .map_or(1, |e| e.exit_code() as u8)
 }
 
+/// On SIGINT or SIGTERM: remove this run's staging directories and
+/// temporary files, then exit with 128 + the signal's number, as a shell does.
+fn clean_up_on_signals() -> anyhow::Result<()> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])
+        .context("installing the SIGINT and SIGTERM handlers")?;
+    std::thread::Builder::new()
+        .name("signals".into())
+        .spawn(move || {
+            if let Some(signal) = signals.forever().next() {
+                alhazen::io::remove_live_files();
+                eprintln!("\ninterrupted: no output of this run was kept");
+                std::process::exit(128 + signal);
+            }
+        })
+        .context("starting the signal thread")?;
+    Ok(())
+}
+
+/// Keeps Mesa's device-selection layer out of this compute-only process.
+/// Inside `vkEnumeratePhysicalDevices` it connects to a Wayland display,
+/// because wgpu enables the window-system extensions, and without one
+/// libwayland prints "error: XDG_RUNTIME_DIR is invalid or not set" on
+/// every run. wgpu picks the adapter itself; a user who sets either
+/// variable keeps the layer as they asked.
+fn quiet_vulkan_layers() {
+    if std::env::var_os("NODEVICE_SELECT").is_none()
+        && std::env::var_os("MESA_VK_DEVICE_SELECT").is_none()
+    {
+        // SAFETY: called first thing in `main`, before any other thread
+        // exists that could read the environment.
+        unsafe { std::env::set_var("NODEVICE_SELECT", "1") };
+    }
+}
+
 fn main() -> ExitCode {
+    let started = Instant::now();
+    quiet_vulkan_layers();
+    if let Err(e) = clean_up_on_signals() {
+        eprintln!("warning: {e:#}");
+    }
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
     let result = match &cli.command {
-        Some(Command::Solve(args)) => run_solve(args, cli.verbose),
+        Some(Command::Solve(args)) => run_solve(args, cli.verbose, started),
         Some(Command::Report(args)) => run_report(args, cli.verbose),
         Some(Command::Stress(args)) => run_stress(args, cli.verbose),
         Some(Command::Render(args)) => run_render(args.scene.as_ref(), &args.flags, cli.verbose),

@@ -240,7 +240,7 @@ impl LogLogChart {
     pub fn save_png(&self, path: &Path, width: u32, height: u32) -> Result<()> {
         let rgb = self.render(width, height).map_err(|e| Error::Write {
             path: path.to_path_buf(),
-            source: std::io::Error::other(e),
+            error: std::io::Error::other(e),
         })?;
         write_atomic(path, |w| {
             let mut encoder = png::Encoder::new(w, width, height);

@@ -2,13 +2,19 @@
 //! its target ([`tempfile::NamedTempFile::new_in`]), which is renamed over
 //! the target only when it is complete and synced, and removed if dropped
 //! before. Two writers of one target never share a temporary file.
+//!
+//! A target that exists and is not a regular file (`/dev/null`, a FIFO, a
+//! terminal) and `-` (stdout) are never renamed over: [`write_output`]
+//! writes the complete content to them directly.
 
-use std::io::BufWriter;
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 
 use tempfile::NamedTempFile;
 
 use crate::error::{Error, Result};
+use crate::io::staging::{LiveGuard, commit_unless_stopping};
 
 /// Writes `path` atomically: `write` fills a temporary file next to it,
 /// which is renamed over `path` only if `write` succeeds.
@@ -26,9 +32,87 @@ pub fn write_atomic(
     let mut file = AtomicFile::create(path)?;
     write(file.writer()).map_err(|source| Error::Write {
         path: path.to_path_buf(),
-        source,
+        error: source,
     })?;
     file.commit()
+}
+
+/// A writer that can also seek: what a zip archive is written to.
+pub trait WriteSeek: Write + Seek + Send {}
+impl<T: Write + Seek + Send> WriteSeek for T {}
+
+/// Where a single-file output goes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum OutputKind {
+    /// A regular file, new or existing: written atomically.
+    Regular,
+    /// `-`: standard output.
+    Stdout,
+    /// An existing file that is not a regular file (a device, a FIFO):
+    /// written directly, never replaced.
+    Special,
+}
+
+/// What [`write_output`] does with `path`.
+pub fn output_kind(path: &Path) -> OutputKind {
+    if path.as_os_str() == "-" {
+        return OutputKind::Stdout;
+    }
+    match std::fs::metadata(path) {
+        Ok(m) if !m.is_file() && !m.is_dir() => OutputKind::Special,
+        _ => OutputKind::Regular,
+    }
+}
+
+/// Writes one output file, whatever `path` is: a regular file atomically
+/// (as [`write_atomic`]); `-` to stdout; an existing device or FIFO
+/// directly, never renamed over. `write` gets a seekable writer (a
+/// temporary file for stdout and special files, copied to them when
+/// complete), and its errors come back as they are; I/O errors of the
+/// output itself name `path`.
+///
+/// ```
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("a.txt");
+/// alhazen::io::write_output(&path, |w| Ok(w.write_all(b"hi")?))?;
+/// assert_eq!(std::fs::read(&path).unwrap(), b"hi");
+/// // A device is written to, not replaced by a regular file.
+/// # #[cfg(unix)] {
+/// alhazen::io::write_output(std::path::Path::new("/dev/null"), |w| Ok(w.write_all(b"hi")?))?;
+/// assert!(!std::fs::metadata("/dev/null").unwrap().is_file());
+/// # }
+/// # Ok::<(), alhazen::Error>(())
+/// ```
+pub fn write_output(
+    path: &Path,
+    write: impl FnOnce(&mut dyn WriteSeek) -> Result<()>,
+) -> Result<()> {
+    let err = |source| Error::Write {
+        path: path.to_path_buf(),
+        error: source,
+    };
+    match output_kind(path) {
+        OutputKind::Regular => {
+            let mut file = AtomicFile::create(path)?;
+            write(file.writer()).map_err(|e| e.with_path(path))?;
+            file.commit()
+        }
+        kind => {
+            let mut spool = BufWriter::new(tempfile::tempfile().map_err(err)?);
+            write(&mut spool).map_err(|e| e.with_path(path))?;
+            let mut spool = spool.into_inner().map_err(|e| err(e.into_error()))?;
+            spool.rewind().map_err(err)?;
+            let mut copy = |dest: &mut dyn Write| -> std::io::Result<()> {
+                std::io::copy(&mut spool, dest)?;
+                dest.flush()
+            };
+            if kind == OutputKind::Stdout {
+                copy(&mut std::io::stdout().lock()).map_err(err)
+            } else {
+                copy(&mut File::options().write(true).open(path).map_err(err)?).map_err(err)
+            }
+        }
+    }
 }
 
 /// The buffered writer of an atomic file's temporary file (`Write + Seek`).
@@ -43,14 +127,19 @@ pub type TempWriter = BufWriter<NamedTempFile>;
 pub struct AtomicFile {
     path: PathBuf,
     writer: TempWriter,
+    /// Lists the temporary file for a signal handler's cleanup.
+    _live: LiveGuard,
 }
 
 impl AtomicFile {
     /// Creates the temporary file for `path`, in its directory.
     pub fn create(path: &Path) -> Result<AtomicFile> {
+        let temp = temp_file_beside(path, "")?;
+        let live = LiveGuard::new(temp.path());
         Ok(AtomicFile {
             path: path.to_path_buf(),
-            writer: BufWriter::new(temp_file_beside(path, "")?),
+            writer: BufWriter::new(temp),
+            _live: live,
         })
     }
 
@@ -73,12 +162,14 @@ impl AtomicFile {
     pub fn commit(self) -> Result<()> {
         let err = |source| Error::Write {
             path: self.path.clone(),
-            source,
+            error: source,
         };
         let tmp = self.writer.into_inner().map_err(|e| err(e.into_error()))?;
         tmp.as_file().sync_all().map_err(err)?;
-        tmp.persist(&self.path).map_err(|e| err(e.error))?;
-        Ok(())
+        commit_unless_stopping(&self.path, || {
+            tmp.persist(&self.path).map_err(|e| err(e.error))?;
+            Ok(())
+        })
     }
 }
 
@@ -88,7 +179,7 @@ impl AtomicFile {
 pub fn temp_file_beside(path: &Path, tag: &str) -> Result<NamedTempFile> {
     let err = |source| Error::Write {
         path: path.to_path_buf(),
-        source,
+        error: source,
     };
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,

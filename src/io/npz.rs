@@ -9,7 +9,7 @@ use npyz::WriterBuilder;
 use tempfile::TempPath;
 
 use crate::error::{Error, Result};
-use crate::io::atomic::{temp_file_beside, write_atomic};
+use crate::io::atomic::{WriteSeek, temp_file_beside, write_atomic, write_output};
 
 /// Per-receiver normals for an `.npz` file: f32 from the GPU, f64 from the CPU.
 #[derive(Debug, Clone, PartialEq)]
@@ -148,10 +148,10 @@ impl std::fmt::Debug for NpyStream {
     }
 }
 
-fn begin<T: npyz::AutoSerialize>(
-    file: BufWriter<File>,
+fn begin<T: npyz::AutoSerialize, W: Write>(
+    file: W,
     shape: &[u64],
-) -> std::io::Result<FileNpy<T>> {
+) -> std::io::Result<npyz::NpyWriter<T, W>> {
     npyz::WriteOptions::new()
         .default_dtype()
         .shape(shape)
@@ -164,7 +164,7 @@ impl NpyStream {
     pub fn create(npz: &Path, name: &str, shape: &[u64], dtype: DType) -> Result<NpyStream> {
         let err = |source| Error::Write {
             path: npz.to_path_buf(),
-            source,
+            error: source,
         };
         let (file, temp) = temp_file_beside(npz, &format!("{name}.npy."))?.into_parts();
         let file = BufWriter::new(file);
@@ -205,7 +205,7 @@ impl NpyStream {
 pub fn write_npz(path: &Path, arrays: Vec<NpyStream>) -> Result<()> {
     let err = |source| Error::Write {
         path: path.to_path_buf(),
-        source,
+        error: source,
     };
     let finished = arrays
         .into_iter()
@@ -225,6 +225,206 @@ pub fn write_npz(path: &Path, arrays: Vec<NpyStream>) -> Result<()> {
             std::io::copy(&mut File::open(temp)?, npz.zip_writer())?;
         }
         npz.zip_writer().finish().map_err(std::io::Error::other)?;
+        Ok(())
+    })
+}
+
+/// A zip archive that never finishes itself when dropped: `zip`'s writer
+/// would, on drop after a failed write, try to write the central directory
+/// again and print `ZipWriter drop failed` on stderr. The unfinished
+/// archive's bookkeeping is forgotten instead, once, on that error path.
+struct Zip<'w> {
+    /// `Some` until dropped.
+    zip: Option<npyz::zip::ZipWriter<&'w mut dyn WriteSeek>>,
+    finished: bool,
+}
+
+impl<'w> Zip<'w> {
+    fn new(w: &'w mut dyn WriteSeek) -> Zip<'w> {
+        Zip {
+            zip: Some(npyz::zip::ZipWriter::new(w)),
+            finished: false,
+        }
+    }
+
+    fn writer(&mut self) -> std::io::Result<&mut npyz::zip::ZipWriter<&'w mut dyn WriteSeek>> {
+        self.zip
+            .as_mut()
+            .ok_or_else(|| std::io::Error::other("the archive is closed"))
+    }
+
+    /// Starts the entry of array `name`, of `size` bytes in all.
+    fn start(&mut self, name: &str, size: u64, compress: bool) -> std::io::Result<()> {
+        let method = if compress {
+            npyz::zip::CompressionMethod::Deflated
+        } else {
+            npyz::zip::CompressionMethod::Stored
+        };
+        let options = npyz::zip::write::FileOptions::default()
+            .compression_method(method)
+            .large_file(size >= u32::MAX as u64);
+        self.writer()?
+            .start_file(npyz::npz::file_name_from_array_name(name), options)
+            .map_err(std::io::Error::other)
+    }
+
+    fn finish(mut self) -> std::io::Result<()> {
+        self.writer()?.finish().map_err(std::io::Error::other)?;
+        self.finished = true;
+        Ok(())
+    }
+}
+
+impl Drop for Zip<'_> {
+    fn drop(&mut self) {
+        if !self.finished {
+            std::mem::forget(self.zip.take());
+        }
+    }
+}
+
+impl Write for Zip<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.writer()?.write(buf)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.writer()?.flush()
+    }
+}
+
+/// Bytes of an `.npy` header for `shape` and `dtype` (what npyz writes).
+fn npy_header_len(shape: &[u64], dtype: DType) -> std::io::Result<u64> {
+    let mut header = Vec::new();
+    match dtype {
+        DType::U8 => drop(begin_vec::<u8>(&mut header, shape)?),
+        DType::F32 => drop(begin_vec::<f32>(&mut header, shape)?),
+        DType::F64 => drop(begin_vec::<f64>(&mut header, shape)?),
+    }
+    Ok(header.len() as u64)
+}
+
+fn begin_vec<'a, T: npyz::AutoSerialize>(
+    v: &'a mut Vec<u8>,
+    shape: &[u64],
+) -> std::io::Result<npyz::NpyWriter<T, &'a mut Vec<u8>>> {
+    npyz::WriteOptions::new()
+        .default_dtype()
+        .shape(shape)
+        .writer(v)
+        .begin_nd()
+}
+
+/// The arrays of a streamed solve: [`SolveArrays::append`] takes the
+/// results chunk by chunk, in order.
+pub struct SolveArrays<'z, 'w> {
+    normal: NormalNpy<'z, 'w>,
+    status: npyz::NpyWriter<u8, BufWriter<&'z mut File>>,
+    rows: u64,
+    len: u64,
+}
+
+/// The normals entry: buffered, so that the archive (and its CRC) sees
+/// large writes rather than one per value.
+enum NormalNpy<'z, 'w> {
+    F32(npyz::NpyWriter<f32, BufWriter<&'z mut Zip<'w>>>),
+    F64(npyz::NpyWriter<f64, BufWriter<&'z mut Zip<'w>>>),
+}
+
+impl SolveArrays<'_, '_> {
+    /// Appends one chunk: its normals (of the dtype the file was begun
+    /// with) and statuses, one per receiver.
+    pub fn append(&mut self, normals: &Normals, status: &[u8]) -> Result<()> {
+        let rows = status.len() as u64;
+        let bad = |what: &str| Error::InvalidInput(format!("streamed npz: {what}"));
+        if self.rows + rows > self.len {
+            return Err(bad("more rows than the file was begun with"));
+        }
+        match (&mut self.normal, normals) {
+            (NormalNpy::F32(w), Normals::F32(n)) if n.len() as u64 == rows => {
+                w.extend(n.iter().flatten().copied())?
+            }
+            (NormalNpy::F64(w), Normals::F64(n)) if n.len() as u64 == rows => {
+                w.extend(n.iter().flatten().copied())?
+            }
+            _ => return Err(bad("normals of another dtype or length than the statuses")),
+        }
+        self.status.extend(status.iter().copied())?;
+        self.rows += rows;
+        Ok(())
+    }
+}
+
+/// Writes the `.npz` of a points solve, `normal` (len, 3) of `dtype` then
+/// `status` (len,) uint8, as `fill` produces them chunk by chunk: memory
+/// stays bounded by a chunk whatever `len` is. Entries are stored, or
+/// deflated with `compress`. The file is written as [`write_output`]
+/// writes (atomically, or straight into a device or FIFO, or `-` for
+/// stdout); if `fill` fails or delivers other than `len` rows, nothing
+/// replaces an earlier file.
+///
+/// ```
+/// use alhazen::io::{DType, Normals, read_npz_f64, write_solve_npz_streamed};
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("out.npz");
+/// write_solve_npz_streamed(&path, 3, DType::F32, false, |arrays| {
+///     arrays.append(&Normals::F32(vec![[0.0, 0.0, 1.0]; 2]), &[0, 0])?;
+///     arrays.append(&Normals::F32(vec![[f32::NAN; 3]]), &[1])
+/// })?;
+/// assert_eq!(read_npz_f64(&path, "status")?.1, [0.0, 0.0, 1.0]);
+/// # Ok::<(), alhazen::Error>(())
+/// ```
+pub fn write_solve_npz_streamed(
+    path: &Path,
+    len: u64,
+    dtype: DType,
+    compress: bool,
+    fill: impl FnOnce(&mut SolveArrays<'_, '_>) -> Result<()>,
+) -> Result<()> {
+    write_output(path, |w| {
+        let normal_shape = [len, 3];
+        let item = match dtype {
+            DType::F32 => 4,
+            DType::F64 => 8,
+            DType::U8 => {
+                return Err(Error::InvalidInput(
+                    "streamed npz: normals are float32 or float64".into(),
+                ));
+            }
+        };
+        let normal_size = npy_header_len(&normal_shape, dtype)? + 3 * len * item;
+        let mut status_spool = tempfile::tempfile()?;
+        let mut zip = Zip::new(w);
+        zip.start("normal", normal_size, compress)?;
+        let rows = {
+            let normal = match dtype {
+                DType::F64 => NormalNpy::F64(begin(BufWriter::new(&mut zip), &normal_shape)?),
+                _ => NormalNpy::F32(begin(BufWriter::new(&mut zip), &normal_shape)?),
+            };
+            let status = begin(BufWriter::new(&mut status_spool), &[len])?;
+            let mut arrays = SolveArrays {
+                normal,
+                status,
+                rows: 0,
+                len,
+            };
+            fill(&mut arrays)?;
+            match arrays.normal {
+                NormalNpy::F32(w) => w.finish()?,
+                NormalNpy::F64(w) => w.finish()?,
+            }
+            arrays.status.finish()?;
+            arrays.rows
+        };
+        if rows != len {
+            return Err(Error::InvalidInput(format!(
+                "streamed npz: {rows} rows written of {len}"
+            )));
+        }
+        let status_size = status_spool.stream_position()?;
+        status_spool.rewind()?;
+        zip.start("status", status_size, compress)?;
+        std::io::copy(&mut status_spool, &mut zip)?;
+        zip.finish()?;
         Ok(())
     })
 }

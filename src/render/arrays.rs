@@ -88,7 +88,10 @@ impl Array {
 /// The arrays of one `.npz`.
 #[derive(Debug)]
 struct NpzSet {
+    /// Where the file goes.
     path: PathBuf,
+    /// Where it is written until the render commits.
+    staged: PathBuf,
     arrays: Vec<(Array, NpyStream)>,
 }
 
@@ -131,6 +134,7 @@ impl NpzFiles {
             .map(|l| {
                 let path = plan.npz_path(set, l);
                 plan.check_output(&path)?;
+                let staged = plan.staged(&path);
                 let arrays = arrays
                     .iter()
                     .map(|&a| {
@@ -138,10 +142,17 @@ impl NpzFiles {
                         if a.components() > 1 {
                             shape.push(a.components());
                         }
-                        Ok((a, NpyStream::create(&path, a.name(), &shape, a.dtype(gpu))?))
+                        Ok((
+                            a,
+                            NpyStream::create(&staged, a.name(), &shape, a.dtype(gpu))?,
+                        ))
                     })
                     .collect::<Result<_>>()?;
-                Ok(NpzSet { path, arrays })
+                Ok(NpzSet {
+                    path,
+                    staged,
+                    arrays,
+                })
             })
             .collect::<Result<_>>()?;
         Ok(NpzFiles {
@@ -169,7 +180,7 @@ impl NpzFiles {
                     .append(self.buffer.iter().copied())
                     .map_err(|source| Error::Write {
                         path: set.path.clone(),
-                        source,
+                        error: source,
                     })?;
             }
         }
@@ -180,7 +191,10 @@ impl NpzFiles {
     pub fn finish(self) -> Result<Vec<PathBuf>> {
         let mut written = Vec::new();
         for set in self.sets {
-            write_npz(&set.path, set.arrays.into_iter().map(|(_, s)| s).collect())?;
+            write_npz(
+                &set.staged,
+                set.arrays.into_iter().map(|(_, s)| s).collect(),
+            )?;
             written.push(set.path);
         }
         Ok(written)

@@ -8,7 +8,7 @@ use std::io::Write;
 use serde::Serialize;
 
 use crate::render::canvas::{self, BLACK, Canvas, Rgb, WHITE};
-use crate::render::scale::{BACKGROUND, Scale, gradient_colour};
+use crate::render::scale::{BACKGROUND, Colormap, Scale, gradient_colour};
 
 /// The key panel beside a map.
 #[derive(Debug, Clone)]
@@ -27,7 +27,7 @@ pub enum Legend {
     /// A vertical colour bar with ticks, and swatches for special colours.
     Bar {
         /// The colormap.
-        gradient: colorous::Gradient,
+        gradient: Colormap,
         /// Values along the bar.
         scale: Scale,
         /// Label above the bar.

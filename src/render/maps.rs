@@ -19,14 +19,14 @@ use crate::scene::{ReceiverSpec, Scene};
 fn png_err(path: &Path) -> impl Fn(png::EncodingError) -> Error + '_ {
     move |e| Error::Write {
         path: path.to_path_buf(),
-        source: std::io::Error::other(e),
+        error: std::io::Error::other(e),
     }
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
     move |source| Error::Write {
         path: path.to_path_buf(),
-        source,
+        error: source,
     }
 }
 
@@ -36,6 +36,8 @@ pub struct MapSet {
     layout: Layout,
     painters: Vec<Painter>,
     paths: Vec<PathBuf>,
+    /// Where each map is written until the render commits.
+    staged: Vec<PathBuf>,
     images: Vec<MapImage>,
 }
 
@@ -81,10 +83,12 @@ impl MapSet {
                 image
             })
             .collect();
+        let staged = paths.iter().map(|p| plan.staged(p)).collect();
         Ok(MapSet {
             layout,
             painters,
             paths,
+            staged,
             images,
         })
     }
@@ -99,10 +103,10 @@ impl MapSet {
     /// spent on PNG.
     pub fn stream(
         mut self,
-        fill: impl FnOnce(&mut dyn BandRows) -> Result<()>,
+        fill: impl FnOnce(&mut (dyn BandRows + Send)) -> Result<()>,
     ) -> Result<(Vec<PathBuf>, Duration)> {
         let mut files: Vec<AtomicFile> = self
-            .paths
+            .staged
             .iter()
             .map(|p| AtomicFile::create(p))
             .collect::<Result<_>>()?;

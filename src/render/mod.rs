@@ -36,13 +36,14 @@ pub mod stats;
 pub mod summary;
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::sync_channel;
 use std::time::Instant;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::gpu::GpuSolver;
 use crate::grid::{Band, Grid};
-use crate::io::write_atomic;
+use crate::io::{PointsReader, Staging, write_atomic};
 use crate::scene::{ReceiverSpec, Scene};
 use crate::shader::variant::ReceiverKind;
 use crate::solve::{Backend, BandSolver, CpuBands, GpuBands, local_points};
@@ -52,6 +53,7 @@ pub use options::{NoProgress, Progress, RenderOptions, Rendered};
 use arrays::NpzFiles;
 use bands::Bands;
 use maps::MapSet;
+use paint::LightResults;
 use plan::Plan;
 use stats::LightStats;
 use summary::{RenderTimes, SetSummary, Summary, ValueRange};
@@ -76,11 +78,12 @@ pub fn render(
     let start = Instant::now();
     scene.validate()?;
     let backend = options.backend.unwrap_or(scene.backend);
-    let plan = Plan::new(scene, backend, gpu.is_some(), &options.out_dir, options.npz)?;
-    std::fs::create_dir_all(&options.out_dir).map_err(|source| Error::Write {
-        path: options.out_dir.clone(),
-        source,
-    })?;
+    let mut plan = Plan::new(scene, backend, gpu.is_some(), &options.out_dir, options.npz)?;
+    check_inputs(scene)?;
+    // Nothing is written before every input is known to be good, and
+    // nothing replaces an earlier output before every file is complete.
+    let staging = Staging::create(&options.out_dir)?;
+    plan.stage_dir = Some(staging.path().to_path_buf());
     let solver: Box<dyn BandSolver + '_> = match (plan.backend, gpu) {
         (Backend::Gpu, Some(gpu)) => Box::new(GpuBands::new(gpu, scene.solver)),
         _ => Box::new(CpuBands::default()),
@@ -131,13 +134,50 @@ pub fn render(
     };
     let path = options.out_dir.join("summary.json");
     plan.check_output(&path)?;
-    write_atomic(&path, |w| {
+    write_atomic(&plan.staged(&path), |w| {
         serde_json::to_writer_pretty(&mut *w, &summary).map_err(std::io::Error::other)?;
         w.write_all(b"\n")
     })?;
     let mut files = renderer.files;
     files.push(path);
+    let names: Vec<&Path> = files
+        .iter()
+        .filter_map(|f| f.file_name())
+        .map(Path::new)
+        .collect();
+    staging.commit(&names)?;
     Ok(Rendered { summary, files })
+}
+
+/// Reads every points file of `scene` through and checks every row (finite,
+/// and within the f32 kernel's range), so that a bad file fails the render
+/// before anything is written. Errors name the field, e.g.
+/// `receivers[2].path`, and the file.
+fn check_inputs(scene: &Scene) -> Result<()> {
+    for (index, spec) in scene.receivers.iter().enumerate() {
+        let ReceiverSpec::Points(p) = spec else {
+            continue;
+        };
+        let field = format!("receivers[{index}].path");
+        let path = scene.resolve(&p.path);
+        let mut reader =
+            PointsReader::open(&path).map_err(|e| scene.err(field.as_str(), e.to_string()))?;
+        let mut chunk = Vec::new();
+        let mut first = 0;
+        while reader
+            .read_chunk(&mut chunk, crate::batch::CHUNK_ROWS)
+            .map_err(|e| scene.err(field.as_str(), e.to_string()))?
+        {
+            local_points(&scene.sphere, &chunk).map_err(|(row, e)| {
+                scene.err(
+                    field.as_str(),
+                    format!("{}: row {} {e}", path.display(), first + row),
+                )
+            })?;
+            first += chunk.len();
+        }
+    }
+    Ok(())
 }
 
 /// The state of one render while its sets are processed.
@@ -202,26 +242,47 @@ impl Renderer<'_, '_> {
         )?;
         let maps = MapSet::new(self.scene, plan, spec, &grid, painters)?;
         let (written, png_time) = maps.stream(|rows| {
-            for band_rows in grid.band_rows(self.options.band_receivers.max(1)) {
-                let band = grid.band(band_rows);
-                let results = self.bands.solve(plan, &band, &*self.options.progress)?;
-                for (s, r) in stats.iter_mut().zip(&results) {
-                    s.accumulate(plan, &band, r);
-                }
-                if multi {
-                    for i in 0..band.len() {
-                        let sum: f64 = results.iter().map(|r| r.band.irradiance[i]).sum();
-                        if sum > 0.0 {
-                            total.add(sum);
+            // Band k is coloured and encoded on another thread while band
+            // k + 1 is solved here.
+            std::thread::scope(|s| {
+                let (tx, rx) = sync_channel::<(Band, Vec<LightResults>)>(1);
+                let painter = s.spawn(move || -> Result<()> {
+                    for (band, results) in rx {
+                        rows.write(&band, &results)?;
+                    }
+                    Ok(())
+                });
+                let solved = (|| -> Result<()> {
+                    for band_rows in grid.band_rows(self.options.band_receivers.max(1)) {
+                        let band = grid.band(band_rows);
+                        let results = self.bands.solve(plan, &band, &*self.options.progress)?;
+                        for (s, r) in stats.iter_mut().zip(&results) {
+                            s.accumulate(plan, &band, r);
+                        }
+                        if multi {
+                            for i in 0..band.len() {
+                                let sum: f64 = results.iter().map(|r| r.band.irradiance[i]).sum();
+                                if sum > 0.0 {
+                                    total.add(sum);
+                                }
+                            }
+                        }
+                        let t = Instant::now();
+                        npz.append(plan, &band, &results)?;
+                        self.times.npz_s += t.elapsed().as_secs_f64();
+                        if tx.send((band, results)).is_err() {
+                            break;
                         }
                     }
-                }
-                rows.write(&band, &results)?;
-                let t = Instant::now();
-                npz.append(plan, &band, &results)?;
-                self.times.npz_s += t.elapsed().as_secs_f64();
-            }
-            Ok(())
+                    Ok(())
+                })();
+                drop(tx);
+                let painted = painter
+                    .join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+                // A solve error first: the painter stops because of it.
+                solved.and(painted)
+            })
         })?;
         self.times.png_s += png_time.as_secs_f64();
         let mut written = written;

@@ -4,28 +4,9 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use crate::grid::BAND_RECEIVERS;
+pub use crate::progress::{NoProgress, Progress};
 use crate::render::summary::Summary;
 use crate::solve::Backend;
-
-/// Where a long render reports how far it is (the CLI draws a bar).
-pub trait Progress: Send + Sync {
-    /// `more` receivers × lights of work are known (grids at the start,
-    /// each points set once its file is read).
-    fn add_total(&self, more: u64);
-    /// `done` more receivers × lights are solved.
-    fn advance(&self, done: u64);
-    /// The render is over.
-    fn finish(&self) {}
-}
-
-/// No progress report.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct NoProgress;
-
-impl Progress for NoProgress {
-    fn add_total(&self, _: u64) {}
-    fn advance(&self, _: u64) {}
-}
 
 /// How to render.
 ///

@@ -7,7 +7,7 @@ use crate::math::reference::Reflection;
 use crate::problem::Status;
 use crate::render::canvas::Rgb;
 use crate::render::key::{Key, Legend};
-use crate::render::scale::{BACKGROUND, Scale, gradient_colour};
+use crate::render::scale::{BACKGROUND, Colormap, Scale, gradient_colour};
 use crate::solve::BandResults;
 
 /// Results of one band for one light: the backend's, and for the error map
@@ -49,7 +49,9 @@ pub fn normal_colour(n: DVec3) -> Rgb {
     if !n.is_finite() {
         return NO_REFLECTION;
     }
-    let c = |x: f64| ((x * 0.5 + 0.5) * 255.0).round().clamp(0.0, 255.0) as u8;
+    // Rounds half up (the same as `round` here, where x * 0.5 + 0.5 ≥ 0 for
+    // a unit normal) without the libm call that `round` is on baseline x86-64.
+    let c = |x: f64| ((x * 0.5 + 0.5) * 255.0 + 0.5).clamp(0.0, 255.0) as u8;
     [c(n.x), c(n.y), c(n.z)]
 }
 
@@ -116,7 +118,7 @@ impl Painter {
             Painter::PathLength(l, scale) => {
                 let r = &results[l].band;
                 if lit(r) && r.path_length[i].is_finite() {
-                    gradient_colour(colorous::VIRIDIS, scale.position(r.path_length[i]))
+                    gradient_colour(Colormap::Viridis, scale.position(r.path_length[i]))
                 } else {
                     NO_LIGHT
                 }
@@ -125,7 +127,7 @@ impl Painter {
                 let r = &results[l].band;
                 if lit(r) && r.cos_incidence[i].is_finite() {
                     let degrees = r.cos_incidence[i].clamp(-1.0, 1.0).acos().to_degrees();
-                    gradient_colour(colorous::CIVIDIS, degrees / 90.0)
+                    gradient_colour(Colormap::Cividis, degrees / 90.0)
                 } else {
                     NO_LIGHT
                 }
@@ -147,7 +149,7 @@ impl Painter {
                     let (lo, hi) = ERROR_RANGE;
                     // An exact match (error 0) takes the bottom colour.
                     let t = Scale::Log { lo, hi }.position(r.error[i].max(lo));
-                    gradient_colour(colorous::VIRIDIS, t)
+                    gradient_colour(Colormap::Viridis, t)
                 }
             }
         }
@@ -187,14 +189,14 @@ impl Painter {
             Painter::PathLength(_, scale) => {
                 lines.push("|L - P| + |P - S|".into());
                 Legend::Bar {
-                    gradient: colorous::VIRIDIS,
+                    gradient: Colormap::Viridis,
                     scale,
                     label: "length, linear".into(),
                     extras: vec![(NO_LIGHT, "no reflection".into())],
                 }
             }
             Painter::Incidence(_) => Legend::Bar {
-                gradient: colorous::CIVIDIS,
+                gradient: Colormap::Cividis,
                 scale: Scale::Linear { lo: 0.0, hi: 90.0 },
                 label: "angle, degrees".into(),
                 extras: vec![(NO_LIGHT, "no reflection".into())],
@@ -207,7 +209,7 @@ impl Painter {
                     lines.push("sum over all lights".into());
                 }
                 Legend::Bar {
-                    gradient: colorous::INFERNO,
+                    gradient: Colormap::Inferno,
                     scale,
                     label: "power/area, log".into(),
                     extras: vec![(NO_LIGHT, "no reflected light".into())],
@@ -219,7 +221,7 @@ impl Painter {
                 lines.push("the CPU reference (f64)".into());
                 let (lo, hi) = ERROR_RANGE;
                 Legend::Bar {
-                    gradient: colorous::VIRIDIS,
+                    gradient: Colormap::Viridis,
                     scale: Scale::Log { lo, hi },
                     label: "radians, log".into(),
                     extras: vec![
@@ -239,7 +241,7 @@ impl Painter {
 
 fn irradiance_colour(e: f64, scale: Scale) -> Rgb {
     if e > 0.0 && e.is_finite() {
-        gradient_colour(colorous::INFERNO, scale.position(e))
+        gradient_colour(Colormap::Inferno, scale.position(e))
     } else {
         NO_LIGHT
     }

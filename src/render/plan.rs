@@ -30,6 +30,9 @@ pub struct Plan {
     pub inputs: Vec<PathBuf>,
     /// The output directory.
     pub out_dir: PathBuf,
+    /// Where the files are written until the render commits them (see
+    /// [`crate::io::Staging`]); `None` writes them in place.
+    pub stage_dir: Option<PathBuf>,
     /// Write the raw arrays.
     pub npz: bool,
 }
@@ -101,6 +104,7 @@ impl Plan {
             notes,
             inputs,
             out_dir: out_dir.to_path_buf(),
+            stage_dir: None,
             npz,
         })
     }
@@ -113,6 +117,15 @@ impl Plan {
     /// The sphere-local light `l`.
     pub fn light(&self, l: usize) -> &LocalLight {
         &self.lights[l].light
+    }
+
+    /// Where the output `path` (in [`Plan::out_dir`]) is written until the
+    /// commit.
+    pub fn staged(&self, path: &Path) -> PathBuf {
+        match (&self.stage_dir, path.file_name()) {
+            (Some(dir), Some(name)) => dir.join(name),
+            _ => path.to_path_buf(),
+        }
     }
 
     /// Fails if `path` would overwrite an input.

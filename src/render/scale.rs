@@ -7,10 +7,62 @@ use crate::render::canvas::{self, Rgb, WHITE};
 /// Background of the padding and the key panel.
 pub const BACKGROUND: Rgb = WHITE;
 
+/// The colormaps of the maps and their keys.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Colormap {
+    /// Irradiance.
+    Inferno,
+    /// Path length and the error map.
+    Viridis,
+    /// Incidence.
+    Cividis,
+}
+
+/// Entries of a colormap's table: finer than the 8-bit output, so that a
+/// table colour is within one step of the spline's in each channel.
+const TABLE_LEN: usize = 4096;
+
+impl Colormap {
+    fn gradient(self) -> colorous::Gradient {
+        match self {
+            Colormap::Inferno => colorous::INFERNO,
+            Colormap::Viridis => colorous::VIRIDIS,
+            Colormap::Cividis => colorous::CIVIDIS,
+        }
+    }
+
+    /// The colormap sampled at [`TABLE_LEN`] points, computed once: the maps
+    /// colour hundreds of millions of pixels, and the spline is slow.
+    fn table(self) -> &'static [Rgb] {
+        static TABLES: [std::sync::OnceLock<Vec<Rgb>>; 3] =
+            [const { std::sync::OnceLock::new() }; 3];
+        TABLES[self as usize].get_or_init(|| {
+            (0..TABLE_LEN)
+                .map(|i| {
+                    let c = self
+                        .gradient()
+                        .eval_continuous(i as f64 / (TABLE_LEN - 1) as f64);
+                    [c.r, c.g, c.b]
+                })
+                .collect()
+        })
+    }
+}
+
 /// The colour at `t` in 0..1 of a colormap (0 for a non-finite `t`).
-pub fn gradient_colour(gradient: colorous::Gradient, t: f64) -> Rgb {
-    let c = gradient.eval_continuous(if t.is_finite() { t } else { 0.0 });
-    [c.r, c.g, c.b]
+///
+/// ```
+/// use alhazen::render::scale::{Colormap, gradient_colour};
+/// assert_eq!(gradient_colour(Colormap::Inferno, 0.0), [0, 0, 4]);
+/// assert_eq!(gradient_colour(Colormap::Inferno, f64::NAN), [0, 0, 4]);
+/// ```
+pub fn gradient_colour(map: Colormap, t: f64) -> Rgb {
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    map.table()[(t * (TABLE_LEN - 1) as f64).round() as usize]
 }
 
 /// How values map to positions 0..1 along a colour bar.
@@ -37,7 +89,7 @@ impl Scale {
     /// Position of `v` along the bar, clamped to 0..1.
     pub fn position(&self, v: f64) -> f64 {
         let t = match *self {
-            Scale::Log { lo, hi } => (v.log10() - lo.log10()) / (hi.log10() - lo.log10()),
+            Scale::Log { lo, hi } => (v / lo).log10() / (hi / lo).log10(),
             Scale::Linear { lo, hi } => (v - lo) / (hi - lo),
         };
         if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) }

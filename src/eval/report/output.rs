@@ -134,7 +134,7 @@ impl Report {
     pub fn write(&self, dir: &Path) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|source| Error::Write {
             path: dir.to_path_buf(),
-            source,
+            error: source,
         })?;
         let md = self.to_markdown();
         write_atomic(&dir.join("report.md"), |w| {
@@ -142,7 +142,7 @@ impl Report {
         })?;
         let json = serde_json::to_string_pretty(self).map_err(|e| Error::Write {
             path: dir.join("report.json"),
-            source: std::io::Error::other(e),
+            error: std::io::Error::other(e),
         })?;
         write_atomic(&dir.join("report.json"), |w| {
             std::io::Write::write_all(w, json.as_bytes())

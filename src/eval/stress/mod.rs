@@ -177,7 +177,7 @@ impl StressReport {
     pub fn write_outputs(&self, dir: &Path) -> Result<Vec<PathBuf>> {
         std::fs::create_dir_all(dir).map_err(|source| Error::Write {
             path: dir.to_path_buf(),
-            source,
+            error: source,
         })?;
         let chart = dir.join(CHART_FILE);
         self.chart().save_png(&chart, 1000, 640)?;

@@ -1,0 +1,214 @@
+//! `alhazen solve` as a library call: an `.npy` of world receivers solved
+//! into an `.npz`, chunk by chunk, in memory bounded by the chunk whatever
+//! the length of the file. One thread reads and checks the next chunk while
+//! the solver works on this one and another thread writes the last one.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::mpsc::sync_channel;
+use std::time::{Duration, Instant};
+
+use glam::DVec3;
+
+use crate::error::Result;
+use crate::gpu::GpuSolver;
+use crate::io::{PointsReader, refuse_overwrite, write_solve_npz_streamed};
+use crate::problem::{Setup, Status, StatusCounts};
+use crate::progress::{NoProgress, Progress};
+use crate::shader::variant::Solver;
+use crate::solve::{Backend, PointSolve, SolvedChunk};
+
+/// Receivers per chunk by default: 1 Mi rows, about 24 MiB of f64 points
+/// and 12 MiB of f32 normals in flight per stage.
+pub const CHUNK_ROWS: usize = 1 << 20;
+
+/// How to solve a points file.
+///
+/// ```
+/// let options = alhazen::batch::FileOptions::default();
+/// assert!(!options.compress);
+/// assert_eq!(options.chunk_rows, alhazen::batch::CHUNK_ROWS);
+/// ```
+#[derive(Clone)]
+pub struct FileOptions {
+    /// Receivers per chunk: memory is proportional to it.
+    pub chunk_rows: usize,
+    /// Deflate the `.npz` entries (stored by default: faster, larger).
+    pub compress: bool,
+    /// Told of the rows in all and of each chunk solved.
+    pub progress: Arc<dyn Progress>,
+}
+
+impl Default for FileOptions {
+    fn default() -> FileOptions {
+        FileOptions {
+            chunk_rows: CHUNK_ROWS,
+            compress: false,
+            progress: Arc::new(NoProgress),
+        }
+    }
+}
+
+impl std::fmt::Debug for FileOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FileOptions")
+            .field("chunk_rows", &self.chunk_rows)
+            .field("compress", &self.compress)
+            .finish_non_exhaustive()
+    }
+}
+
+/// What [`solve_file`] did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FileSolved {
+    /// Receivers solved.
+    pub rows: u64,
+    /// Receivers per status.
+    pub counts: StatusCounts,
+    /// The backend that ran.
+    pub backend: Backend,
+    /// The adapter, for the GPU.
+    pub adapter: Option<String>,
+    /// Time in the solver (upload, dispatch and readback for the GPU).
+    pub solve_time: Duration,
+    /// Time of the whole call: reading, solving and writing.
+    pub file_time: Duration,
+}
+
+impl FileSolved {
+    /// One line: counts per status, the solve time and `whole`, the time of
+    /// the whole run (the process, for the CLI).
+    ///
+    /// ```
+    /// use alhazen::batch::FileSolved;
+    /// use std::time::Duration;
+    /// let solved = FileSolved {
+    ///     rows: 2,
+    ///     counts: [alhazen::Status::Lit, alhazen::Status::Inside].into_iter().collect(),
+    ///     backend: alhazen::Backend::Cpu,
+    ///     adapter: None,
+    ///     solve_time: Duration::from_millis(1),
+    ///     file_time: Duration::from_millis(3),
+    /// };
+    /// assert_eq!(
+    ///     solved.summary_line(Duration::from_millis(5)),
+    ///     "2 receivers: 1 lit, 0 shadowed, 1 inside; solve 1.000 ms, whole run 5.000 ms (cpu)"
+    /// );
+    /// ```
+    pub fn summary_line(&self, whole: Duration) -> String {
+        let c = self.counts;
+        format!(
+            "{} receivers: {} {}, {} {}, {} {}; solve {:.3} ms, whole run {:.3} ms ({})",
+            self.rows,
+            c.lit,
+            Status::Lit.name(),
+            c.shadowed,
+            Status::Shadowed.name(),
+            c.inside,
+            Status::Inside.name(),
+            self.solve_time.as_secs_f64() * 1e3,
+            whole.as_secs_f64() * 1e3,
+            match (&self.backend, &self.adapter) {
+                (Backend::Gpu, Some(a)) => format!("gpu: {a}"),
+                (b, _) => b.name().to_string(),
+            }
+        )
+    }
+}
+
+/// Solves the receivers of the `.npy` at `points` for `setup` and writes
+/// `normal` and `status` to the `.npz` at `out` (see
+/// [`write_solve_npz_streamed`]: atomically, or into a device, a FIFO or
+/// stdout for `-`). The header of `points` is checked before anything
+/// else; on any error, `out` is left as it was.
+///
+/// ```
+/// use alhazen::{Backend, Light, Setup, Solver, Sphere, batch};
+/// use glam::DVec3;
+/// let dir = tempfile::tempdir().unwrap();
+/// let (points, out) = (dir.path().join("p.npy"), dir.path().join("r.npz"));
+/// alhazen::io::write_points_npy(&points, &[DVec3::new(14.0, 0.0, 4.0)])?;
+/// let setup = Setup::new(Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0)?, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
+/// let solved = batch::solve_file(&points, &out, &setup, Backend::Cpu, None, Solver::default(), &Default::default())?;
+/// assert_eq!(solved.counts.lit, 1);
+/// assert_eq!(alhazen::io::read_npz_f64(&out, "status")?.1, [0.0]);
+/// # Ok::<(), alhazen::Error>(())
+/// ```
+pub fn solve_file(
+    points: &Path,
+    out: &Path,
+    setup: &Setup,
+    backend: Backend,
+    gpu: Option<&mut GpuSolver>,
+    solver: Solver,
+    options: &FileOptions,
+) -> Result<FileSolved> {
+    let start = Instant::now();
+    refuse_overwrite(out, &[points])?;
+    let mut reader = PointsReader::open(points)?;
+    let rows = reader.len();
+    let mut solve = PointSolve::new(setup, backend, gpu, solver)?;
+    let dtype = solve.normal_dtype();
+    let chunk_rows = options.chunk_rows.max(1);
+    let progress = &*options.progress;
+    progress.add_total(rows);
+    let mut counts = StatusCounts::default();
+    write_solve_npz_streamed(out, rows, dtype, options.compress, |arrays| {
+        std::thread::scope(|s| -> Result<()> {
+            let (read_tx, read_rx) = sync_channel::<Result<Vec<DVec3>>>(1);
+            let (write_tx, write_rx) = sync_channel::<SolvedChunk>(1);
+            s.spawn(move || {
+                loop {
+                    let mut chunk = Vec::new();
+                    let next = match reader.read_chunk(&mut chunk, chunk_rows) {
+                        Ok(true) => Ok(chunk),
+                        Ok(false) => break,
+                        Err(e) => Err(e),
+                    };
+                    let failed = next.is_err();
+                    if read_tx.send(next).is_err() || failed {
+                        break;
+                    }
+                }
+            });
+            let solve = &mut solve;
+            let counts = &mut counts;
+            let solver = s.spawn(move || -> Result<()> {
+                for chunk in read_rx {
+                    let solved = solve.solve_chunk(&chunk?)?;
+                    for s in solved
+                        .status
+                        .iter()
+                        .filter_map(|&s| Status::from_code(s.into()))
+                    {
+                        counts.add(s);
+                    }
+                    progress.advance(solved.status.len() as u64);
+                    if write_tx.send(solved).is_err() {
+                        break;
+                    }
+                }
+                Ok(())
+            });
+            // The npz writer is not Send: it writes here, as chunks come.
+            let written = write_rx
+                .iter()
+                .try_for_each(|chunk| arrays.append(&chunk.normals, &chunk.status));
+            drop(write_rx);
+            let solved = solver
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            // A solve error first: a write error after it is its consequence.
+            solved.and(written)
+        })
+    })?;
+    progress.finish();
+    Ok(FileSolved {
+        rows,
+        counts,
+        backend: solve.backend(),
+        adapter: solve.adapter(),
+        solve_time: solve.time(),
+        file_time: start.elapsed(),
+    })
+}

@@ -1,0 +1,374 @@
+//! Runs that go wrong leave earlier outputs as they were: a bad input found
+//! late, a full disk, SIGINT and SIGTERM mid-render, SIGKILL followed by a
+//! new run, and outputs that are not regular files. Each case checks that
+//! the earlier outputs are byte-identical, that no staging directory or
+//! temporary file is left (after the next run, for SIGKILL), and that no
+//! device or FIFO is replaced. The renders run on the CPU backend, so that
+//! these tests need no GPU.
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use alhazen::io::{read_npz_f64, write_points_npy};
+use glam::DVec3;
+
+fn alhazen() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_alhazen"))
+}
+
+/// A scene with two grids and, last, a points set reading `points`.
+fn scene(dir: &Path, points: &str, width: u32) -> PathBuf {
+    let text = format!(
+        r#"
+name = "bad-runs"
+outputs = ["normal", "mask", "irradiance"]
+backend = "cpu"
+
+[sphere]
+centre = [0.0, 0.0, 0.0]
+radius = 1.0
+
+[[lights]]
+position = [2.0, 3.0, 2.0]
+intensity = 100.0
+
+[[receivers]]
+kind = "environment"
+name = "environment"
+centre = [0.0, 0.0, 0.0]
+radius = 6.0
+resolution = [{width}, {height}]
+
+[[receivers]]
+kind = "plane"
+name = "wall"
+corner = [6.0, -2.5, -2.0]
+edge_u = [-12.0, 0.0, 0.0]
+edge_v = [0.0, 0.0, 6.0]
+resolution = [{width}, {height}]
+
+[[receivers]]
+kind = "points"
+name = "probes"
+path = "{points}"
+"#,
+        height = width / 2
+    );
+    static SCENES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = SCENES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let path = dir.join(format!("scene{k}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn probes(dir: &Path) {
+    let points: Vec<DVec3> = (0..50)
+        .map(|i| DVec3::new(3.0 + i as f64 * 0.1, 2.0, 1.0))
+        .collect();
+    write_points_npy(&dir.join("probes.npy"), &points).unwrap();
+}
+
+/// Every file under `dir`: relative path → (length, hash of the bytes).
+fn snapshot(dir: &Path) -> BTreeMap<PathBuf, (usize, u64)> {
+    let mut files = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap().flatten() {
+            let path = entry.path();
+            if entry.file_type().unwrap().is_dir() {
+                stack.push(path);
+            } else {
+                let rel = path.strip_prefix(dir).unwrap().to_path_buf();
+                let bytes = std::fs::read(&path).unwrap();
+                let mut hasher = std::hash::DefaultHasher::new();
+                std::hash::Hash::hash(&bytes, &mut hasher);
+                files.insert(rel, (bytes.len(), std::hash::Hasher::finish(&hasher)));
+            }
+        }
+    }
+    files
+}
+
+/// Names in `dir` that a run leaves only while it runs: staging
+/// directories and the temporary files of atomic writes.
+fn leftovers(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(".alhazen-staging-") || n.ends_with(".tmp"))
+        .collect()
+}
+
+/// A first, good render into `out`: the outputs every later case must keep.
+fn good_render(dir: &Path, out: &Path) -> BTreeMap<PathBuf, (usize, u64)> {
+    probes(dir);
+    let scene = scene(dir, "probes.npy", 64);
+    let status = alhazen()
+        .args(["render", scene.to_str().unwrap(), "--npz", "--out"])
+        .arg(out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let before = snapshot(out);
+    assert!(before.contains_key(Path::new("summary.json")), "{before:?}");
+    before
+}
+
+#[test]
+fn a_missing_points_file_in_the_last_set_writes_nothing() {
+    let tmp = common::temp_dir("missing-points");
+    let out = tmp.path().join("out");
+    let before = good_render(tmp.path(), &out);
+    let scene = scene(tmp.path(), "missing.npy", 64);
+    let run = alhazen()
+        .args(["render", scene.to_str().unwrap(), "--npz", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("receivers[2].path"), "{stderr}");
+    assert!(stderr.contains("missing.npy"), "{stderr}");
+    assert_eq!(
+        stderr.matches("missing.npy").count(),
+        1,
+        "said once: {stderr}"
+    );
+    assert_eq!(snapshot(&out), before);
+    assert!(leftovers(&out).is_empty());
+}
+
+#[test]
+fn a_nan_row_in_the_last_set_writes_nothing() {
+    let tmp = common::temp_dir("nan-points");
+    let out = tmp.path().join("out");
+    let before = good_render(tmp.path(), &out);
+    let mut points = vec![DVec3::new(3.0, 2.0, 1.0); 10];
+    points[7].y = f64::NAN;
+    write_points_npy(&tmp.path().join("nan.npy"), &points).unwrap();
+    let scene = scene(tmp.path(), "nan.npy", 64);
+    let run = alhazen()
+        .args(["render", scene.to_str().unwrap(), "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("row 7"), "{stderr}");
+    assert_eq!(snapshot(&out), before);
+    assert!(leftovers(&out).is_empty());
+}
+
+#[cfg(unix)]
+#[test]
+fn a_full_disk_gives_one_clear_error_and_writes_nothing() {
+    let tmp = common::temp_dir("full-disk");
+    let out = tmp.path().join("out");
+    let before = good_render(tmp.path(), &out);
+    let scene = scene(tmp.path(), "probes.npy", 512);
+    // A file-size limit of 256 KiB in the child, with SIGXFSZ ignored, so
+    // that a write past it fails with EFBIG as on a full disk.
+    let run = Command::new("bash")
+        .arg("-c")
+        .arg("trap '' XFSZ; ulimit -f 256; exec \"$@\"")
+        .arg("bash")
+        .arg(env!("CARGO_BIN_EXE_alhazen"))
+        .args(["render", scene.to_str().unwrap(), "--npz", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{stderr}");
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "one line: {stderr}");
+    assert!(lines[0].starts_with("error: "), "{stderr}");
+    assert!(lines[0].contains("too large"), "{stderr}");
+    assert!(!stderr.contains("ZipWriter"), "{stderr}");
+    assert_eq!(snapshot(&out), before);
+    assert!(leftovers(&out).is_empty(), "{:?}", leftovers(&out));
+}
+
+/// Starts a render long enough to be interrupted and waits until it has
+/// begun writing into its staging directory.
+fn start_long_render(dir: &Path, out: &Path) -> Child {
+    let scene = scene(dir, "probes.npy", 2048);
+    let child = alhazen()
+        .args(["render", scene.to_str().unwrap(), "--out"])
+        .arg(out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let staged_files = std::fs::read_dir(out)
+            .unwrap()
+            .flatten()
+            .filter(|e| {
+                e.file_name()
+                    .to_string_lossy()
+                    .starts_with(".alhazen-staging-")
+            })
+            .filter_map(|e| std::fs::read_dir(e.path()).ok())
+            .map(|d| d.count())
+            .sum::<usize>();
+        if staged_files > 0 {
+            return child;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the render never started writing"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn signal(child: &Child, name: &str) {
+    let status = Command::new("kill")
+        .args([&format!("-{name}"), &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+}
+
+#[cfg(unix)]
+#[test]
+fn sigint_and_sigterm_mid_render_clean_up() {
+    for (name, code) in [("INT", 130), ("TERM", 143)] {
+        let tmp = common::temp_dir(&format!("sig{name}"));
+        let out = tmp.path().join("out");
+        let before = good_render(tmp.path(), &out);
+        let child = start_long_render(tmp.path(), &out);
+        signal(&child, name);
+        let run = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(code), "SIG{name}: {stderr}");
+        assert_eq!(snapshot(&out), before, "SIG{name}");
+        assert!(
+            leftovers(&out).is_empty(),
+            "SIG{name}: {:?}",
+            leftovers(&out)
+        );
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn staging_left_by_sigkill_is_swept_by_the_next_run() {
+    let tmp = common::temp_dir("sigkill");
+    let out = tmp.path().join("out");
+    let before = good_render(tmp.path(), &out);
+    let mut child = start_long_render(tmp.path(), &out);
+    signal(&child, "KILL");
+    child.wait().unwrap();
+    assert_eq!(snapshot_outside_staging(&out), before);
+    assert_eq!(leftovers(&out).len(), 1, "SIGKILL leaves its staging");
+    // The next run in that directory sweeps it.
+    let again = good_render(tmp.path(), &out);
+    // The same files (summary.json differs in its timings).
+    assert!(again.keys().eq(before.keys()), "{again:?}");
+    assert!(leftovers(&out).is_empty(), "{:?}", leftovers(&out));
+}
+
+fn snapshot_outside_staging(dir: &Path) -> BTreeMap<PathBuf, (usize, u64)> {
+    snapshot(dir)
+        .into_iter()
+        .filter(|(p, _)| !p.to_string_lossy().starts_with(".alhazen-staging-"))
+        .collect()
+}
+
+/// `alhazen solve` of a few points onto `out`, on the CPU.
+fn solve_to(dir: &Path, out: &Path) -> std::process::Output {
+    let points = dir.join("solve-points.npy");
+    write_points_npy(
+        &points,
+        &[DVec3::new(0.0, 0.0, 3.0), DVec3::new(0.0, 0.0, -3.0)],
+    )
+    .unwrap();
+    alhazen()
+        .args(["solve", "--light", "0,0,5", "--backend", "cpu", "--points"])
+        .arg(&points)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
+fn is_npz_with_two_receivers(bytes: &[u8], dir: &Path) -> bool {
+    let copy = dir.join("copy.npz");
+    std::fs::write(&copy, bytes).unwrap();
+    read_npz_f64(&copy, "status").is_ok_and(|(shape, s)| shape == [2] && s == [0.0, 1.0])
+}
+
+#[cfg(unix)]
+#[test]
+fn solve_writes_into_a_character_device_without_replacing_it() {
+    use std::os::unix::fs::FileTypeExt;
+    let tmp = common::temp_dir("chardev");
+    // A null device of our own where mknod is allowed (root), else the system's.
+    let own = tmp.path().join("null");
+    let made = Command::new("mknod")
+        .arg(&own)
+        .args(["c", "1", "3"])
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    let device = if made {
+        own
+    } else {
+        eprintln!("mknod is not permitted here: writing to /dev/null instead");
+        PathBuf::from("/dev/null")
+    };
+    let run = solve_to(tmp.path(), &device);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let kind = std::fs::metadata(&device).unwrap().file_type();
+    assert!(kind.is_char_device(), "{device:?} was replaced");
+    assert!(leftovers(device.parent().unwrap()).is_empty() || !made);
+}
+
+#[cfg(unix)]
+#[test]
+fn solve_writes_into_a_fifo_and_to_stdout() {
+    use std::os::unix::fs::FileTypeExt;
+    let tmp = common::temp_dir("fifo");
+    let fifo = tmp.path().join("results.fifo");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read(fifo).unwrap())
+    };
+    let run = solve_to(tmp.path(), &fifo);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let bytes = reader.join().unwrap();
+    assert!(is_npz_with_two_receivers(&bytes, tmp.path()));
+    assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
+    assert!(
+        leftovers(tmp.path()).is_empty(),
+        "{:?}",
+        leftovers(tmp.path())
+    );
+    // `-` is stdout; the summary line then goes to stderr.
+    let run = solve_to(tmp.path(), Path::new("-"));
+    assert!(run.status.success());
+    assert!(is_npz_with_two_receivers(&run.stdout, tmp.path()));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("2 receivers"));
+}
