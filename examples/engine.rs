@@ -137,7 +137,7 @@ fn main() -> Result<()> {
 
     // The engine owns its device; alhazen only borrows it.
     let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
-    descriptor.backends = alhazen::gpu::device::requested_backends();
+    descriptor.backends = alhazen::gpu::device::requested_backends()?;
     let instance = wgpu::Instance::new(descriptor);
     let adapter = pollster::block_on(instance.request_adapter(&Default::default()))
         .context("no GPU adapter (install lavapipe: apt-get install mesa-vulkan-drivers)")?;

@@ -212,3 +212,104 @@ pub fn solve_file(
         file_time: start.elapsed(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::{read_npz_f64, write_points_npy};
+    use crate::problem::{Light, Sphere};
+
+    #[test]
+    fn chunks_of_any_size_give_the_results_of_one_solve() {
+        let dir = tempfile::tempdir().unwrap();
+        let points: Vec<DVec3> = (0..25)
+            .map(|i| {
+                let t = i as f64 * 0.7;
+                DVec3::new(8.0 * t.cos(), 8.0 * t.sin(), (i as f64 - 12.0) * 0.5)
+            })
+            .collect();
+        let input = dir.path().join("p.npy");
+        write_points_npy(&input, &points).unwrap();
+        let setup = Setup::new(
+            Sphere::new(DVec3::new(1.0, -2.0, 0.5), 1.5).unwrap(),
+            Light::Point(DVec3::new(4.0, 3.0, 2.0)),
+        )
+        .unwrap();
+        let whole =
+            crate::solve::solve_with(&setup, &points, Backend::Cpu, None, Solver::default())
+                .unwrap();
+        let crate::io::Normals::F64(expected) = &whole.normals else {
+            panic!("the CPU writes f64 normals")
+        };
+        for chunk_rows in [1, 4, 25, 1000] {
+            let out = dir.path().join(format!("r{chunk_rows}.npz"));
+            let options = FileOptions {
+                chunk_rows,
+                compress: chunk_rows == 4,
+                ..Default::default()
+            };
+            let solved = solve_file(
+                &input,
+                &out,
+                &setup,
+                Backend::Cpu,
+                None,
+                Solver::default(),
+                &options,
+            )
+            .unwrap();
+            assert_eq!(solved.rows, 25);
+            assert_eq!(solved.counts, whole.counts());
+            let (_, status) = read_npz_f64(&out, "status").unwrap();
+            let status: Vec<u8> = status.iter().map(|&s| s as u8).collect();
+            assert_eq!(status, whole.status, "{chunk_rows}");
+            let (shape, normal) = read_npz_f64(&out, "normal").unwrap();
+            assert_eq!(shape, [25, 3]);
+            let flat: Vec<f64> = expected.iter().flatten().copied().collect();
+            // Bit for bit, NaN where not lit.
+            assert!(
+                normal
+                    .iter()
+                    .zip(&flat)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{chunk_rows}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_bad_row_late_in_the_file_leaves_the_earlier_output() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut points = vec![DVec3::new(0.0, 0.0, 3.0); 10];
+        points[8].x = f64::NAN;
+        let input = dir.path().join("p.npy");
+        write_points_npy(&input, &points).unwrap();
+        let out = dir.path().join("r.npz");
+        std::fs::write(&out, b"earlier").unwrap();
+        let setup = Setup::new(Sphere::UNIT, Light::Point(DVec3::new(0.0, 0.0, 5.0))).unwrap();
+        let options = FileOptions {
+            chunk_rows: 3,
+            ..Default::default()
+        };
+        let e = solve_file(
+            &input,
+            &out,
+            &setup,
+            Backend::Cpu,
+            None,
+            Solver::default(),
+            &options,
+        )
+        .unwrap_err();
+        assert!(
+            matches!(e, crate::Error::NonFiniteReceiver { row: 8, .. }),
+            "{e}"
+        );
+        assert_eq!(std::fs::read(&out).unwrap(), b"earlier");
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            2,
+            "no temporary left"
+        );
+    }
+}

@@ -171,5 +171,17 @@ fn io_error_once(e: std::io::Error) -> std::io::Error {
     }
 }
 
+/// An I/O error of reading an input, said once and in words: for the kinds
+/// a user meets, without the "(os error N)" that `std::io::Error` appends.
+pub(crate) fn io_message(e: &std::io::Error) -> String {
+    match e.kind() {
+        std::io::ErrorKind::UnexpectedEof => "truncated: the data ends early".into(),
+        std::io::ErrorKind::NotFound => "no such file".into(),
+        std::io::ErrorKind::PermissionDenied => "permission denied".into(),
+        std::io::ErrorKind::IsADirectory => "is a directory".into(),
+        _ => e.to_string(),
+    }
+}
+
 /// Shorthand for results of this crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;

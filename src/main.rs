@@ -197,10 +197,11 @@ fn parse_solver(s: &str) -> Result<Solver, String> {
 /// Refuses `--solver` where it would not apply: the CPU runs the f64 reference.
 fn check_solver(solver: Option<Solver>, backend: Backend) -> anyhow::Result<Solver> {
     match solver {
-        Some(s) if backend == Backend::Cpu => anyhow::bail!(
+        Some(s) if backend == Backend::Cpu => Err(alhazen::Error::InvalidInput(format!(
             "--solver {} applies to the GPU kernel; --backend cpu always runs the f64 reference",
             s.name()
-        ),
+        ))
+        .into()),
         s => Ok(s.unwrap_or_default()),
     }
 }
@@ -375,9 +376,8 @@ fn run_stress(args: &StressArgs, verbose: bool) -> anyhow::Result<()> {
 
 fn run_render(scene: Option<&PathBuf>, args: &RenderFlags, verbose: bool) -> anyhow::Result<()> {
     let mut scene = match scene {
-        Some(path) => {
-            Scene::load(path).with_context(|| format!("reading scene {}", path.display()))?
-        }
+        // The scene's errors name its file.
+        Some(path) => Scene::load(path)?,
         None => Scene::default_scene().context("the built-in default scene")?,
     };
     if let Some(resolution) = args.resolution {
@@ -395,8 +395,8 @@ fn run_render(scene: Option<&PathBuf>, args: &RenderFlags, verbose: bool) -> any
     if let Some(bar) = Bar::on_terminal("receivers")? {
         options.progress = bar;
     }
-    let rendered = render(&scene, &options, gpu.as_mut())
-        .with_context(|| format!("rendering into {}", out.display()))?;
+    // Every error of a render names its file, field or output.
+    let rendered = render(&scene, &options, gpu.as_mut())?;
     print!("{}", rendered.summary.report());
     println!("wrote {} files to {}:", rendered.files.len(), out.display());
     for file in &rendered.files {

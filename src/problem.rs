@@ -181,6 +181,24 @@ impl Sphere {
     }
 }
 
+/// |v| without the overflow (or underflow) of squaring its components:
+/// 1e300 for (1e300, 0, 0), where `length` gives infinity.
+///
+/// ```
+/// use alhazen::problem::length_without_overflow;
+/// use glam::DVec3;
+/// assert_eq!(length_without_overflow(DVec3::new(1e300, 0.0, 0.0)), 1e300);
+/// assert_eq!(length_without_overflow(DVec3::new(3e-200, 4e-200, 0.0)), 5e-200);
+/// assert_eq!(length_without_overflow(DVec3::ZERO), 0.0);
+/// ```
+pub fn length_without_overflow(v: DVec3) -> f64 {
+    let m = v.abs().max_element();
+    if m == 0.0 || !m.is_finite() {
+        return m;
+    }
+    m * (v / m).length()
+}
+
 /// The farthest a sphere-local point may be from the centre, in radii, to be
 /// sent to the f32 kernel: far inside f32's range, so that a grid generated
 /// in the shader from such points cannot overflow either.
@@ -213,7 +231,7 @@ impl std::fmt::Display for BeyondF32 {
 /// assert!(local_f32(DVec3::new(1e31, 0.0, 0.0)).is_err());
 /// ```
 pub fn local_f32(local: DVec3) -> std::result::Result<Vec3, BeyondF32> {
-    let radii = local.length();
+    let radii = length_without_overflow(local);
     let rounded = local.as_vec3();
     if rounded.is_finite() && radii <= MAX_F32_LOCAL_RADII {
         Ok(rounded)
@@ -300,18 +318,20 @@ impl Setup {
             Light::Point(p) => {
                 if !p.is_finite() {
                     return Err(Error::InvalidInput(format!(
-                        "light position {p} is not finite"
+                        "light position {:?} is not finite",
+                        p.to_array()
                     )));
                 }
                 let local = self.sphere.to_local(p);
-                let distance = local.length();
+                let distance = length_without_overflow(local);
                 if distance.is_nan() || distance <= 1.0 {
                     return Err(Error::LightInsideSphere { distance });
                 }
                 if !local.as_vec3().is_finite() {
                     return Err(Error::InvalidInput(format!(
-                        "light position {p} is too far from the sphere for f32 \
-                         ({distance:e} radii); use a directional light"
+                        "light position {:?} is too far from the sphere for f32 \
+                         ({distance:e} radii); use a directional light",
+                        p.to_array()
                     )));
                 }
                 Ok(LocalLight(local.extend(1.0)))

@@ -195,9 +195,13 @@ fn a_full_disk_gives_one_clear_error_and_writes_nothing() {
 
 /// Starts a render long enough to be interrupted and waits until it has
 /// begun writing into its staging directory.
+#[expect(
+    clippy::zombie_processes,
+    reason = "the child is returned for the caller to signal and wait for; on a timeout it is killed and waited for here"
+)]
 fn start_long_render(dir: &Path, out: &Path) -> Child {
     let scene = scene(dir, "probes.npy", 2048);
-    let child = alhazen()
+    let mut child = alhazen()
         .args(["render", scene.to_str().unwrap(), "--out"])
         .arg(out)
         .stdout(Stdio::null())
@@ -207,7 +211,8 @@ fn start_long_render(dir: &Path, out: &Path) -> Child {
     let deadline = Instant::now() + Duration::from_secs(60);
     loop {
         let staged_files = std::fs::read_dir(out)
-            .unwrap()
+            .into_iter()
+            .flatten()
             .flatten()
             .filter(|e| {
                 e.file_name()
@@ -220,17 +225,19 @@ fn start_long_render(dir: &Path, out: &Path) -> Child {
         if staged_files > 0 {
             return child;
         }
-        assert!(
-            Instant::now() < deadline,
-            "the render never started writing"
-        );
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("the render never started writing");
+        }
         std::thread::sleep(Duration::from_millis(20));
     }
 }
 
 fn signal(child: &Child, name: &str) {
-    let status = Command::new("kill")
-        .args([&format!("-{name}"), &child.id().to_string()])
+    // bash's builtin kill: no procps needed.
+    let status = Command::new("bash")
+        .args(["-c", &format!("kill -{name} {}", child.id())])
         .status()
         .unwrap();
     assert!(status.success());

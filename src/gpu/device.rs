@@ -16,11 +16,38 @@ pub const BACKEND_ENV: &str = "ALHAZEN_BACKEND";
 /// How long a blocking wait for the GPU may take before it is an error.
 pub const DEFAULT_POLL_TIMEOUT: Duration = Duration::from_secs(120);
 
-/// The backends to request: `ALHAZEN_BACKEND` if set, otherwise Vulkan.
-pub fn requested_backends() -> wgpu::Backends {
+/// The names [`wgpu::Backends::from_comma_list`] knows (wgpu 30), checked
+/// here so that a typo is an error rather than a log line and no adapter.
+const BACKEND_NAMES: [&str; 11] = [
+    "vulkan", "vk", "dx12", "d3d12", "metal", "mtl", "opengl", "gles", "gl", "webgpu", "noop",
+];
+
+/// The backends to request: `ALHAZEN_BACKEND` if set, otherwise Vulkan. An
+/// unknown name in the variable is an error that names it.
+///
+/// ```
+/// // Without ALHAZEN_BACKEND in the environment:
+/// # if std::env::var_os("ALHAZEN_BACKEND").is_none() {
+/// assert_eq!(alhazen::gpu::device::requested_backends()?, wgpu::Backends::VULKAN);
+/// # }
+/// # Ok::<(), alhazen::Error>(())
+/// ```
+pub fn requested_backends() -> Result<wgpu::Backends> {
     match std::env::var(BACKEND_ENV) {
-        Ok(list) if !list.trim().is_empty() => wgpu::Backends::from_comma_list(&list),
-        _ => wgpu::Backends::VULKAN,
+        Ok(list) if !list.trim().is_empty() => {
+            if let Some(bad) = list
+                .split(',')
+                .map(|name| name.trim().to_lowercase())
+                .find(|name| !BACKEND_NAMES.contains(&name.as_str()))
+            {
+                return Err(Error::InvalidInput(format!(
+                    "{BACKEND_ENV}: unknown wgpu backend '{bad}'; use a comma-separated \
+                     list of vulkan, gl, metal, dx12 or webgpu"
+                )));
+            }
+            Ok(wgpu::Backends::from_comma_list(&list))
+        }
+        _ => Ok(wgpu::Backends::VULKAN),
     }
 }
 
@@ -44,7 +71,7 @@ impl GpuContext {
     /// the crate can use (timestamp queries and f64 shaders where present)
     /// and the adapter's own limits.
     pub fn new() -> Result<GpuContext> {
-        Self::with_backends(requested_backends())
+        Self::with_backends(requested_backends()?)
     }
 
     /// Like [`GpuContext::new`] for an explicit set of backends.

@@ -195,7 +195,18 @@ pub fn temp_file_beside(path: &Path, tag: &str) -> Result<NamedTempFile> {
     // owner-only file that `tempfile` makes by default.
     #[cfg(unix)]
     builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
-    builder.tempfile_in(dir).map_err(err)
+    builder.tempfile_in(dir).map_err(|e| {
+        // Said once, naming the directory (tempfile adds the temporary's
+        // path to the OS message).
+        let message = match e.kind() {
+            std::io::ErrorKind::NotFound => format!("no directory {}", dir.display()),
+            std::io::ErrorKind::PermissionDenied => {
+                format!("permission denied in {}", dir.display())
+            }
+            kind => format!("{kind} in {}", dir.display()),
+        };
+        err(std::io::Error::new(e.kind(), message))
+    })
 }
 
 /// Fails if `output` names the same file as any of `inputs`.

@@ -10,10 +10,16 @@ use npyz::WriterBuilder;
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
 
-/// Reads an (n, 3) float32/float64 `.npy` file of world points.
+/// Reads an (n, 3) float32/float64 `.npy` file of world points, all of it
+/// ([`crate::io::PointsReader`] reads one chunk at a time).
 pub fn read_points(path: &Path) -> Result<Vec<DVec3>> {
-    let bytes = std::fs::read(path).map_err(|e| Error::bad_file(path, e.to_string()))?;
-    parse_points(path, &bytes)
+    let mut reader = crate::io::PointsReader::open(path)?;
+    let mut points = Vec::new();
+    let mut chunk = Vec::new();
+    while reader.read_chunk(&mut chunk, 1 << 20)? {
+        points.append(&mut chunk);
+    }
+    Ok(points)
 }
 
 /// Parses the bytes of an (n, 3) float32/float64 `.npy` file. `path` only

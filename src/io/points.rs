@@ -4,12 +4,12 @@
 //! and a row that is not finite is named by its row in the whole file.
 
 use std::fs::File;
-use std::io::BufReader;
+use std::io::{BufReader, Seek};
 use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, io_message};
 
 /// The element type of a points file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -81,8 +81,13 @@ fn open_header(path: &Path) -> Result<(npyz::NpyFile<BufReader<File>>, u64, Poin
         .metadata()
         .map_err(|e| Error::bad_file(path, io_message(&e)))?
         .len();
-    let npy = npyz::NpyFile::new(BufReader::with_capacity(1 << 20, file))
+    let mut reader = BufReader::with_capacity(1 << 20, file);
+    let header = npyz::NpyHeader::from_reader(&mut reader)
         .map_err(|e| Error::bad_file(path, format!("not a .npy file: {}", io_message(&e))))?;
+    let data_offset = reader
+        .stream_position()
+        .map_err(|e| Error::bad_file(path, io_message(&e)))?;
+    let npy = npyz::NpyFile::with_header(header, reader);
     let shape = npy.shape().to_vec();
     if shape.len() != 2 || shape[1] != 3 {
         return Err(Error::bad_file(
@@ -106,12 +111,11 @@ fn open_header(path: &Path) -> Result<(npyz::NpyFile<BufReader<File>>, u64, Poin
     let declared = n
         .checked_mul(3 * item)
         .ok_or_else(|| Error::bad_file(path, format!("declared size of {n} rows overflows")))?;
-    if declared > file_len {
+    let data_len = file_len.saturating_sub(data_offset);
+    if declared > data_len {
         return Err(Error::bad_file(
             path,
-            format!(
-                "truncated: {n} rows need {declared} bytes of data, the file has {file_len} bytes in all"
-            ),
+            format!("truncated: {n} rows need {declared} bytes of data, the file has {data_len}"),
         ));
     }
     Ok((npy, n, dtype))
@@ -122,17 +126,6 @@ fn not_float(path: &Path, found: &str) -> Error {
         path,
         format!("expected float32 or float64, found dtype '{found}'"),
     )
-}
-
-/// An I/O error's message without the doubled "(os error N)" description
-/// that `std::io::Error`'s Display gives for some kinds.
-pub(crate) fn io_message(e: &std::io::Error) -> String {
-    match e.kind() {
-        std::io::ErrorKind::UnexpectedEof => "truncated: the data ends early".into(),
-        std::io::ErrorKind::NotFound => "no such file".into(),
-        std::io::ErrorKind::PermissionDenied => "permission denied".into(),
-        _ => e.to_string(),
-    }
 }
 
 fn cursor(npy: npyz::NpyFile<BufReader<File>>, dtype: PointsDType) -> std::io::Result<Cursor> {
@@ -240,5 +233,118 @@ impl PointsReader {
         let mut chunk = Vec::new();
         while self.read_chunk(&mut chunk, chunk_rows)? {}
         Ok(self.len)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use npyz::WriterBuilder;
+
+    /// An (n, 3) file of `dtype` in `order` holding `points`.
+    fn write(path: &Path, points: &[[f64; 3]], fortran: bool, f32: bool) {
+        let n = points.len() as u64;
+        let values: Vec<f64> = if fortran {
+            (0..3)
+                .flat_map(|c| points.iter().map(move |p| p[c]))
+                .collect()
+        } else {
+            points.iter().flatten().copied().collect()
+        };
+        let file = std::io::BufWriter::new(File::create(path).unwrap());
+        let order = if fortran {
+            npyz::Order::Fortran
+        } else {
+            npyz::Order::C
+        };
+        if f32 {
+            write_values(file, n, order, values.iter().map(|&v| v as f32));
+        } else {
+            write_values(file, n, order, values.iter().copied());
+        }
+    }
+
+    fn write_values<T: npyz::AutoSerialize>(
+        file: impl std::io::Write,
+        n: u64,
+        order: npyz::Order,
+        values: impl Iterator<Item = T>,
+    ) {
+        let mut w = npyz::WriteOptions::new()
+            .default_dtype()
+            .shape(&[n, 3])
+            .order(order)
+            .writer(file)
+            .begin_nd()
+            .unwrap();
+        w.extend(values).unwrap();
+        w.finish().unwrap();
+    }
+
+    fn read_all(path: &Path, chunk_rows: usize) -> Result<Vec<DVec3>> {
+        let mut reader = PointsReader::open(path)?;
+        let (mut all, mut chunk) = (Vec::new(), Vec::new());
+        while reader.read_chunk(&mut chunk, chunk_rows)? {
+            assert!(chunk.len() <= chunk_rows);
+            all.extend_from_slice(&chunk);
+        }
+        Ok(all)
+    }
+
+    #[test]
+    fn every_order_dtype_and_chunk_size_reads_the_same_rows() {
+        let dir = tempfile::tempdir().unwrap();
+        let points: Vec<[f64; 3]> = (0..10)
+            .map(|i| [i as f64, 0.5 * i as f64, -(i as f64) - 0.25])
+            .collect();
+        let expected: Vec<DVec3> = points.iter().map(|&p| DVec3::from_array(p)).collect();
+        for fortran in [false, true] {
+            for f32 in [false, true] {
+                let path = dir.path().join(format!("p-{fortran}-{f32}.npy"));
+                write(&path, &points, fortran, f32);
+                let whole = crate::io::read_points(&path).unwrap();
+                assert_eq!(whole, expected);
+                for chunk_rows in [1, 3, 10, 64] {
+                    assert_eq!(
+                        read_all(&path, chunk_rows).unwrap(),
+                        expected,
+                        "{path:?} {chunk_rows}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_bad_row_is_named_by_its_row_in_the_file_whatever_the_chunk() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut points = vec![[1.0, 2.0, 3.0]; 9];
+        points[7][2] = f64::INFINITY;
+        for fortran in [false, true] {
+            let path = dir.path().join(format!("bad-{fortran}.npy"));
+            write(&path, &points, fortran, false);
+            for chunk_rows in [1, 4, 100] {
+                let e = read_all(&path, chunk_rows).unwrap_err();
+                assert!(
+                    matches!(e, Error::NonFiniteReceiver { row: 7, .. }),
+                    "{e} ({chunk_rows})"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn truncated_and_empty_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.npy");
+        write(&path, &[[1.0, 2.0, 3.0]; 4], false, false);
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &bytes[..bytes.len() - 8]).unwrap();
+        let e = PointsReader::open(&path).unwrap_err().to_string();
+        assert!(e.contains("truncated"), "{e}");
+        write(&path, &[], false, true);
+        let reader = PointsReader::open(&path).unwrap();
+        assert!(reader.is_empty());
+        assert_eq!(read_all(&path, 5).unwrap(), []);
     }
 }

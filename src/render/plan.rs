@@ -8,7 +8,7 @@ use crate::error::{Error, Result};
 use crate::problem::LocalLight;
 use crate::render::paint::Painter;
 use crate::scene::{LitSetup, ReceiverSpec, Scene, SceneOutput};
-use crate::shader::variant::Output;
+use crate::shader::variant::{Output, Solver};
 use crate::solve::{Backend, BandLight, Wanted};
 
 /// The decisions of one render.
@@ -62,6 +62,12 @@ impl Plan {
                 Backend::Cpu
             }
         };
+        if backend == Backend::Cpu && scene.solver != Solver::default() {
+            notes.push(format!(
+                "solver = \"{}\" applies to the GPU kernel; the CPU ran the f64 reference",
+                scene.solver.name()
+            ));
+        }
         let mut error = scene.wants(SceneOutput::Error);
         if error && backend == Backend::Cpu {
             error = false;

@@ -19,19 +19,28 @@ impl Scene {
         if !self.sphere.centre.is_finite() {
             return Err(self.err(
                 "sphere.centre",
-                format!("{} is not finite", self.sphere.centre),
+                format!("{:?} is not finite", self.sphere.centre.to_array()),
             ));
         }
         if !(self.sphere.radius.is_finite() && self.sphere.radius > 0.0) {
             return Err(self.err(
                 "sphere.radius",
-                format!("{} must be finite and > 0", self.sphere.radius),
+                format!("{:?} must be finite and > 0", self.sphere.radius),
             ));
         }
         self.validate_lights()?;
         self.validate_receiver_sets()?;
         if self.outputs.is_empty() {
             return Err(self.err("outputs", "ask for at least one output"));
+        }
+        if self.solver.is_benchmark_only() {
+            return Err(self.err(
+                "solver",
+                format!(
+                    "\"{}\" is a benchmark variant of `alhazen report` that computes no reflection",
+                    self.solver.name()
+                ),
+            ));
         }
         Ok(())
     }
@@ -50,7 +59,7 @@ impl Scene {
             if !(l.intensity.is_finite() && l.intensity > 0.0) {
                 return Err(self.err(
                     format!("lights[{i}].intensity"),
-                    format!("{} must be finite and > 0", l.intensity),
+                    format!("{:?} must be finite and > 0", l.intensity),
                 ));
             }
         }
@@ -169,7 +178,7 @@ impl Scene {
         if !(e.radius.is_finite() && e.radius > 0.0) {
             return Err(self.err(
                 field("radius"),
-                format!("{} must be finite and > 0", e.radius),
+                format!("{:?} must be finite and > 0", e.radius),
             ));
         }
         self.finite(field("up"), e.up)?;
@@ -182,7 +191,11 @@ impl Scene {
         if forward.length() <= 1e-9 * e.forward.length() || forward.length().is_nan() {
             return Err(self.err(
                 field("forward"),
-                format!("{} is zero or parallel to up {}", e.forward, e.up),
+                format!(
+                    "{:?} is zero or parallel to up {:?}",
+                    e.forward.to_array(),
+                    e.up.to_array()
+                ),
             ));
         }
         self.within_f32(&field("centre"), e.centre)?;
