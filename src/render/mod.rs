@@ -37,7 +37,7 @@ pub mod summary;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::sync_channel;
+use std::sync::mpsc::{SyncSender, sync_channel};
 use std::time::Instant;
 
 use crate::error::Result;
@@ -252,30 +252,13 @@ impl Renderer<'_, '_> {
                     }
                     Ok(())
                 });
-                let solved = (|| -> Result<()> {
-                    for band_rows in grid.band_rows(self.options.band_receivers.max(1)) {
-                        let band = grid.band(band_rows);
-                        let results = self.bands.solve(plan, &band, &*self.options.progress)?;
-                        for (s, r) in stats.iter_mut().zip(&results) {
-                            s.accumulate(plan, &band, r);
-                        }
-                        if multi {
-                            for i in 0..band.len() {
-                                let sum: f64 = results.iter().map(|r| r.band.irradiance[i]).sum();
-                                if sum > 0.0 {
-                                    total.add(sum);
-                                }
-                            }
-                        }
-                        let t = Instant::now();
-                        npz.append(plan, &band, &results)?;
-                        self.times.npz_s += t.elapsed().as_secs_f64();
-                        if tx.send((band, results)).is_err() {
-                            break;
-                        }
-                    }
-                    Ok(())
-                })();
+                let solved = self.solve_grid(
+                    &grid,
+                    &mut stats,
+                    multi.then_some(&mut total),
+                    &mut npz,
+                    &tx,
+                );
                 drop(tx);
                 let painted = painter
                     .join()
@@ -297,6 +280,42 @@ impl Renderer<'_, '_> {
             total_irradiance: multi.then(|| total.finished()).flatten(),
             files: written,
         })
+    }
+
+    /// Solves `grid` band by band: statistics, the summed irradiance (with
+    /// several lights) and the arrays here, then each band to `painter`.
+    fn solve_grid(
+        &mut self,
+        grid: &Grid,
+        stats: &mut [LightStats],
+        mut total: Option<&mut ValueRange>,
+        npz: &mut NpzFiles,
+        painter: &SyncSender<(Band, Vec<LightResults>)>,
+    ) -> Result<()> {
+        let plan = self.plan;
+        for band_rows in grid.band_rows(self.options.band_receivers.max(1)) {
+            let band = grid.band(band_rows);
+            let results = self.bands.solve(plan, &band, &*self.options.progress)?;
+            for (s, r) in stats.iter_mut().zip(&results) {
+                s.accumulate(plan, &band, r);
+            }
+            if let Some(total) = total.as_deref_mut() {
+                for i in 0..band.len() {
+                    let sum: f64 = results.iter().map(|r| r.band.irradiance[i]).sum();
+                    if sum > 0.0 {
+                        total.add(sum);
+                    }
+                }
+            }
+            let t = Instant::now();
+            npz.append(plan, &band, &results)?;
+            self.times.npz_s += t.elapsed().as_secs_f64();
+            if painter.send((band, results)).is_err() {
+                // The painter failed; its error is the one to report.
+                break;
+            }
+        }
+        Ok(())
     }
 
     fn render_points(
