@@ -269,6 +269,12 @@ fn run_solve(args: &SolveArgs, verbose: bool, started: Instant) -> anyhow::Resul
     let setup = Setup::new(args.sphere, light)?;
     let backend = args.backend.into();
     let solver = check_solver(args.solver, backend)?;
+    if args.out.as_os_str() == "-" && std::io::stdout().is_terminal() {
+        return Err(alhazen::Error::InvalidInput(
+            "--out - writes a binary .npz to stdout, which is a terminal; redirect it".into(),
+        )
+        .into());
+    }
     let mut options = alhazen::batch::FileOptions {
         compress: args.compress,
         ..Default::default()
