@@ -147,7 +147,7 @@ pub fn solve_file(
     refuse_overwrite(out, &[points])?;
     let mut reader = PointsReader::open(points)?;
     let rows = reader.len();
-    let mut solve = PointSolve::new(setup, backend, gpu, solver)?;
+    let mut solve = PointSolve::new(setup, backend, gpu, solver)?.reading(points);
     let dtype = solve.normal_dtype();
     let chunk_rows = options.chunk_rows.max(1);
     let progress = &*options.progress;

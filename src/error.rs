@@ -54,7 +54,7 @@ pub enum Error {
     },
 
     /// An output could not be written.
-    #[error("cannot write {path}: {error}")]
+    #[error("cannot write {path}: {}", innermost(.error))]
     Write {
         /// The output file.
         path: PathBuf,
@@ -157,6 +157,21 @@ impl Error {
             _ => 1,
         }
     }
+}
+
+/// The innermost I/O error's message: `tempfile` wraps each error of a
+/// temporary file with "at path .NAME.XXXXXX.tmp", zip and npyz wrap theirs
+/// again; the user's message names the output instead.
+fn innermost(e: &std::io::Error) -> String {
+    let mut message = e.to_string();
+    let mut cause: Option<&(dyn std::error::Error + 'static)> = e.get_ref().map(|r| r as _);
+    while let Some(c) = cause {
+        if let Some(io) = c.downcast_ref::<std::io::Error>() {
+            message = io.to_string();
+        }
+        cause = c.source();
+    }
+    message
 }
 
 /// An I/O error whose message says its cause once: one that wraps another

@@ -269,9 +269,10 @@ fn run_solve(args: &SolveArgs, verbose: bool, started: Instant) -> anyhow::Resul
     let setup = Setup::new(args.sphere, light)?;
     let backend = args.backend.into();
     let solver = check_solver(args.solver, backend)?;
-    if args.out.as_os_str() == "-" && std::io::stdout().is_terminal() {
+    let to_stdout = alhazen::io::output_kind(&args.out) == alhazen::io::OutputKind::Stdout;
+    if to_stdout && std::io::stdout().is_terminal() {
         return Err(alhazen::Error::InvalidInput(
-            "--out - writes a binary .npz to stdout, which is a terminal; redirect it".into(),
+            "--out writes a binary .npz to stdout, which is a terminal; redirect it".into(),
         )
         .into());
     }
@@ -293,7 +294,7 @@ fn run_solve(args: &SolveArgs, verbose: bool, started: Instant) -> anyhow::Resul
         &options,
     )?;
     let line = solved.summary_line(started.elapsed());
-    if args.out.as_os_str() == "-" {
+    if to_stdout {
         // stdout carries the .npz.
         eprintln!("{line}");
     } else {
@@ -428,9 +429,8 @@ fn clean_up_on_signals() -> anyhow::Result<()> {
         .name("signals".into())
         .spawn(move || {
             if let Some(signal) = signals.forever().next() {
-                alhazen::io::remove_live_files();
-                eprintln!("\ninterrupted: no output of this run was kept");
-                std::process::exit(128 + signal);
+                eprintln!("\ninterrupted: removing this run's unfinished outputs");
+                alhazen::io::remove_live_files_and_exit(128 + signal);
             }
         })
         .context("starting the signal thread")?;
@@ -474,6 +474,11 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        // A signal handler is removing the outputs and exits with its own
+        // code; the error is what its cleanup broke.
+        Err(_) if alhazen::io::stopping() => loop {
+            std::thread::park();
+        },
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::from(exit_code(&e))

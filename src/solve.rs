@@ -405,6 +405,8 @@ pub struct PointSolve<'a> {
     solver: Box<dyn BandSolver + Send + 'a>,
     rows: usize,
     time: Duration,
+    /// The file the receivers come from, named in errors.
+    source: Option<std::path::PathBuf>,
 }
 
 impl std::fmt::Debug for PointSolve<'_> {
@@ -455,14 +457,25 @@ impl<'a> PointSolve<'a> {
             solver,
             rows: 0,
             time: Duration::ZERO,
+            source: None,
         })
+    }
+
+    /// Names `path`, the file the receivers come from, in errors about them.
+    pub fn reading(mut self, path: &std::path::Path) -> PointSolve<'a> {
+        self.source = Some(path.to_path_buf());
+        self
     }
 
     /// Solves the next chunk of world receivers. Rows are numbered on from
     /// the earlier chunks in errors, e.g. a receiver beyond the f32 range.
     pub fn solve_chunk(&mut self, points: &[DVec3]) -> Result<SolvedChunk> {
         let local = local_points(&self.setup.sphere, points).map_err(|(row, e)| {
-            Error::InvalidInput(format!("receiver row {} {e}", self.rows + row))
+            let row = self.rows + row;
+            match &self.source {
+                Some(path) => Error::bad_file(path, format!("row {row} {e}")),
+                None => Error::InvalidInput(format!("receiver row {row} {e}")),
+            }
         })?;
         let band = Band::points(local, 0);
         let wanted = Wanted {

@@ -108,12 +108,16 @@ fn leftovers(dir: &Path) -> Vec<String> {
 fn good_render(dir: &Path, out: &Path) -> BTreeMap<PathBuf, (usize, u64)> {
     probes(dir);
     let scene = scene(dir, "probes.npy", 64);
-    let status = alhazen()
+    let run = alhazen()
         .args(["render", scene.to_str().unwrap(), "--npz", "--out"])
         .arg(out)
-        .status()
+        .output()
         .unwrap();
-    assert!(status.success());
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let before = snapshot(out);
     assert!(before.contains_key(Path::new("summary.json")), "{before:?}");
     before
@@ -170,27 +174,36 @@ fn a_full_disk_gives_one_clear_error_and_writes_nothing() {
     let tmp = common::temp_dir("full-disk");
     let out = tmp.path().join("out");
     let before = good_render(tmp.path(), &out);
-    let scene = scene(tmp.path(), "probes.npy", 512);
-    // A file-size limit of 256 KiB in the child, with SIGXFSZ ignored, so
-    // that a write past it fails with EFBIG as on a full disk.
-    let run = Command::new("bash")
-        .arg("-c")
-        .arg("trap '' XFSZ; ulimit -f 256; exec \"$@\"")
-        .arg("bash")
-        .arg(env!("CARGO_BIN_EXE_alhazen"))
-        .args(["render", scene.to_str().unwrap(), "--npz", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&run.stderr);
-    assert_eq!(run.status.code(), Some(1), "{stderr}");
-    let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
-    assert_eq!(lines.len(), 1, "one line: {stderr}");
-    assert!(lines[0].starts_with("error: "), "{stderr}");
-    assert!(lines[0].contains("too large"), "{stderr}");
-    assert!(!stderr.contains("ZipWriter"), "{stderr}");
-    assert_eq!(snapshot(&out), before);
-    assert!(leftovers(&out).is_empty(), "{:?}", leftovers(&out));
+    // A file-size limit in the child, with SIGXFSZ ignored, so that a write
+    // past it fails with EFBIG as on a full disk: 256 KiB stops a 512 × 256
+    // render while it streams its arrays; 1000 KiB lets every array of a
+    // 256 × 128 render through and stops the `.npz` that gathers them.
+    for (width, limit_kib) in [(512, 256), (256, 1000)] {
+        let scene = scene(tmp.path(), "probes.npy", width);
+        let run = Command::new("bash")
+            .arg("-c")
+            .arg(format!("trap '' XFSZ; ulimit -f {limit_kib}; exec \"$@\""))
+            .arg("bash")
+            .arg(env!("CARGO_BIN_EXE_alhazen"))
+            .args(["render", scene.to_str().unwrap(), "--npz", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(1), "{stderr}");
+        let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+        assert_eq!(lines.len(), 1, "one line: {stderr}");
+        assert!(lines[0].starts_with("error: cannot write "), "{stderr}");
+        assert!(lines[0].contains("too large"), "{stderr}");
+        // It names the output, not a temporary or the staging directory.
+        assert!(
+            !stderr.contains(".tmp") && !stderr.contains("staging"),
+            "{stderr}"
+        );
+        assert!(!stderr.contains("ZipWriter"), "{stderr}");
+        assert_eq!(snapshot(&out), before, "{width}");
+        assert!(leftovers(&out).is_empty(), "{:?}", leftovers(&out));
+    }
 }
 
 /// Starts a render long enough to be interrupted and waits until it has
@@ -373,9 +386,40 @@ fn solve_writes_into_a_fifo_and_to_stdout() {
         "{:?}",
         leftovers(tmp.path())
     );
-    // `-` is stdout; the summary line then goes to stderr.
-    let run = solve_to(tmp.path(), Path::new("-"));
-    assert!(run.status.success());
-    assert!(is_npz_with_two_receivers(&run.stdout, tmp.path()));
-    assert!(String::from_utf8_lossy(&run.stderr).contains("2 receivers"));
+    // `-` and /dev/stdout are stdout; the summary line then goes to stderr.
+    for stdout in ["-", "/dev/stdout"] {
+        let run = solve_to(tmp.path(), Path::new(stdout));
+        assert!(run.status.success(), "{stdout}");
+        assert!(
+            is_npz_with_two_receivers(&run.stdout, tmp.path()),
+            "{stdout}"
+        );
+        assert!(String::from_utf8_lossy(&run.stderr).contains("2 receivers"));
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn solve_through_a_symbolic_link_replaces_its_target_and_keeps_the_link() {
+    let tmp = common::temp_dir("symlink");
+    let target = tmp.path().join("results.npz");
+    std::fs::write(&target, b"old").unwrap();
+    let link = tmp.path().join("link.npz");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    let run = solve_to(tmp.path(), &link);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(is_npz_with_two_receivers(
+        &std::fs::read(&target).unwrap(),
+        tmp.path()
+    ));
 }

@@ -38,6 +38,7 @@ pub fn requested_backends() -> Result<wgpu::Backends> {
             if let Some(bad) = list
                 .split(',')
                 .map(|name| name.trim().to_lowercase())
+                .filter(|name| !name.is_empty())
                 .find(|name| !BACKEND_NAMES.contains(&name.as_str()))
             {
                 return Err(Error::InvalidInput(format!(

@@ -44,9 +44,12 @@ impl<T: Write + Seek + Send> WriteSeek for T {}
 /// Where a single-file output goes.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum OutputKind {
-    /// A regular file, new or existing: written atomically.
-    Regular,
-    /// `-`: standard output.
+    /// A regular file, new or existing, written atomically: a temporary
+    /// file beside this path (the link's target, for a symbolic link) is
+    /// renamed over it, so a symbolic link stays one.
+    Regular(PathBuf),
+    /// Standard output: `-`, or a path to the file stdout is open on
+    /// (`/dev/stdout`, `/proc/self/fd/1`, a redirect target).
     Stdout,
     /// An existing file that is not a regular file (a device, a FIFO):
     /// written directly, never replaced.
@@ -54,22 +57,53 @@ pub enum OutputKind {
 }
 
 /// What [`write_output`] does with `path`.
+///
+/// ```
+/// use alhazen::io::{OutputKind, output_kind};
+/// assert_eq!(output_kind("-".as_ref()), OutputKind::Stdout);
+/// # #[cfg(unix)]
+/// assert_eq!(output_kind("/dev/null".as_ref()), OutputKind::Special);
+/// ```
 pub fn output_kind(path: &Path) -> OutputKind {
     if path.as_os_str() == "-" {
         return OutputKind::Stdout;
     }
+    // `metadata` follows symbolic links: their targets decide.
     match std::fs::metadata(path) {
+        Ok(m) if is_stdout(&m) => OutputKind::Stdout,
         Ok(m) if !m.is_file() && !m.is_dir() => OutputKind::Special,
-        _ => OutputKind::Regular,
+        Ok(m) if m.is_file() => {
+            OutputKind::Regular(std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()))
+        }
+        _ => OutputKind::Regular(path.to_path_buf()),
+    }
+}
+
+/// True when `m` is the file this process's stdout is open on.
+fn is_stdout(m: &std::fs::Metadata) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        ["/dev/fd/1", "/proc/self/fd/1"]
+            .iter()
+            .find_map(|p| std::fs::metadata(p).ok())
+            .is_some_and(|out| out.dev() == m.dev() && out.ino() == m.ino())
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = m;
+        false
     }
 }
 
 /// Writes one output file, whatever `path` is: a regular file atomically
 /// (as [`write_atomic`]); `-` to stdout; an existing device or FIFO
-/// directly, never renamed over. `write` gets a seekable writer (a
-/// temporary file for stdout and special files, copied to them when
-/// complete), and its errors come back as they are; I/O errors of the
-/// output itself name `path`.
+/// directly, never renamed over (see [`output_kind`]). `write` gets a
+/// seekable writer: for stdout and special files that is an anonymous
+/// temporary file in the system's temporary directory (`$TMPDIR`), which
+/// holds the whole output and is copied to them when complete, since a zip
+/// archive cannot be written to a pipe as it goes. Its errors come back as
+/// they are; I/O errors of the output itself name `path`.
 ///
 /// ```
 /// let dir = tempfile::tempdir().unwrap();
@@ -92,8 +126,8 @@ pub fn write_output(
         error: source,
     };
     match output_kind(path) {
-        OutputKind::Regular => {
-            let mut file = AtomicFile::create(path)?;
+        OutputKind::Regular(target) => {
+            let mut file = AtomicFile::create(&target)?;
             write(file.writer()).map_err(|e| e.with_path(path))?;
             file.commit()
         }
@@ -116,7 +150,9 @@ pub fn write_output(
 }
 
 /// The buffered writer of an atomic file's temporary file (`Write + Seek`).
-pub type TempWriter = BufWriter<NamedTempFile>;
+/// (It writes to the plain `File`: `NamedTempFile`'s own `Write` adds the
+/// temporary's path to every error, and the user's message names the output.)
+pub type TempWriter = BufWriter<File>;
 
 /// A file being written atomically: it lives under a temporary name next to
 /// its target until [`AtomicFile::commit`] renames it over the target, and
@@ -127,6 +163,8 @@ pub type TempWriter = BufWriter<NamedTempFile>;
 pub struct AtomicFile {
     path: PathBuf,
     writer: TempWriter,
+    /// The temporary's name: removed when dropped unless persisted.
+    temp: tempfile::TempPath,
     /// Lists the temporary file for a signal handler's cleanup.
     _live: LiveGuard,
 }
@@ -134,11 +172,12 @@ pub struct AtomicFile {
 impl AtomicFile {
     /// Creates the temporary file for `path`, in its directory.
     pub fn create(path: &Path) -> Result<AtomicFile> {
-        let temp = temp_file_beside(path, "")?;
-        let live = LiveGuard::new(temp.path());
+        let (temp, live) = LiveGuard::create(path, || temp_file_beside(path, ""), |t| t.path())?;
+        let (file, temp) = temp.into_parts();
         Ok(AtomicFile {
             path: path.to_path_buf(),
-            writer: BufWriter::new(temp),
+            writer: BufWriter::new(file),
+            temp,
             _live: live,
         })
     }
@@ -150,7 +189,7 @@ impl AtomicFile {
 
     /// The temporary path the content is written to until commit.
     pub fn temp_path(&self) -> &Path {
-        self.writer.get_ref().path()
+        &self.temp
     }
 
     /// The writer of the temporary file.
@@ -164,10 +203,12 @@ impl AtomicFile {
             path: self.path.clone(),
             error: source,
         };
-        let tmp = self.writer.into_inner().map_err(|e| err(e.into_error()))?;
-        tmp.as_file().sync_all().map_err(err)?;
+        let file = self.writer.into_inner().map_err(|e| err(e.into_error()))?;
+        file.sync_all().map_err(err)?;
+        drop(file);
+        let temp = self.temp;
         commit_unless_stopping(&self.path, || {
-            tmp.persist(&self.path).map_err(|e| err(e.error))?;
+            temp.persist(&self.path).map_err(|e| err(e.error))?;
             Ok(())
         })
     }

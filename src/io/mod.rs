@@ -20,8 +20,8 @@ pub use atomic::{
 };
 pub use npy::{parse_points, read_points, write_points_npy};
 pub use npz::{
-    DType, Normals, NpyStream, SolveArrays, npz_dtype, read_npz_f64, write_npz, write_solve_npz,
+    DType, Normals, NpyStream, SolveArrays, npz_dtype, read_npz_f64, write_npz,
     write_solve_npz_streamed,
 };
 pub use points::{PointsDType, PointsReader};
-pub use staging::{LiveGuard, Staging, remove_live_files};
+pub use staging::{LiveGuard, Staging, remove_live_files_and_exit, stopping};

@@ -20,39 +20,6 @@ pub enum Normals {
     F64(Vec<[f64; 3]>),
 }
 
-/// Writes `normal` (n, 3) and `status` (n,) uint8 to an `.npz`, atomically.
-pub fn write_solve_npz(path: &Path, normals: &Normals, status: &[u8]) -> Result<()> {
-    write_atomic(path, |w| write_npz_to(w, normals, status))
-}
-
-fn write_npz_to<W: Write + Seek>(w: W, normals: &Normals, status: &[u8]) -> std::io::Result<()> {
-    let mut npz = npyz::npz::NpzWriter::new(w);
-    match normals {
-        Normals::F32(n) => add_array(&mut npz, "normal", &[n.len() as u64, 3], n.iter().flatten())?,
-        Normals::F64(n) => add_array(&mut npz, "normal", &[n.len() as u64, 3], n.iter().flatten())?,
-    }
-    add_array(&mut npz, "status", &[status.len() as u64], status.iter())?;
-    npz.zip_writer().finish()?;
-    Ok(())
-}
-
-/// Adds one array, deflated, to an `.npz` being written.
-fn add_array<'a, T: npyz::AutoSerialize + Copy + 'a, W: Write + Seek>(
-    npz: &mut npyz::npz::NpzWriter<W>,
-    name: &str,
-    shape: &[u64],
-    values: impl Iterator<Item = &'a T>,
-) -> std::io::Result<()> {
-    let options = npyz::zip::write::FileOptions::default();
-    let mut a = npz
-        .array::<T>(name, options)?
-        .default_dtype()
-        .shape(shape)
-        .begin_nd()?;
-    a.extend(values.copied())?;
-    a.finish()
-}
-
 /// Runs `f` on the array `name` of the `.npz` at `path`.
 fn with_array<T>(
     path: &Path,
@@ -213,19 +180,13 @@ pub fn write_npz(path: &Path, arrays: Vec<NpyStream>) -> Result<()> {
         .collect::<std::io::Result<Vec<_>>>()
         .map_err(err)?;
     write_atomic(path, |w| {
-        let mut npz = npyz::npz::NpzWriter::new(w);
+        let mut zip = Zip::new(w);
         for (name, temp) in &finished {
             let size = std::fs::metadata(temp)?.len();
-            let options = npyz::zip::write::FileOptions::default()
-                .compression_method(npyz::zip::CompressionMethod::Stored)
-                .large_file(size >= u32::MAX as u64);
-            npz.zip_writer()
-                .start_file(npyz::npz::file_name_from_array_name(name), options)
-                .map_err(std::io::Error::other)?;
-            std::io::copy(&mut File::open(temp)?, npz.zip_writer())?;
+            zip.start(name, size, false)?;
+            std::io::copy(&mut File::open(temp)?, &mut zip)?;
         }
-        npz.zip_writer().finish().map_err(std::io::Error::other)?;
-        Ok(())
+        zip.finish()
     })
 }
 
@@ -260,9 +221,15 @@ impl<'w> Zip<'w> {
         } else {
             npyz::zip::CompressionMethod::Stored
         };
+        // Deflate can grow incompressible data slightly: leave a margin.
+        let bound = if compress {
+            size + size / 1000 + (1 << 16)
+        } else {
+            size
+        };
         let options = npyz::zip::write::FileOptions::default()
             .compression_method(method)
-            .large_file(size >= u32::MAX as u64);
+            .large_file(bound >= u32::MAX as u64);
         self.writer()?
             .start_file(npyz::npz::file_name_from_array_name(name), options)
             .map_err(std::io::Error::other)

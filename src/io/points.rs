@@ -77,10 +77,11 @@ impl std::fmt::Debug for PointsReader {
 /// Opens `path` and parses its header: shape, dtype and order, checked.
 fn open_header(path: &Path) -> Result<(npyz::NpyFile<BufReader<File>>, u64, PointsDType)> {
     let file = File::open(path).map_err(|e| Error::bad_file(path, io_message(&e)))?;
-    let file_len = file
+    let metadata = file
         .metadata()
-        .map_err(|e| Error::bad_file(path, io_message(&e)))?
-        .len();
+        .map_err(|e| Error::bad_file(path, io_message(&e)))?;
+    // A pipe or a device has no length to check the header against.
+    let file_len = metadata.is_file().then_some(metadata.len());
     let mut reader = BufReader::with_capacity(1 << 20, file);
     let header = npyz::NpyHeader::from_reader(&mut reader)
         .map_err(|e| Error::bad_file(path, format!("not a .npy file: {}", io_message(&e))))?;
@@ -111,8 +112,9 @@ fn open_header(path: &Path) -> Result<(npyz::NpyFile<BufReader<File>>, u64, Poin
     let declared = n
         .checked_mul(3 * item)
         .ok_or_else(|| Error::bad_file(path, format!("declared size of {n} rows overflows")))?;
-    let data_len = file_len.saturating_sub(data_offset);
-    if declared > data_len {
+    if let Some(data_len) = file_len.map(|len| len.saturating_sub(data_offset))
+        && declared > data_len
+    {
         return Err(Error::bad_file(
             path,
             format!("truncated: {n} rows need {declared} bytes of data, the file has {data_len}"),
@@ -142,6 +144,12 @@ impl PointsReader {
         let (npy, len, dtype) = open_header(path)?;
         let err = |e: std::io::Error| Error::bad_file(path, io_message(&e));
         let cursors = if npy.order() == npyz::Order::Fortran && len > 0 {
+            if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) {
+                return Err(Error::bad_file(
+                    path,
+                    "Fortran-order data is read column by column, which needs a regular file, not a pipe",
+                ));
+            }
             // Three cursors, one per column, each on its own file handle.
             let mut cursors = vec![cursor(npy, dtype).map_err(err)?];
             for column in 1..3u64 {

@@ -7,8 +7,8 @@
 //!
 //! A signal handler cannot run destructors, so every staging directory and
 //! every temporary file of an atomic write is also listed while it lives;
-//! [`remove_live_files`] removes them all, and is what the CLI's SIGINT and
-//! SIGTERM handler calls before it exits. A run killed outright (SIGKILL)
+//! [`remove_live_files_and_exit`] removes them all and exits, and is what
+//! the CLI's SIGINT and SIGTERM handler calls. A run killed outright (SIGKILL)
 //! leaves its staging directory behind; the next [`Staging::create`] in that
 //! directory recognises it by the dead PID in its name and removes it.
 
@@ -22,10 +22,10 @@ use crate::error::{Error, Result};
 /// Staging directories and temporary files alive in this process.
 static LIVE: Mutex<BTreeSet<PathBuf>> = Mutex::new(BTreeSet::new());
 
-/// Set by [`remove_live_files`]: from then on no output is committed.
+/// Set by [`remove_live_files_and_exit`]: from then on no output is committed.
 static STOPPING: AtomicBool = AtomicBool::new(false);
 
-/// Runs `commit` (renames into place) unless [`remove_live_files`] has
+/// Runs `commit` (renames into place) unless [`remove_live_files_and_exit`] has
 /// run or is running: the two exclude each other, so that a signal never
 /// lands in the middle of a commit.
 pub(crate) fn commit_unless_stopping<T>(
@@ -42,54 +42,74 @@ pub(crate) fn commit_unless_stopping<T>(
     commit()
 }
 
-/// Lists `path` for [`remove_live_files`] while the guard lives.
+/// Lists `path` for [`remove_live_files_and_exit`] while the guard lives.
 #[derive(Debug)]
 pub struct LiveGuard(PathBuf);
 
 impl LiveGuard {
     /// Lists `path` until the guard is dropped.
     pub fn new(path: &Path) -> LiveGuard {
-        if let Ok(mut live) = LIVE.lock() {
-            live.insert(path.to_path_buf());
-        }
+        lock_live().insert(path.to_path_buf());
         LiveGuard(path.to_path_buf())
     }
+
+    /// Creates a file or directory with `create` and lists it (its path
+    /// given by `path_of`), both under the list's lock, so that a signal
+    /// handler never misses one that exists. Refused once a handler has run.
+    pub(crate) fn create<T>(
+        target: &Path,
+        create: impl FnOnce() -> Result<T>,
+        path_of: impl FnOnce(&T) -> &Path,
+    ) -> Result<(T, LiveGuard)> {
+        let mut live = lock_live();
+        if STOPPING.load(Ordering::SeqCst) {
+            return Err(interrupted(target));
+        }
+        let made = create()?;
+        let path = path_of(&made).to_path_buf();
+        live.insert(path.clone());
+        Ok((made, LiveGuard(path)))
+    }
+}
+
+fn lock_live() -> std::sync::MutexGuard<'static, BTreeSet<PathBuf>> {
+    LIVE.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+fn interrupted(path: &Path) -> Error {
+    Error::Write {
+        path: path.to_path_buf(),
+        error: std::io::Error::new(std::io::ErrorKind::Interrupted, "interrupted"),
+    }
+}
+
+/// True once [`remove_live_files_and_exit`] has begun: the process is about
+/// to exit, and errors of writes it broke are not worth reporting.
+pub fn stopping() -> bool {
+    STOPPING.load(Ordering::SeqCst)
 }
 
 impl Drop for LiveGuard {
     fn drop(&mut self) {
-        if let Ok(mut live) = LIVE.lock() {
-            live.remove(&self.0);
-        }
+        lock_live().remove(&self.0);
     }
 }
 
 /// Removes every staging directory and temporary file this process has
-/// open, for a signal handler about to exit, and makes every later commit
-/// fail. Returns how many it removed.
-///
-/// ```
-/// let dir = tempfile::tempdir().unwrap();
-/// let staging = alhazen::io::Staging::create(dir.path())?;
-/// let path = staging.path().to_path_buf();
-/// assert_eq!(alhazen::io::remove_live_files(), 1);
-/// assert!(!path.exists());
-/// // Nothing is committed after it.
-/// assert!(staging.commit(&[]).is_err());
-/// # Ok::<(), alhazen::Error>(())
-/// ```
-pub fn remove_live_files() -> usize {
-    let live = LIVE.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+/// open, for a signal handler, and exits with `code`. The list stays locked
+/// until the exit, so no other thread creates, lists or commits an output
+/// in between.
+pub fn remove_live_files_and_exit(code: i32) -> ! {
+    let live = lock_live();
     STOPPING.store(true, Ordering::SeqCst);
-    live.iter()
-        .filter(|p| {
-            if p.is_dir() {
-                std::fs::remove_dir_all(p).is_ok()
-            } else {
-                std::fs::remove_file(p).is_ok()
-            }
-        })
-        .count()
+    for p in live.iter() {
+        let _ = if p.is_dir() {
+            std::fs::remove_dir_all(p)
+        } else {
+            std::fs::remove_file(p)
+        };
+    }
+    std::process::exit(code)
 }
 
 /// The name prefix of staging directories.
@@ -125,11 +145,16 @@ impl Staging {
         };
         std::fs::create_dir_all(out_dir).map_err(err)?;
         sweep(out_dir);
-        let dir = tempfile::Builder::new()
-            .prefix(&format!("{STAGING_PREFIX}{}-", std::process::id()))
-            .tempdir_in(out_dir)
-            .map_err(err)?;
-        let live = LiveGuard::new(dir.path());
+        let (dir, live) = LiveGuard::create(
+            out_dir,
+            || {
+                tempfile::Builder::new()
+                    .prefix(&format!("{STAGING_PREFIX}{}-", std::process::id()))
+                    .tempdir_in(out_dir)
+                    .map_err(err)
+            },
+            |d| d.path(),
+        )?;
         Ok(Staging {
             out_dir: out_dir.to_path_buf(),
             dir,

@@ -83,7 +83,31 @@ pub fn render(
     // Nothing is written before every input is known to be good, and
     // nothing replaces an earlier output before every file is complete.
     let staging = Staging::create(&options.out_dir)?;
-    plan.stage_dir = Some(staging.path().to_path_buf());
+    let stage_dir = staging.path().to_path_buf();
+    plan.stage_dir = Some(stage_dir.clone());
+    render_staged(scene, options, gpu, &plan, staging, start).map_err(|e| match e {
+        // Name the output, not where it was staged.
+        crate::Error::Write { path, error } if path.starts_with(&stage_dir) => {
+            crate::Error::Write {
+                path: options
+                    .out_dir
+                    .join(path.strip_prefix(&stage_dir).unwrap_or(&path)),
+                error,
+            }
+        }
+        e => e,
+    })
+}
+
+/// [`render`] once its inputs are checked and its staging directory exists.
+fn render_staged(
+    scene: &Scene,
+    options: &RenderOptions,
+    gpu: Option<&mut GpuSolver>,
+    plan: &Plan,
+    staging: Staging,
+    start: Instant,
+) -> Result<Rendered> {
     let solver: Box<dyn BandSolver + '_> = match (plan.backend, gpu) {
         (Backend::Gpu, Some(gpu)) => Box::new(GpuBands::new(gpu, scene.solver)),
         _ => Box::new(CpuBands::default()),
@@ -91,7 +115,7 @@ pub fn render(
     let adapter = solver.adapter();
     let mut renderer = Renderer {
         scene,
-        plan: &plan,
+        plan,
         options,
         bands: Bands {
             solver,

@@ -206,6 +206,23 @@ fn nice_step(v: f64) -> f64 {
 mod tests {
     use super::*;
 
+    #[test]
+    fn colormap_tables_are_within_one_step_of_the_spline() {
+        for map in [Colormap::Inferno, Colormap::Viridis, Colormap::Cividis] {
+            for i in 0..=10_000 {
+                let t = i as f64 / 10_000.0;
+                let c = map.gradient().eval_continuous(t);
+                let table = gradient_colour(map, t);
+                for (a, b) in table.iter().zip([c.r, c.g, c.b]) {
+                    assert!(
+                        a.abs_diff(b) <= 1,
+                        "{map:?} at {t}: {table:?} against {c:?}"
+                    );
+                }
+            }
+        }
+    }
+
     fn assert_ticks_ordered(ticks: &[(String, f64)]) {
         assert!(ticks.len() >= 2, "{ticks:?}");
         assert_eq!(ticks[0].1, 0.0, "{ticks:?}");
