@@ -87,9 +87,12 @@ struct PlaneFrame {
 // The f64 file replaces this region with plain f64 arithmetic (see
 // src/shader/precision.rs); keep every bit trick inside it.
 
-// A quiet NaN, for "no reflection".
+// A quiet NaN, for "no reflection". The bits go through a `var` so that
+// the bitcast is not a const-expression: WGSL makes a NaN from constant
+// evaluation a shader-creation error, and Tint (Chromium) enforces it.
 fn nan_f32() -> f32 {
-    return bitcast<f32>(0x7fc00000u);
+    var bits = 0x7fc00000u;
+    return bitcast<f32>(bits);
 }
 
 // Exact split x = hi + lo with at most 12 significant bits in each half, so

@@ -39,6 +39,9 @@
 //! * [`render`]: a [`Scene`] in, highlight maps (PNG), raw arrays and a
 //!   summary out.
 //! * [`eval`]: the stress suite and the error-against-run-time report.
+//! * [`web`]: the generated files of the browser page (`web/`): its WGSL
+//!   and the bindings, layouts, grids and self-test inputs its JavaScript
+//!   needs.
 //!
 //! The `alhazen` binary (the `cli` feature, on by default) is a thin layer
 //! over [`render`], [`solve()`] and [`eval`].
@@ -100,6 +103,7 @@ pub mod render;
 pub mod scene;
 pub mod shader;
 pub mod solve;
+pub mod web;
 
 pub use error::{Error, Result};
 pub use gpu::GpuContext;
