@@ -51,6 +51,32 @@ use crate::solve::reference_at_kernel_inputs;
 /// The self-test's grid: `[width, height]`.
 pub const SELFTEST_RESOLUTION: [u32; 2] = [128, 64];
 
+/// u = 2⁻²³, one unit in the last place of 1 in f32.
+const U: f32 = 1.0 / 8_388_608.0;
+
+/// Inputs of the self-test's probe of the exact-arithmetic helpers
+/// (`web/probe.wgsl`), chosen so that plain f32 arithmetic gets each one
+/// wrong: `two_sum(1, 2⁻³⁰)` (error term 2⁻³⁰);
+/// `difference_of_products` of (1 + 3u)(1 + 5u) − (1 + 7u)(1 + u), exactly
+/// 2⁻⁴³; `norm2_minus_one(1 + 2⁻¹², 0, 0)`, exactly 2⁻¹¹ + 2⁻²⁴; and the
+/// same difference of products written plainly, which is 0 unless the
+/// compiler fuses a multiply-add.
+pub const PROBE_INPUTS: [f32; 13] = [
+    1.0,
+    1.0 / 1_073_741_824.0,
+    1.0 + 3.0 * U,
+    1.0 + 5.0 * U,
+    1.0 + 7.0 * U,
+    1.0 + U,
+    1.0 + 1.0 / 4096.0,
+    0.0,
+    0.0,
+    1.0 + 3.0 * U,
+    1.0 + 5.0 * U,
+    1.0 + 7.0 * U,
+    1.0 + U,
+];
+
 /// One generated file of the page.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct WebFile {
@@ -144,6 +170,10 @@ pub fn page_files(page: &Scene, selftest: &Scene) -> Result<Vec<WebFile>> {
         &format!("export const scene = {};", page_json(page)?),
         &format!("export const selftest = {};", selftest_json(selftest)?),
         &format!("export const inferno = {};", inferno_json()),
+        &format!(
+            "export const probeInputs = {};",
+            json!(PROBE_INPUTS.map(f64::from))
+        ),
         &format!("export const noLight = {};", json!(NO_LIGHT)),
         "",
     ];

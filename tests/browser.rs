@@ -9,6 +9,10 @@
 //!   of the GPU tests: max angular error ≤ 1e-6 rad over the lit receivers,
 //!   status mismatches only inside the boundary band.
 //! * The same grid on wgpu (naga, lavapipe), for the figures beside it.
+//! * Both also run `web/probe.wgsl` and print whether the compiler kept the
+//!   kernel's exact-arithmetic helpers exact (a figure, not a bound: the
+//!   kernel's accuracy does not rest on them).
+//! * Without an adapter the page says so.
 //! * A screenshot of the interactive view is not blank.
 //!
 //! Chromium is required: the browser tests fail with an install hint
@@ -28,7 +32,7 @@ use alhazen::grid::{Band, Grid};
 use alhazen::math::compare::Comparison;
 use alhazen::scene::LitSetup;
 use alhazen::solve::{BandLight, BandSolver, GpuBands, Wanted, reference_at_kernel_inputs};
-use alhazen::web::{SELFTEST_RESOLUTION, page_files, selftest_grid};
+use alhazen::web::{PROBE_INPUTS, SELFTEST_RESOLUTION, page_files, selftest_grid};
 use alhazen::{LocalLight, Scene, Solver, Status};
 use glam::DVec3;
 use serde_json::Value;
@@ -266,6 +270,34 @@ struct GridResult {
     status: Vec<Status>,
 }
 
+/// What `web/probe.wgsl` found: for each exact-arithmetic helper whether
+/// it came out exact, and whether a plain a·b − c·d was fused.
+fn probe_findings(outputs: &[f32]) -> String {
+    let x = PROBE_INPUTS.map(f64::from);
+    let i = PROBE_INPUTS;
+    let two_sum = f64::from(outputs[0]) == (x[0] + x[1]) - f64::from(i[0] + i[1]);
+    let products = outputs[1] == (x[2] * x[3] - x[4] * x[5]) as f32;
+    let norm = outputs[2] == (x[6] * x[6] + x[7] * x[7] + x[8] * x[8] - 1.0) as f32;
+    let plain = i[9] * i[10] - i[11] * i[12];
+    let word = |exact: bool| if exact { "exact" } else { "NOT exact" };
+    format!(
+        "two_sum {} ({:e}), difference_of_products {} ({:e}), norm2_minus_one {} ({:e}), \
+         plain a*b - c*d {} ({:e})",
+        word(two_sum),
+        outputs[0],
+        word(products),
+        outputs[1],
+        word(norm),
+        outputs[2],
+        if outputs[3] == plain {
+            "not fused"
+        } else {
+            "fused"
+        },
+        outputs[3]
+    )
+}
+
 /// [`WEBGPU_FLAGS`] and then `more`.
 fn webgpu(more: &[&str]) -> Vec<String> {
     WEBGPU_FLAGS
@@ -414,6 +446,15 @@ fn selftest_in_chromium_matches_the_cpu_reference() {
         "the self-test wrote nothing; page message: {message}"
     );
     let result = parse_selftest(&text);
+    let json: Value = serde_json::from_str(&text).unwrap();
+    let probe: Vec<f32> = json["probe"]["outputs"]
+        .as_array()
+        .expect("the self-test ran the probe")
+        .iter()
+        .map(|v| v.as_f64().expect("a probe output is a number") as f32)
+        .collect();
+    assert_eq!(probe.len(), 4);
+    eprintln!("Chromium probe: {}", probe_findings(&probe));
     let (_, band, lit) = selftest_band();
     let (max, lit_count, mismatches) = check_against_reference("chromium", &result, &band, &lit);
     eprintln!(
@@ -438,6 +479,7 @@ fn selftest_grid_on_wgpu_matches_the_cpu_reference() {
         normal: true,
         ..Default::default()
     };
+    eprintln!("wgpu probe: {}", probe_findings(&wgpu_probe(&gpu.context)));
     let mut bands = GpuBands::new(&mut gpu, Solver::Robust);
     let r = bands.solve_band(&band, &light, wanted).unwrap();
     let result = GridResult {
@@ -451,6 +493,64 @@ fn selftest_grid_on_wgpu_matches_the_cpu_reference() {
          {mismatches} status mismatches (all in the boundary band)",
         result.adapter
     );
+}
+
+/// `web/probe.wgsl` on wgpu (naga, then the driver's compiler).
+fn wgpu_probe(context: &alhazen::GpuContext) -> Vec<f32> {
+    use wgpu::util::DeviceExt;
+    let probe = std::fs::read_to_string(root().join("web/probe.wgsl")).unwrap();
+    let device = &context.device;
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("probe"),
+        source: wgpu::ShaderSource::Wgsl(
+            format!("{}\n{probe}", alhazen::shader::REFLECTION_WGSL).into(),
+        ),
+    });
+    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some("probe"),
+        layout: None,
+        module: &module,
+        entry_point: Some("probe"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    let input = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("probe in"),
+        contents: bytemuck::cast_slice(&PROBE_INPUTS),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    let output = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("probe out"),
+        size: 16,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("probe"),
+        layout: &pipeline.get_bind_group_layout(0),
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: input.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: output.as_entire_binding(),
+            },
+        ],
+    });
+    let mut encoder = device.create_command_encoder(&Default::default());
+    {
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("probe"),
+            timestamp_writes: None,
+        });
+        pass.set_pipeline(&pipeline);
+        pass.set_bind_group(0, &group, &[]);
+        pass.dispatch_workgroups(1, 1, 1);
+    }
+    context.queue.submit([encoder.finish()]);
+    bytemuck::pod_collect_to_vec(&alhazen::gpu::download(context, &output).unwrap())
 }
 
 #[test]

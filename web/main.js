@@ -9,7 +9,7 @@
 // the generated self-test inputs, written as JSON into <pre id="selftest">
 // for tests/browser.rs to compare with the CPU reference.
 
-import { inferno, noLight, scene, selftest } from './generated/page.js';
+import { inferno, noLight, probeInputs, scene, selftest } from './generated/page.js';
 import {
     createKernel, dispatchGrid, fetchText, gridResources, packParams, paramsOffset, shaderModule,
 } from './kernel.js';
@@ -96,6 +96,35 @@ async function readBack(device, source, size, label) {
     return copy;
 }
 
+/** Runs probe.wgsl: what the compiler does to the exact-arithmetic helpers. */
+async function runProbe(device) {
+    const reflection = await fetchText('generated/reflection.wgsl');
+    const module = await shaderModule(device, 'probe', `${reflection}\n${await fetchText('probe.wgsl')}`);
+    const pipeline = await device.createComputePipelineAsync({
+        label: 'probe', layout: 'auto', compute: { module, entryPoint: 'probe' },
+    });
+    const input = new Float32Array(probeInputs);
+    const inBuffer = device.createBuffer({
+        label: 'probe in', size: input.byteLength, usage: GPUBufferUsage.STORAGE | GPUBufferUsage.COPY_DST,
+    });
+    device.queue.writeBuffer(inBuffer, 0, input);
+    const outBuffer = device.createBuffer({
+        label: 'probe out', size: 16, usage: GPUBufferUsage.STORAGE | GPUBufferUsage.COPY_SRC,
+    });
+    const encoder = device.createCommandEncoder({ label: 'probe' });
+    const pass = encoder.beginComputePass({ label: 'probe' });
+    pass.setPipeline(pipeline);
+    pass.setBindGroup(0, device.createBindGroup({
+        label: 'probe', layout: pipeline.getBindGroupLayout(0),
+        entries: [{ binding: 0, resource: { buffer: inBuffer } }, { binding: 1, resource: { buffer: outBuffer } }],
+    }));
+    pass.dispatchWorkgroups(1);
+    pass.end();
+    device.queue.submit([encoder.finish()]);
+    const outputs = new Float32Array(await readBack(device, outBuffer, 16, 'probe out'));
+    return { inputs: Array.from(input), outputs: Array.from(outputs) };
+}
+
 /** The self-test: one dispatch, normals and statuses out as JSON. */
 async function runSelftest(gpu) {
     const { device } = gpu;
@@ -110,6 +139,7 @@ async function runSelftest(gpu) {
     const count = selftest.width * selftest.height;
     const normal4 = new Float32Array(await readBack(device, res.buffers.normal, count * 16, 'selftest normal'));
     const mask = new Uint32Array(await readBack(device, res.buffers.mask, count * 4, 'selftest mask'));
+    const probe = await runProbe(device);
     const error = await device.popErrorScope();
     if (error) {
         throw new PageError(`self-test: ${error.message}`);
@@ -126,6 +156,7 @@ async function runSelftest(gpu) {
         height: selftest.height,
         normal,
         status: Array.from(mask),
+        probe,
     });
     $('adapter').textContent = `${gpu.name}: self-test done, ${count} receivers`;
     release();
