@@ -13,7 +13,7 @@
 //! * `page.js`: an ES module with each kernel's bindings (read from its naga
 //!   module by [`crate::shader::bindings::reflect`]), its overrides, the
 //!   member offsets of `struct Params` (from naga), the page scene's grids
-//!   as [`KernelParams`] fields and environment table, the colour bars'
+//!   as [`KernelParams`] words and environment tables, the colour bars'
 //!   scales, the inferno colormap and the colour of "no light" (those of
 //!   `alhazen render`), and the self-test's inputs.
 //!
@@ -247,17 +247,11 @@ fn params_layout(variant: &str, module: &naga::Module) -> Result<Value> {
     Ok(json!({"size": span, "fields": fields}))
 }
 
-/// [`KernelParams`] as `{field: value}` (f32 values widened exactly to
-/// f64, so that the JavaScript `Float32Array` gets the same bits).
-fn params_json(p: &KernelParams) -> Value {
-    let v = |a: [f32; 4]| a.map(f64::from).to_vec();
-    json!({
-        "light": v(p.light), "light_dir": v(p.light_dir), "light_u": v(p.light_u),
-        "light_terms": v(p.light_terms), "origin": v(p.origin), "axis_u": v(p.axis_u),
-        "axis_v": v(p.axis_v), "axis_w": v(p.axis_w), "sphere": v(p.sphere),
-        "count": p.count, "first": p.first, "width": p.width,
-        "intensity": f64::from(p.intensity),
-    })
+/// [`KernelParams`] as the 32-bit words the page uploads as they are: the
+/// page needs no field list of its own (only the light's offsets, from
+/// `paramsLayout`).
+fn params_words(p: &KernelParams) -> Vec<u32> {
+    bytemuck::pod_collect_to_vec(bytemuck::bytes_of(p))
 }
 
 /// One grid as the page dispatches it: size, parameters (light prepared on
@@ -272,7 +266,7 @@ fn band_json(grid: &Grid, lit: &LitSetup) -> Result<(Band, Value)> {
         .map(|c| [f64::from(c[0]), f64::from(c[1])])
         .collect();
     let value = json!({"width": grid.width, "height": grid.height,
-                       "params": params_json(&params), "table": table});
+                       "params": params_words(&params), "table": table});
     Ok((band, value))
 }
 

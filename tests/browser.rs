@@ -132,6 +132,11 @@ impl Server {
                     Some("/hold") => {
                         let _ = request.respond(tiny_http::Response::empty(204));
                     }
+                    Some("/sleep") => {
+                        // For DRAG_SCRIPT: real time for the GPU to draw.
+                        std::thread::sleep(Duration::from_secs(3));
+                        let _ = request.respond(tiny_http::Response::empty(204));
+                    }
                     Some("/done") => {
                         released = true;
                         for r in held.drain(..).chain([request]) {
@@ -175,6 +180,12 @@ fn static_file(url: &str) -> tiny_http::Response<std::io::Cursor<Vec<u8>>> {
     } else {
         path.to_string()
     };
+    if path == "/drag.html" {
+        let page = std::fs::read_to_string(root().join("web/index.html")).unwrap();
+        let page = page.replace("</body>", &format!("<script>{DRAG_SCRIPT}</script></body>"));
+        let header = tiny_http::Header::from_bytes("Content-Type", "text/html").unwrap();
+        return tiny_http::Response::from_data(page.into_bytes()).with_header(header);
+    }
     let relative = Path::new(path.trim_start_matches('/'));
     let safe = relative
         .components()
@@ -591,6 +602,52 @@ fn interactive_view_is_drawn() {
         std::fs::copy(&png, to).unwrap();
     }
     check_screenshot(&image::open(&png).unwrap().to_rgb8());
+}
+
+/// Appended to the page as `drag.html`: once the first frame is shown, a
+/// scripted drag on the highlight map from (100, 60) to (380, 90), then a
+/// synchronous request to `/sleep`, which blocks the page for 3 s of real
+/// time (Chromium's virtual time would not wait for the GPU).
+const DRAG_SCRIPT: &str = "
+function drag() {
+  if (!document.getElementById('timing').textContent) { setTimeout(drag, 10); return; }
+  const map = document.getElementById('map');
+  const r = map.getBoundingClientRect();
+  const at = (type, x, y) => map.dispatchEvent(new PointerEvent(type,
+    { clientX: r.left + map.clientLeft + x, clientY: r.top + map.clientTop + y,
+      pointerId: 1, bubbles: true }));
+  document.getElementById('message').dataset.before = document.getElementById('light').textContent;
+  at('pointerdown', 100, 60); at('pointermove', 380, 90); at('pointerup', 380, 90);
+  requestAnimationFrame(() => requestAnimationFrame(() => {
+    const x = new XMLHttpRequest(); x.open('GET', 'sleep', false); x.send();
+  }));
+}
+drag();
+";
+
+/// Dragging on the map moves the light to that direction and redraws.
+#[test]
+fn dragging_on_the_map_moves_the_light() {
+    let Some(binary) = chromium("dragging_on_the_map_moves_the_light") else {
+        return;
+    };
+    let dom = run_chromium(&binary, &webgpu(&["--dump-dom"]), "drag.html?hold");
+    let before = dom
+        .split("data-before=\"")
+        .nth(1)
+        .and_then(|s| s.split('"').next())
+        .expect("the drag ran");
+    let after = element_text(&dom, "span", "light").unwrap_or_default();
+    // The map's (380, 90) of 512 × 256: longitude 87.2°, latitude 26.7°, at
+    // the light's distance (4.39) from the centre.
+    assert!(
+        after.starts_with("light at (0.19, 3.91, 1.97)"),
+        "light before the drag: {before:?}, after: {after:?}"
+    );
+    assert!(
+        dom.contains("<div id=\"message\" hidden"),
+        "the page shows a message"
+    );
 }
 
 /// Without a GPU adapter the page says so, in the page and in the

@@ -1,8 +1,8 @@
 // The crate's kernel on a WebGPU device, driven only by what the crate
 // generated (generated/page.js): the WGSL file of each variant, its
-// bindings as naga reads them, its pipeline-overridable constants, and the
-// byte layout of `struct Params`. Nothing here knows a binding number or an
-// offset of its own.
+// bindings as naga reads them, its pipeline-overridable constants, each
+// grid's `KernelParams` as words, and the byte offsets of `struct Params`.
+// Nothing here knows a binding number or an offset of its own.
 
 import { kernels, paramsLayout } from './generated/page.js';
 
@@ -27,31 +27,25 @@ export async function shaderModule(device, label, code) {
     return module;
 }
 
-/** `struct Params` as bytes, from `{field: number | number[]}`. */
-export function packParams(values) {
-    const bytes = new ArrayBuffer(paramsLayout.size);
-    const views = { f32: new Float32Array(bytes), u32: new Uint32Array(bytes) };
-    for (const field of paramsLayout.fields) {
-        const value = values[field.name];
-        if (value === undefined) {
-            throw new Error(`params: no value for ${field.name}`);
-        }
-        const list = Array.isArray(value) ? value : [value];
-        if (list.length !== field.count) {
-            throw new Error(`params.${field.name}: ${list.length} values, expected ${field.count}`);
-        }
-        views[field.type].set(list, field.offset / 4);
-    }
-    return bytes;
-}
-
-/** Byte offset of a field of `struct Params`. */
-export function paramsOffset(name) {
+function paramsField(name) {
     const field = paramsLayout.fields.find((f) => f.name === name);
     if (!field) {
         throw new Error(`struct Params has no field ${name}`);
     }
-    return field.offset;
+    return field;
+}
+
+/** Byte offset of a field of `struct Params`. */
+export function paramsOffset(name) {
+    return paramsField(name).offset;
+}
+
+/** The value of a field of `struct Params` in generated words. */
+export function paramsValue(words, name) {
+    const field = paramsField(name);
+    const bits = new Uint32Array(words);
+    const view = field.type === 'f32' ? new Float32Array(bits.buffer) : bits;
+    return Array.from(view.subarray(field.offset / 4, field.offset / 4 + field.count));
 }
 
 /**
@@ -95,7 +89,8 @@ export function gridResources(device, kernel, grid, label) {
                 size: b.size,
                 usage: GPUBufferUsage.UNIFORM | GPUBufferUsage.COPY_DST,
             });
-            device.queue.writeBuffer(buffer, 0, packParams(grid.params));
+            // The crate's `KernelParams`, as words (generated/page.js).
+            device.queue.writeBuffer(buffer, 0, new Uint32Array(grid.params));
         } else if (b.role === 'input') {
             const table = new Float32Array(grid.table.flat());
             buffer = device.createBuffer({

@@ -11,7 +11,7 @@
 
 import { inferno, noLight, probeInputs, scene, selftest } from './generated/page.js';
 import {
-    createKernel, dispatchGrid, fetchText, gridResources, packParams, paramsOffset, shaderModule,
+    createKernel, dispatchGrid, fetchText, gridResources, paramsOffset, paramsValue, shaderModule,
 } from './kernel.js';
 
 const $ = (id) => document.getElementById(id);
@@ -205,12 +205,12 @@ function cameraUniform(light, canvas) {
 
 /** Map axes of the environment grid (unit, sphere-local) and its centre. */
 function envFrame() {
-    const p = scene.env.params;
+    const field = (name) => paramsValue(scene.env.params, name).slice(0, 3);
     return {
-        origin: p.origin.slice(0, 3),
-        u: unit(p.axis_u.slice(0, 3)),
-        v: unit(p.axis_v.slice(0, 3)),
-        w: unit(p.axis_w.slice(0, 3)),
+        origin: field('origin'),
+        u: unit(field('axis_u')),
+        v: unit(field('axis_v')),
+        w: unit(field('axis_w')),
     };
 }
 
@@ -470,9 +470,18 @@ async function runInteractive(gpu) {
 
     // Dragging in the camera view orbits the light around the ball.
     let drag = null;
+    // Capture keeps a drag going outside the canvas; a synthetic pointer
+    // (scripted events) cannot be captured, which is no reason to fail.
+    const capture = (canvas, e) => {
+        try {
+            canvas.setPointerCapture(e.pointerId);
+        } catch {
+            // not capturable
+        }
+    };
     cameraCanvas.addEventListener('pointerdown', (e) => {
         drag = [e.clientX, e.clientY];
-        cameraCanvas.setPointerCapture(e.pointerId);
+        capture(cameraCanvas, e);
     });
     cameraCanvas.addEventListener('pointerup', () => { drag = null; });
     cameraCanvas.addEventListener('pointermove', (e) => {
@@ -489,9 +498,12 @@ async function runInteractive(gpu) {
     // Dragging on the map puts the light in that direction.
     let mapDrag = false;
     const pointAt = (e) => {
+        // Position within the canvas's content box (inside its border).
         const rect = mapCanvas.getBoundingClientRect();
-        const lon = ((e.clientX - rect.left) / rect.width) * 2 * Math.PI - Math.PI;
-        const lat = Math.PI / 2 - ((e.clientY - rect.top) / rect.height) * Math.PI;
+        const x = (e.clientX - rect.left - mapCanvas.clientLeft) / mapCanvas.clientWidth;
+        const y = (e.clientY - rect.top - mapCanvas.clientTop) / mapCanvas.clientHeight;
+        const lon = x * 2 * Math.PI - Math.PI;
+        const lat = Math.PI / 2 - y * Math.PI;
         const f = envFrame();
         const dir = add(add(scale(f.u, Math.cos(lat) * Math.cos(lon)), scale(f.v, Math.cos(lat) * Math.sin(lon))),
             scale(f.w, Math.sin(lat)));
@@ -500,8 +512,8 @@ async function runInteractive(gpu) {
     };
     mapCanvas.addEventListener('pointerdown', (e) => {
         mapDrag = true;
-        mapCanvas.setPointerCapture(e.pointerId);
         pointAt(e);
+        capture(mapCanvas, e);
     });
     mapCanvas.addEventListener('pointerup', () => { mapDrag = false; });
     mapCanvas.addEventListener('pointermove', (e) => { if (mapDrag) pointAt(e); });
