@@ -108,17 +108,14 @@ pub fn page_variants() -> Result<[(&'static str, Variant); 2]> {
 /// The self-test's grid and light: the first environment receiver set of
 /// `scene` at [`SELFTEST_RESOLUTION`], lit by its first light.
 pub fn selftest_grid(scene: &Scene) -> Result<(Grid, LitSetup)> {
-    let (grids, lit) = scene_grids(scene)?;
-    let spec = scene
-        .receivers
-        .iter()
-        .zip(grids)
-        .find_map(|(r, g)| match r {
-            ReceiverSpec::Environment(e) => Some((e, g)),
-            _ => None,
-        });
-    let (spec, _) = spec.ok_or_else(|| scene.err("receivers", "no environment grid"))?;
-    let mut spec = spec.clone();
+    let (_, lit) = scene_grids(scene)?;
+    let spec = scene.receivers.iter().find_map(|r| match r {
+        ReceiverSpec::Environment(e) => Some(e),
+        _ => None,
+    });
+    let mut spec = spec
+        .ok_or_else(|| scene.err("receivers", "no environment grid"))?
+        .clone();
     spec.resolution = SELFTEST_RESOLUTION;
     Ok((spec.grid(&scene.sphere), lit))
 }
