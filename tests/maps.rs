@@ -1051,3 +1051,43 @@ fn mask_and_normal_maps_match_the_golden_images() {
         .is_err()
     );
 }
+
+#[test]
+fn without_maps_a_render_writes_its_arrays_and_no_png() {
+    let mut scene = parse(GOOD).unwrap();
+    scene.set_grid_resolution([24, 12]).unwrap();
+    let tmp = temp_dir("no-maps");
+    let dir = tmp.path().to_path_buf();
+    let mut rendered = Vec::new();
+    for (name, maps) in [("maps", true), ("arrays", false)] {
+        let mut options = RenderOptions::new(dir.join(name));
+        options.backend = Some(Backend::Cpu);
+        options.npz = true;
+        options.maps = maps;
+        rendered.push(render(&scene, &options, None).unwrap());
+    }
+    let names = |r: &alhazen::render::Rendered| -> Vec<String> {
+        r.files
+            .iter()
+            .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
+            .collect()
+    };
+    let (with, without) = (names(&rendered[0]), names(&rendered[1]));
+    assert!(with.iter().any(|f| f.ends_with(".png")));
+    let expected: Vec<String> = with.into_iter().filter(|f| !f.ends_with(".png")).collect();
+    assert_eq!(without, expected);
+    let on_disk = std::fs::read_dir(dir.join("arrays")).unwrap().count();
+    assert_eq!(on_disk, expected.len());
+    for f in expected.iter().filter(|f| f.ends_with(".npz")) {
+        for array in ["receiver", "status", "normal", "irradiance"] {
+            let read = |d: &str| alhazen::io::read_npz_f64(&dir.join(d).join(f), array).unwrap();
+            let ((shape_a, a), (shape_b, b)) = (read("maps"), read("arrays"));
+            assert_eq!(shape_a, shape_b);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert!(bits(&a) == bits(&b), "{f}: {array} differs without maps");
+        }
+    }
+    // The same summary statistics, maps or not.
+    let sets = |r: &alhazen::render::Rendered| serde_json::to_value(&r.summary.receivers[0].lights).unwrap();
+    assert_eq!(sets(&rendered[0]), sets(&rendered[1]));
+}

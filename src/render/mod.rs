@@ -179,7 +179,11 @@ impl Renderer<'_, '_> {
         let preview = (plan.wanted.irradiance || plan.wanted.path_length)
             .then(|| preview::preview(plan, &grid));
         self.times.preview_s += start.elapsed().as_secs_f64();
-        let painters = labels::painters(self.scene, plan, preview.as_ref());
+        let painters = if self.options.maps {
+            labels::painters(self.scene, plan, preview.as_ref())
+        } else {
+            Vec::new()
+        };
         let scale = |l: usize, f: fn(&preview::Preview) -> &Vec<scale::Scale>| {
             preview.as_ref().map(|p| f(p)[l])
         };

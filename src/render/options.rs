@@ -32,6 +32,7 @@ impl Progress for NoProgress {
 /// ```
 /// let mut options = alhazen::render::RenderOptions::new("out/quick");
 /// options.npz = true;
+/// assert!(options.maps);
 /// assert_eq!(options.band_receivers, alhazen::grid::BAND_RECEIVERS);
 /// ```
 #[derive(Clone)]
@@ -40,6 +41,10 @@ pub struct RenderOptions {
     pub out_dir: PathBuf,
     /// Also write the raw per-receiver arrays as `.npz`.
     pub npz: bool,
+    /// Write the PNG maps (the default). Without them a render gives only
+    /// `summary.json` and, with [`RenderOptions::npz`], the arrays: what the
+    /// Python package's `render` does when it is given no `out`.
+    pub maps: bool,
     /// Overrides the scene's backend.
     pub backend: Option<Backend>,
     /// Told of the work in all, and of each band solved.
@@ -54,6 +59,7 @@ impl std::fmt::Debug for RenderOptions {
         f.debug_struct("RenderOptions")
             .field("out_dir", &self.out_dir)
             .field("npz", &self.npz)
+            .field("maps", &self.maps)
             .field("backend", &self.backend)
             .field("band_receivers", &self.band_receivers)
             .finish_non_exhaustive()
@@ -66,6 +72,7 @@ impl RenderOptions {
         RenderOptions {
             out_dir: out_dir.into(),
             npz: false,
+            maps: true,
             backend: None,
             progress: Arc::new(NoProgress),
             band_receivers: BAND_RECEIVERS,

@@ -1,0 +1,33 @@
+"""The native module of alhazen (use the package's API instead)."""
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+CHUNK_ROWS: int
+
+class Solver:
+    def __init__(self, backend: str = "gpu") -> None: ...
+    @property
+    def adapter(self) -> str: ...
+    @property
+    def backend(self) -> str: ...
+    def solve(
+        self,
+        points: npt.NDArray[Any],
+        light: list[float],
+        centre: list[float],
+        radius: float,
+        directional: bool,
+        precision: str,
+    ) -> tuple[npt.NDArray[np.floating[Any]], npt.NDArray[np.uint8]]: ...
+
+def render(
+    path: str | None,
+    text: str | None,
+    out_dir: str,
+    maps: bool,
+    resolution: list[int] | None,
+    backend: str,
+) -> tuple[str, list[str]]: ...

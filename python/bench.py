@@ -1,0 +1,152 @@
+#!/usr/bin/env python3
+"""Benchmark of the Python package against the Rust API and the CLI.
+
+Times, on the same 1,000,000 float32 receivers (unit sphere, point light):
+
+* ``Solver.solve`` on a warm Solver (device and pipeline kept);
+* ``alhazen::solve()`` from Rust on a warm GpuSolver
+  (``examples/solve_timing.rs``, one process per round, a warm-up solve
+  before the timed one);
+* ``alhazen solve`` with the ``.npy``/``.npz`` round trip: ``np.save`` of the
+  points, the process (adapter, pipeline, read, solve, write) and ``np.load``
+  of both arrays.
+
+The rounds are interleaved (one run of each per round); the table gives
+the median, min and max. Then the peak RSS of a 10,000,000-point solve in a
+fresh process (``resource.getrusage``), against the size of its input and
+output arrays.
+
+Build first: ``cargo build --release --example solve_timing`` and
+``cargo build --release`` at the repository root, ``pip install ./python``.
+
+    python3 python/bench.py [--n 1000000] [--rounds 5] [--rss-n 10000000] [--backend gpu]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import alhazen
+
+REPO = Path(__file__).resolve().parents[1]
+LIGHT = (3.0, 1.0, 7.5)  # the light of examples/solve_timing.rs
+
+
+def points(n: int, seed: int = 1) -> np.ndarray:
+    """(n, 3) float32 receivers 0.5 to 6 radii from the centre, made in
+    chunks so that no float64 copy of the whole array exists."""
+    rng = np.random.default_rng(seed)
+    out = np.empty((n, 3), dtype=np.float32)
+    step = 1 << 20
+    for a in range(0, n, step):
+        b = min(n, a + step)
+        d = rng.normal(size=(b - a, 3))
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        out[a:b] = d * rng.uniform(0.5, 6.0, size=(b - a, 1))
+    return out
+
+
+RSS_CHILD = r"""
+import resource, sys, time, json
+import numpy as np
+sys.path.insert(0, sys.argv[4])
+import alhazen
+from bench import points
+n, backend = int(sys.argv[1]), sys.argv[2]
+solver = alhazen.Solver(backend=backend)
+solver.solve(points(1000), (3.0, 1.0, 7.5))
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+p = points(n)
+t = time.perf_counter()
+normal, status = solver.solve(p, (3.0, 1.0, 7.5))
+t = time.perf_counter() - t
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+arrays = p.nbytes + normal.nbytes + status.nbytes
+json.dump({"n": n, "peak": peak, "before": base, "arrays": arrays, "solve_s": t,
+           "adapter": solver.adapter}, open(sys.argv[3], "w"))
+"""
+
+
+def stats(xs: list[float]) -> str:
+    return f"{statistics.median(xs) * 1e3:.1f} ms ({min(xs) * 1e3:.1f} to {max(xs) * 1e3:.1f})"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--n", type=int, default=1_000_000)
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--rss-n", type=int, default=10_000_000)
+    ap.add_argument("--backend", default="gpu", choices=["gpu", "cpu"])
+    ap.add_argument("--bin", default=os.environ.get("ALHAZEN_BIN", REPO / "target/release/alhazen"))
+    ap.add_argument("--example", default=REPO / "target/release/examples/solve_timing")
+    ap.add_argument("--json", help="also write the measurements here")
+    args = ap.parse_args()
+
+    tmp = Path(tempfile.mkdtemp(prefix="alhazen-bench-"))
+    p = points(args.n)
+    src = tmp / "points.npy"
+    np.save(src, p)
+    solver = alhazen.Solver(backend=args.backend)
+    solver.solve(p, LIGHT)  # warm-up: compiles the pipeline
+    times: dict[str, list[float]] = {"python": [], "rust": [], "cli": []}
+    for _ in range(args.rounds):
+        t = time.perf_counter()
+        solver.solve(p, LIGHT)
+        times["python"].append(time.perf_counter() - t)
+
+        out = subprocess.run([str(args.example), str(src), "1", args.backend],
+                             capture_output=True, text=True, check=True).stdout
+        times["rust"].append(float(out.split()[-1]))
+
+        t = time.perf_counter()
+        np.save(tmp / "cli.npy", p)
+        subprocess.run([str(args.bin), "solve", "--light", ",".join(map(str, LIGHT)),
+                        "--points", str(tmp / "cli.npy"), "--out", str(tmp / "cli.npz"),
+                        "--backend", args.backend], capture_output=True, check=True)
+        with np.load(tmp / "cli.npz") as z:
+            z["normal"], z["status"]
+        times["cli"].append(time.perf_counter() - t)
+
+    med = {k: statistics.median(v) for k, v in times.items()}
+    print(f"adapter: {solver.adapter}; {args.n} float32 points, {args.rounds} interleaved rounds")
+    print()
+    print("| way | time, median (min to max) | vs Solver.solve |")
+    print("|---|---|---|")
+    print(f"| `Solver.solve` (warm) | {stats(times['python'])} | 1.00 |")
+    print(f"| Rust `alhazen::solve()` (warm) | {stats(times['rust'])} | {med['rust'] / med['python']:.2f} |")
+    print(f"| `alhazen solve` + .npy/.npz round trip | {stats(times['cli'])} | {med['cli'] / med['python']:.2f} |")
+    print()
+    py_over_rust = med["python"] / med["rust"]
+    cli_over_py = med["cli"] / med["python"]
+    print(f"Solver.solve / Rust solve(): {py_over_rust:.2f} (target <= 1.5: {'met' if py_over_rust <= 1.5 else 'MISSED'})")
+    print(f"CLI round trip / Solver.solve: {cli_over_py:.2f} (target >= 3: {'met' if cli_over_py >= 3 else 'MISSED'})")
+
+    result = {"times": times, "adapter": solver.adapter, "n": args.n}
+    if args.rss_n:
+        del p
+        out = tmp / "rss.json"
+        subprocess.run([sys.executable, "-c", RSS_CHILD, str(args.rss_n), args.backend, str(out),
+                        str(Path(__file__).resolve().parent)], check=True)
+        r = json.loads(out.read_text())
+        ratio = r["peak"] / r["arrays"]
+        print(f"peak RSS of a {r['n']:,}-point solve: {r['peak'] / 2**20:.0f} MiB "
+              f"(before the points were made: {r['before'] / 2**20:.0f} MiB); input + output arrays "
+              f"{r['arrays'] / 2**20:.0f} MiB; ratio {ratio:.2f} (target <= 2.5: "
+              f"{'met' if ratio <= 2.5 else 'MISSED'}); solve {r['solve_s']:.2f} s")
+        result["rss"] = r
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,335 @@
+//! `alhazen._alhazen`: the native half of the Python package.
+//!
+//! The Python half (`alhazen/__init__.py`) holds the documented API and
+//! turns array-likes into numpy arrays; this module checks and solves them
+//! through the library, so that results and messages are those of
+//! `alhazen solve`:
+//!
+//! * the points are checked with the library's own checks
+//!   ([`alhazen::io::npy::check_shape`], [`alhazen::io::npy::dtype_error`],
+//!   [`alhazen::io::npy::finite_row`]), naming the argument `points` where
+//!   the CLI names the file;
+//! * they are solved by one [`PointSolve`] in chunks of [`CHUNK`] rows, each
+//!   written straight into the preallocated numpy outputs, so that memory
+//!   stays at the input and output arrays plus one chunk;
+//! * the GIL is released while the GPU or the CPU works, and a panic is
+//!   caught and raised as `RuntimeError`: none crosses into Python.
+//!
+//! Library errors become `ValueError` when the CLI would exit with code 2
+//! (bad input), else `RuntimeError` (no usable GPU, a GPU failure), with the
+//! library's message, which is what the CLI prints after `error: `.
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::{Path, PathBuf};
+
+use alhazen::gpu::GpuSolver;
+use alhazen::io::Normals;
+use alhazen::io::npy::{check_shape, dtype_error, finite_row};
+use alhazen::render::RenderOptions;
+use alhazen::solve::PointSolve;
+use alhazen::{Backend, Light, Scene, Setup, Solver, Sphere};
+use glam::DVec3;
+use numpy::ndarray::{ArrayView2, ArrayViewMut1, ArrayViewMut2, s};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyNotImplementedError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+
+/// Rows converted and solved at a time: 2²⁰ receivers, 24 MiB of f64
+/// points, whatever the length of the input.
+const CHUNK: usize = 1 << 20;
+
+/// What the messages call the receivers, where the CLI names the file.
+const POINTS: &str = "points";
+
+/// A library error as the Python exception the CLI's exit code implies.
+fn py_err(e: alhazen::Error) -> PyErr {
+    let message = e.to_string();
+    match e.exit_code() {
+        2 => PyValueError::new_err(message),
+        _ => PyRuntimeError::new_err(message),
+    }
+}
+
+/// Runs `f` without the GIL, turning a panic into `RuntimeError`.
+fn detached<T: Send>(py: Python<'_>, f: impl FnOnce() -> alhazen::Result<T> + Send) -> PyResult<T> {
+    let result = py.detach(|| catch_unwind(AssertUnwindSafe(f)));
+    match result {
+        Ok(r) => r.map_err(py_err),
+        Err(panic) => {
+            let what = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(PyRuntimeError::new_err(format!(
+                "internal error in alhazen (please report it): {what}"
+            )))
+        }
+    }
+}
+
+fn parse_backend(backend: &str) -> PyResult<Backend> {
+    backend.parse().map_err(PyValueError::new_err)
+}
+
+/// Opens the GPU for `backend`: none for the CPU, and for `auto` none
+/// (with a Python warning) when no adapter opens.
+fn open_gpu(py: Python<'_>, backend: Backend) -> PyResult<Option<GpuSolver>> {
+    if backend == Backend::Cpu {
+        return Ok(None);
+    }
+    match detached(py, GpuSolver::open) {
+        Ok(gpu) => Ok(Some(gpu)),
+        Err(e) if backend == Backend::Auto => {
+            let message = format!("{}; falling back to the CPU reference", e.value(py));
+            let warning = py.get_type::<pyo3::exceptions::PyRuntimeWarning>();
+            PyErr::warn(py, &warning, &std::ffi::CString::new(message)?, 1)?;
+            Ok(None)
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// The normals output of one solve, matching the backend's element type.
+enum NormalsOut<'a> {
+    F32(ArrayViewMut2<'a, f32>),
+    F64(ArrayViewMut2<'a, f64>),
+}
+
+/// Receivers as f64 rows, from a float32 or float64 array of any layout.
+trait Rows: Sync {
+    fn len(&self) -> usize;
+    fn row(&self, i: usize) -> [f64; 3];
+}
+
+impl<T: Copy + Into<f64> + Sync> Rows for ArrayView2<'_, T> {
+    fn len(&self) -> usize {
+        self.nrows()
+    }
+
+    fn row(&self, i: usize) -> [f64; 3] {
+        [
+            self[[i, 0]].into(),
+            self[[i, 1]].into(),
+            self[[i, 2]].into(),
+        ]
+    }
+}
+
+/// Checks every row, as `alhazen solve` does before solving, then solves
+/// them in chunks of [`CHUNK`] into `normal` and `status`.
+fn solve_into(
+    mut solve: PointSolve<'_>,
+    points: &dyn Rows,
+    mut normal: NormalsOut<'_>,
+    mut status: ArrayViewMut1<'_, u8>,
+) -> alhazen::Result<()> {
+    let n = points.len();
+    for row in 0..n {
+        finite_row(Path::new(POINTS), row, points.row(row))?;
+    }
+    let mut chunk: Vec<DVec3> = Vec::with_capacity(CHUNK.min(n));
+    for start in (0..n).step_by(CHUNK) {
+        let end = (start + CHUNK).min(n);
+        chunk.clear();
+        chunk.extend((start..end).map(|row| DVec3::from_array(points.row(row))));
+        let solved = solve.solve_chunk(&chunk)?;
+        for (out, &code) in status
+            .slice_mut(s![start..end])
+            .iter_mut()
+            .zip(&solved.status)
+        {
+            *out = code;
+        }
+        match (&mut normal, &solved.normals) {
+            (NormalsOut::F32(out), Normals::F32(v)) => copy_rows(out, start, v),
+            (NormalsOut::F64(out), Normals::F64(v)) => copy_rows(out, start, v),
+            _ => {
+                return Err(alhazen::Error::InvalidInput(
+                    "the backend returned normals of another element type than expected (a bug)"
+                        .into(),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn copy_rows<T: Copy>(out: &mut ArrayViewMut2<'_, T>, start: usize, rows: &[[T; 3]]) {
+    let mut block = out.slice_mut(s![start..start + rows.len(), ..]);
+    for (mut dst, src) in block.rows_mut().into_iter().zip(rows) {
+        dst[0] = src[0];
+        dst[1] = src[1];
+        dst[2] = src[2];
+    }
+}
+
+/// The GPU device and its compiled pipelines, kept across solves.
+#[pyclass(name = "Solver", module = "alhazen._alhazen")]
+struct PySolver {
+    /// The backend that runs: GPU or CPU (`auto` is resolved at creation).
+    backend: Backend,
+    gpu: Option<GpuSolver>,
+}
+
+#[pymethods]
+impl PySolver {
+    #[new]
+    #[pyo3(signature = (backend = "gpu"))]
+    fn new(py: Python<'_>, backend: &str) -> PyResult<PySolver> {
+        let gpu = open_gpu(py, parse_backend(backend)?)?;
+        let backend = if gpu.is_some() {
+            Backend::Gpu
+        } else {
+            Backend::Cpu
+        };
+        Ok(PySolver { backend, gpu })
+    }
+
+    /// The adapter, e.g. "llvmpipe (...) (Vulkan, Cpu, ...)", or "cpu".
+    #[getter]
+    fn adapter(&self) -> String {
+        match &self.gpu {
+            Some(gpu) => gpu.context.describe(),
+            None => Backend::Cpu.name().to_string(),
+        }
+    }
+
+    /// The backend that runs: "gpu" or "cpu".
+    #[getter]
+    fn backend(&self) -> &'static str {
+        self.backend.name()
+    }
+
+    /// Solves `points`, an (n, 3) float32 or float64 numpy array of native
+    /// byte order and any strides. Returns `(normal, status)`.
+    #[pyo3(signature = (points, light, centre, radius, directional, precision))]
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the Python keywords, checked here"
+    )]
+    fn solve<'py>(
+        &mut self,
+        py: Python<'py>,
+        points: &Bound<'py, PyAny>,
+        light: [f64; 3],
+        centre: [f64; 3],
+        radius: f64,
+        directional: bool,
+        precision: &str,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyArray1<u8>>)> {
+        match (precision, self.backend) {
+            ("f32", _) | ("f64", Backend::Cpu) => {}
+            ("f64", _) => {
+                return Err(PyNotImplementedError::new_err(
+                    "precision=\"f64\" on the GPU is not available yet: the f64 end-to-end \
+                     GPU path (f64 receivers, light and normals; issue 12) has not landed. \
+                     Use backend=\"cpu\" for the f64 reference, or precision=\"f32\"",
+                ));
+            }
+            (other, _) => {
+                return Err(PyValueError::new_err(format!(
+                    "precision must be \"f32\" or \"f64\", not {other:?}"
+                )));
+            }
+        }
+        let sphere = Sphere::new(DVec3::from_array(centre), radius).map_err(py_err)?;
+        let light = DVec3::from_array(light);
+        let light = if directional {
+            Light::Directional(light)
+        } else {
+            Light::Point(light)
+        };
+        let setup = Setup::new(sphere, light).map_err(py_err)?;
+        let array = points
+            .cast::<PyUntypedArray>()
+            .map_err(|_| PyValueError::new_err("points: expected a numpy array"))?;
+        let shape: Vec<u64> = array.shape().iter().map(|&d| d as u64).collect();
+        let n = check_shape(Path::new(POINTS), &shape).map_err(py_err)? as usize;
+        let status = PyArray1::<u8>::zeros(py, n, false);
+        let gpu_normals = self.backend == Backend::Gpu;
+        let normal = if gpu_normals {
+            PyArray2::<f32>::zeros(py, [n, 3], false).into_any()
+        } else {
+            PyArray2::<f64>::zeros(py, [n, 3], false).into_any()
+        };
+        let gpu = self.gpu.as_mut();
+        let backend = self.backend;
+        let mut status_rw = status.readwrite();
+        let status_view = status_rw.as_array_mut();
+        let run = |rows: &dyn Rows| -> PyResult<()> {
+            let (mut f32_rw, mut f64_rw);
+            let out = if gpu_normals {
+                f32_rw = normal.cast::<PyArray2<f32>>()?.readwrite();
+                NormalsOut::F32(f32_rw.as_array_mut())
+            } else {
+                f64_rw = normal.cast::<PyArray2<f64>>()?.readwrite();
+                NormalsOut::F64(f64_rw.as_array_mut())
+            };
+            detached(py, move || {
+                let solve = PointSolve::new(&setup, backend, gpu, Solver::default())?;
+                solve_into(solve, rows, out, status_view)
+            })
+        };
+        if let Ok(a) = array.cast::<PyArray2<f32>>() {
+            run(&a.readonly().as_array())?;
+        } else if let Ok(a) = array.cast::<PyArray2<f64>>() {
+            run(&a.readonly().as_array())?;
+        } else {
+            // The numpy type string, e.g. '<i8', as the CLI names it.
+            let type_str: String = array.dtype().getattr("str")?.extract()?;
+            return Err(py_err(dtype_error(Path::new(POINTS), &type_str)));
+        }
+        drop(status_rw);
+        Ok((normal, status))
+    }
+}
+
+/// Renders a scene: from the file `path`, or from TOML `text` (relative
+/// paths resolved from the working directory). Writes into `out_dir`: the
+/// `.npz` arrays and `summary.json`, and the PNG maps when `maps`. Returns
+/// the summary as JSON and every file written.
+#[pyfunction]
+#[pyo3(signature = (path, text, out_dir, maps, resolution, backend))]
+fn render(
+    py: Python<'_>,
+    path: Option<PathBuf>,
+    text: Option<String>,
+    out_dir: PathBuf,
+    maps: bool,
+    resolution: Option<[u32; 2]>,
+    backend: &str,
+) -> PyResult<(String, Vec<PathBuf>)> {
+    let backend = parse_backend(backend)?;
+    let mut scene = match (path, text) {
+        (Some(path), _) => Scene::load(&path),
+        (None, Some(text)) => Scene::from_toml(&text, "scene", Path::new(".")),
+        (None, None) => Err(alhazen::Error::InvalidInput(
+            "scene: give a TOML file or TOML text".into(),
+        )),
+    }
+    .map_err(py_err)?;
+    if let Some(resolution) = resolution {
+        scene.set_grid_resolution(resolution).map_err(py_err)?;
+    }
+    let mut gpu = open_gpu(py, backend)?;
+    let mut options = RenderOptions::new(out_dir);
+    options.npz = true;
+    options.maps = maps;
+    options.backend = Some(backend);
+    let rendered = detached(py, || {
+        alhazen::render::render(&scene, &options, gpu.as_mut())
+    })?;
+    let summary = serde_json::to_string(&rendered.summary)
+        .map_err(|e| PyRuntimeError::new_err(format!("summary as JSON: {e}")))?;
+    Ok((summary, rendered.files))
+}
+
+/// The native module.
+#[pymodule]
+fn _alhazen(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PySolver>()?;
+    m.add_function(wrap_pyfunction!(render, m)?)?;
+    m.add("CHUNK_ROWS", CHUNK)?;
+    Ok(())
+}
