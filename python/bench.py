@@ -13,7 +13,7 @@ Times, on the same 1,000,000 float32 receivers (unit sphere, point light):
 
 The rounds are interleaved (one run of each per round); the table gives
 the median, min and max. Then the peak RSS of a 10,000,000-point solve in a
-fresh process (``resource.getrusage``), against the size of its input and
+fresh process (``VmHWM`` of ``/proc/self/status``), against the size of its input and
 output arrays.
 
 Build first: ``cargo build --release --example solve_timing`` and
@@ -56,21 +56,28 @@ def points(n: int, seed: int = 1) -> np.ndarray:
     return out
 
 
+# The child reads its peak RSS from VmHWM in /proc/self/status: getrusage's
+# ru_maxrss would carry over the parent's peak across fork and exec.
 RSS_CHILD = r"""
-import resource, sys, time, json
-import numpy as np
+import sys, time, json
 sys.path.insert(0, sys.argv[4])
 import alhazen
 from bench import points
+
+def hwm():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) * 1024
+
 n, backend = int(sys.argv[1]), sys.argv[2]
 solver = alhazen.Solver(backend=backend)
 solver.solve(points(1000), (3.0, 1.0, 7.5))
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+base = hwm()
 p = points(n)
 t = time.perf_counter()
 normal, status = solver.solve(p, (3.0, 1.0, 7.5))
 t = time.perf_counter() - t
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+peak = hwm()
 arrays = p.nbytes + normal.nbytes + status.nbytes
 json.dump({"n": n, "peak": peak, "before": base, "arrays": arrays, "solve_s": t,
            "adapter": solver.adapter}, open(sys.argv[3], "w"))
@@ -140,7 +147,7 @@ def main() -> None:
         r = json.loads(out.read_text())
         ratio = r["peak"] / r["arrays"]
         print(f"peak RSS of a {r['n']:,}-point solve: {r['peak'] / 2**20:.0f} MiB "
-              f"(before the points were made: {r['before'] / 2**20:.0f} MiB); input + output arrays "
+              f"(after opening the GPU and a first solve, before the points were made: {r['before'] / 2**20:.0f} MiB); input + output arrays "
               f"{r['arrays'] / 2**20:.0f} MiB; ratio {ratio:.2f} (target <= 2.5: "
               f"{'met' if ratio <= 2.5 else 'MISSED'}); solve {r['solve_s']:.2f} s")
         result["rss"] = r

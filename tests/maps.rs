@@ -1088,6 +1088,8 @@ fn without_maps_a_render_writes_its_arrays_and_no_png() {
         }
     }
     // The same summary statistics, maps or not.
-    let sets = |r: &alhazen::render::Rendered| serde_json::to_value(&r.summary.receivers[0].lights).unwrap();
+    let sets = |r: &alhazen::render::Rendered| {
+        serde_json::to_value(&r.summary.receivers[0].lights).unwrap()
+    };
     assert_eq!(sets(&rendered[0]), sets(&rendered[1]));
 }

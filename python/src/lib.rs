@@ -19,6 +19,7 @@
 //! (bad input), else `RuntimeError` (no usable GPU, a GPU failure), with the
 //! library's message, which is what the CLI prints after `error: `.
 
+use std::ops::Range;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 
@@ -68,6 +69,11 @@ fn detached<T: Send>(py: Python<'_>, f: impl FnOnce() -> alhazen::Result<T> + Se
     }
 }
 
+/// An array that other Rust code holds mutably: an error, not a panic.
+fn borrowed(e: numpy::BorrowError) -> PyErr {
+    PyRuntimeError::new_err(format!("an array is borrowed mutably elsewhere: {e}"))
+}
+
 fn parse_backend(backend: &str) -> PyResult<Backend> {
     backend.parse().map_err(PyValueError::new_err)
 }
@@ -96,10 +102,15 @@ enum NormalsOut<'a> {
     F64(ArrayViewMut2<'a, f64>),
 }
 
-/// Receivers as f64 rows, from a float32 or float64 array of any layout.
+/// Receivers as f64 rows, from a float32 or float64 array of any layout
+/// (a C-contiguous one read as one slice).
 trait Rows: Sync {
     fn len(&self) -> usize;
     fn row(&self, i: usize) -> [f64; 3];
+    /// The first row with a coordinate that is not finite.
+    fn first_non_finite(&self) -> Option<usize>;
+    /// Appends `rows` to `out` as points.
+    fn extend_points(&self, rows: Range<usize>, out: &mut Vec<DVec3>);
 }
 
 impl<T: Copy + Into<f64> + Sync> Rows for ArrayView2<'_, T> {
@@ -114,6 +125,27 @@ impl<T: Copy + Into<f64> + Sync> Rows for ArrayView2<'_, T> {
             self[[i, 2]].into(),
         ]
     }
+
+    fn first_non_finite(&self) -> Option<usize> {
+        match self.as_slice() {
+            Some(flat) => flat
+                .iter()
+                .position(|&x| !x.into().is_finite())
+                .map(|i| i / 3),
+            None => (0..self.nrows()).find(|&i| !self.row(i).iter().all(|x| x.is_finite())),
+        }
+    }
+
+    fn extend_points(&self, rows: Range<usize>, out: &mut Vec<DVec3>) {
+        match self.as_slice() {
+            Some(flat) => out.extend(
+                flat[rows.start * 3..rows.end * 3]
+                    .chunks_exact(3)
+                    .map(|r| DVec3::new(r[0].into(), r[1].into(), r[2].into())),
+            ),
+            None => out.extend(rows.map(|i| DVec3::from_array(self.row(i)))),
+        }
+    }
 }
 
 /// Checks every row, as `alhazen solve` does before solving, then solves
@@ -125,21 +157,22 @@ fn solve_into(
     mut status: ArrayViewMut1<'_, u8>,
 ) -> alhazen::Result<()> {
     let n = points.len();
-    for row in 0..n {
+    if let Some(row) = points.first_non_finite() {
         finite_row(Path::new(POINTS), row, points.row(row))?;
     }
     let mut chunk: Vec<DVec3> = Vec::with_capacity(CHUNK.min(n));
     for start in (0..n).step_by(CHUNK) {
         let end = (start + CHUNK).min(n);
         chunk.clear();
-        chunk.extend((start..end).map(|row| DVec3::from_array(points.row(row))));
+        points.extend_points(start..end, &mut chunk);
         let solved = solve.solve_chunk(&chunk)?;
-        for (out, &code) in status
-            .slice_mut(s![start..end])
-            .iter_mut()
-            .zip(&solved.status)
-        {
-            *out = code;
+        let mut codes = status.slice_mut(s![start..end]);
+        match codes.as_slice_mut() {
+            Some(out) => out.copy_from_slice(&solved.status),
+            None => codes
+                .iter_mut()
+                .zip(&solved.status)
+                .for_each(|(o, &c)| *o = c),
         }
         match (&mut normal, &solved.normals) {
             (NormalsOut::F32(out), Normals::F32(v)) => copy_rows(out, start, v),
@@ -157,6 +190,10 @@ fn solve_into(
 
 fn copy_rows<T: Copy>(out: &mut ArrayViewMut2<'_, T>, start: usize, rows: &[[T; 3]]) {
     let mut block = out.slice_mut(s![start..start + rows.len(), ..]);
+    if let Some(flat) = block.as_slice_mut() {
+        flat.copy_from_slice(rows.as_flattened());
+        return;
+    }
     for (mut dst, src) in block.rows_mut().into_iter().zip(rows) {
         dst[0] = src[0];
         dst[1] = src[1];
@@ -255,15 +292,21 @@ impl PySolver {
         };
         let gpu = self.gpu.as_mut();
         let backend = self.backend;
-        let mut status_rw = status.readwrite();
+        let mut status_rw = status.try_readwrite().map_err(borrowed)?;
         let status_view = status_rw.as_array_mut();
         let run = |rows: &dyn Rows| -> PyResult<()> {
             let (mut f32_rw, mut f64_rw);
             let out = if gpu_normals {
-                f32_rw = normal.cast::<PyArray2<f32>>()?.readwrite();
+                f32_rw = normal
+                    .cast::<PyArray2<f32>>()?
+                    .try_readwrite()
+                    .map_err(borrowed)?;
                 NormalsOut::F32(f32_rw.as_array_mut())
             } else {
-                f64_rw = normal.cast::<PyArray2<f64>>()?.readwrite();
+                f64_rw = normal
+                    .cast::<PyArray2<f64>>()?
+                    .try_readwrite()
+                    .map_err(borrowed)?;
                 NormalsOut::F64(f64_rw.as_array_mut())
             };
             detached(py, move || {
@@ -272,9 +315,9 @@ impl PySolver {
             })
         };
         if let Ok(a) = array.cast::<PyArray2<f32>>() {
-            run(&a.readonly().as_array())?;
+            run(&a.try_readonly().map_err(borrowed)?.as_array())?;
         } else if let Ok(a) = array.cast::<PyArray2<f64>>() {
-            run(&a.readonly().as_array())?;
+            run(&a.try_readonly().map_err(borrowed)?.as_array())?;
         } else {
             // The numpy type string, e.g. '<i8', as the CLI names it.
             let type_str: String = array.dtype().getattr("str")?.extract()?;

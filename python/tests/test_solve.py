@@ -200,9 +200,10 @@ def test_solver_reused_100_times_without_growth(solver):
         n, s = solver.solve(points, POINT_LIGHT)
     growth = rss_bytes() - before
     assert same_bits(n, first[0]) and same_bits(s, first[1])
-    # One call's outputs are 1.3 MB (float32) or 2.5 MB (float64); 100
-    # calls that kept them would grow by 130 to 250 MB.
-    assert growth < 16 * 2**20, f"RSS grew by {growth / 2**20:.1f} MiB over 100 calls"
+    # Measured on lavapipe: 0.0 MiB (GPU) and 0.01 MiB (CPU). One call's
+    # outputs are 1.3 MB (float32) or 2.5 MB (float64): 100 calls that kept
+    # them, or a copy of the input, would grow by 100 MB or more.
+    assert growth < 4 * 2**20, f"RSS grew by {growth / 2**20:.1f} MiB over 100 calls"
 
 
 def test_gil_is_released(cpu_solver):
