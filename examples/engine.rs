@@ -16,8 +16,10 @@ use bytemuck::{Pod, Zeroable};
 use glam::{DVec3, Vec3};
 use wgpu::util::DeviceExt;
 
-use alhazen::gpu::kernel::KernelBindings;
-use alhazen::{Kernel, KernelParams, Light, Output, ReceiverKind, Setup, Sphere, Variant};
+use alhazen::gpu::kernel::{KernelBindings, PlaneGrid};
+use alhazen::{
+    Kernel, KernelParams, Light, Output, ReceiverKind, Setup, Sphere, Variant, WorldPoint,
+};
 
 /// Floor grid resolution for the reflected-light texture.
 const FLOOR_RES: u32 = 384;
@@ -154,16 +156,19 @@ fn main() -> Result<()> {
         &Variant::new(ReceiverKind::PlaneGrid, &[Output::Irradiance])?,
     )?;
     let cell = 2.0 * FLOOR_HALF as f64 / FLOOR_RES as f64;
-    let corner = DVec3::new(-FLOOR_HALF as f64, -FLOOR_HALF as f64, 0.0);
-    let to_local_dir = |v: DVec3| (v / sphere.radius).as_vec3().extend(0.0).to_array();
-    let params = KernelParams {
-        origin: sphere.to_local(corner).as_vec3().extend(0.0).to_array(),
-        axis_u: to_local_dir(DVec3::X * cell),
-        axis_v: to_local_dir(DVec3::Y * cell),
+    let floor = PlaneGrid {
+        corner: WorldPoint(DVec3::new(-FLOOR_HALF as f64, -FLOOR_HALF as f64, 0.0)),
+        step_u: DVec3::X * cell,
+        step_v: DVec3::Y * cell,
         width: FLOOR_RES,
-        count: FLOOR_RES * FLOOR_RES,
-        ..KernelParams::points(&setup.local_light()?, &sphere, intensity, 0)
     };
+    let params = KernelParams::plane_grid(
+        &setup.local_light()?,
+        &sphere,
+        intensity,
+        &floor,
+        0..FLOOR_RES,
+    );
     let floor_light = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("engine floor light"),
         size: (FLOOR_RES * FLOOR_RES * 4) as u64,

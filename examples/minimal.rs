@@ -1,27 +1,48 @@
-//! The kernel in an engine, in 20 lines: your device, your buffers, your encoder.
+//! The kernel in an engine, in 20 lines: your device, your buffers, your
+//! encoder. The sphere is not the unit sphere at the origin, so the world
+//! receiver must be made sphere-local ([`Sphere::local`]) before it is packed;
+//! the example checks its answer against `alhazen::solve::solve()` and exits
+//! non-zero when they disagree.
 use alhazen::gpu::{download, kernel, kernel::KernelBindings};
+use alhazen::io::Normals;
 use alhazen::{
-    GpuContext, Kernel, KernelParams, Light, Output, ReceiverKind, Setup, Sphere, Variant,
+    Backend, GpuContext, Kernel, KernelParams, Light, Output, ReceiverKind, Setup, Sphere, Variant,
+    WorldPoint,
 };
 use glam::DVec3;
 
 fn main() -> anyhow::Result<()> {
     let gpu = GpuContext::new()?; // or the device your engine already has
-    let setup = Setup::new(Sphere::UNIT, Light::Point(DVec3::new(0.0, 0.0, 3.0)))?;
+    let sphere = Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0)?;
+    let setup = Setup::new(sphere, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
+    let receiver = WorldPoint(DVec3::new(14.0, 0.0, 4.0));
     let kernel = Kernel::new(
         &gpu.device,
         &Variant::new(ReceiverKind::Points, &[Output::Normal])?,
     )?;
-    let receivers = kernel::pack_receivers(&[DVec3::new(2.0, 0.0, 2.0)]);
+    let receivers = kernel::pack_receivers(&[sphere.local(receiver)]);
     let input = kernel::receivers_buffer(&gpu.device, &receivers);
     let normals = kernel::output_buffer(&gpu.device, Output::Normal, 1);
     let bindings = KernelBindings::points(&input)
         .with_output(Output::Normal, normals.as_entire_buffer_binding());
-    let params = KernelParams::points(&setup.local_light()?, &setup.sphere, 1.0, 1);
+    let params = KernelParams::points(&setup.local_light()?, &sphere, 1.0, 1);
     let mut encoder = gpu.device.create_command_encoder(&Default::default());
     kernel.record(&gpu.device, &mut encoder, &params, &bindings)?;
     gpu.queue.submit([encoder.finish()]); // your submit: the kernel never submits
     let n: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&download(&gpu, &normals)?);
-    println!("reflection point normal N = {:?}", &n[0][..3]);
+    let n = glam::Vec3::from_slice(&n[0][..3]).as_dvec3();
+    println!("reflection point normal N = {n:?}");
+
+    // The check: the same receiver through the library's own solve (CPU f64).
+    let solved = alhazen::solve(&setup, &[receiver.0], Backend::Cpu, None)?;
+    let reference = match &solved.normals {
+        Normals::F64(n) => DVec3::from_array(n[0]),
+        Normals::F32(n) => glam::Vec3::from_array(n[0]).as_dvec3(),
+    };
+    let angle = n.angle_between(reference);
+    println!("solve() gives N = {reference:?}; angle between them {angle:.2e} rad");
+    if !(angle < 1e-6) {
+        anyhow::bail!("the kernel and solve() disagree by {angle:e} rad");
+    }
     Ok(())
 }

@@ -174,17 +174,21 @@ fn main(
     let to_receiver = s - n;
     let d2 = length_scaled(to_receiver);
     var d1: f32;
-    var cos_incidence: f32;
+    var cos_raw: f32;
     if LIGHT_W == 0.0 {
-        let u = normalize(light.xyz);
-        // Distance from the plane through the centre normal to the beam.
-        d1 = -dot(n, u);
-        cos_incidence = dot(n, u);
+        cos_raw = dot(n, params.light_u.xyz);
+        // A light at infinity: the first leg runs from the wavefront that
+        // touches the sphere (the plane normal to the beam through C + R u)
+        // to P, 1 - cos(theta) radii, >= 0 and 0 at the sub-light point.
+        d1 = 1.0 - clamp(cos_raw, 0.0, 1.0);
     } else {
         let to_light = light.xyz - n;
         d1 = length_scaled(to_light);
-        cos_incidence = dot(n, to_light) / d1;
+        cos_raw = dot(n, to_light) / d1;
     }
+    // cos(theta) in [0, 1]: exactly 0 at grazing, and never the negative
+    // value rounding can give a lit point within an ulp of grazing.
+    let cos_incidence = clamp(cos_raw, 0.0, 1.0);
 //#endif
 //#if out_point
     out_point[i] = select(vec4<f32>(nan), vec4<f32>(params.sphere.xyz + sphere_radius * n, 1.0), lit);
@@ -198,14 +202,20 @@ fn main(
 //#if out_irradiance
     // Coddington: 1/rho_t = 1/d1 + 2/cos, 1/rho_s = 1/d1 + 2 cos (radius 1);
     // E = E0 / ((1 + d2/rho_t) (1 + d2/rho_s)), E0 the irradiance arriving at
-    // the sphere, normal to the ray.
+    // the sphere, normal to the ray. The tangential factor is multiplied by
+    // cos so that nothing divides by cos: E = E0 cos / (cos (1 + d2/d1) +
+    // 2 d2) / (1 + d2 (1/d1 + 2 cos)). Both denominators are > 0 for a lit
+    // receiver (d2 > 0), so E >= 0 always, and E = 0 exactly at grazing
+    // (cos = 0: the reflected beam is spread over an infinite angle).
+    // Its f64 twin is `spreading` in src/math/optics.rs.
     var e0 = params.intensity;
     var inv_d1 = 0.0;
     if LIGHT_W != 0.0 {
         inv_d1 = 1.0 / d1;
         e0 = params.intensity * inv_d1 * inv_d1 / (sphere_radius * sphere_radius);
     }
-    let spread = (1.0 + d2 * (inv_d1 + 2.0 / cos_incidence)) * (1.0 + d2 * (inv_d1 + 2.0 * cos_incidence));
-    out_irradiance[i] = select(0.0, e0 / spread, lit);
+    let tangential = cos_incidence * (1.0 + d2 * inv_d1) + 2.0 * d2;
+    let sagittal = 1.0 + d2 * (inv_d1 + 2.0 * cos_incidence);
+    out_irradiance[i] = select(0.0, e0 * cos_incidence / tangential / sagittal, lit);
 //#endif
 }

@@ -180,10 +180,20 @@ fn sigma_frame_f64(s: vec3<f64>, light: PreparedLight_f64) -> SigmaFrame_f64 {
 
 // The plane of S and the light, with the half angle of sigma. When S is
 // parallel to the light the plane is arbitrary and v is 0.
+//
+// v = u x w is re-orthogonalised against u and normalised by its own
+// length, not by |w|: near sigma = 0 or pi, w is mostly rounding (and on a
+// driver that folds `cross_accurate_f64` back into plain products, all of it),
+// so it is not perpendicular to u, and u x w/|w| is then far from unit
+// length. Scaled by a power of two first, so that |v|^2 cannot underflow.
 fn plane_frame_f64(sigma: SigmaFrame_f64, light: PreparedLight_f64) -> PlaneFrame_f64 {
-    var v = vec3<f64>(0.0);
-    if sigma.w2 > 0.0 {
-        v = cross(light.u, sigma.w * inverseSqrt(sigma.w2));
+    var v = cross(light.u, sigma.w);
+    v = v - dot(v, light.u) * light.u;
+    let vs = v * pow2_scale_f64(v).x;
+    let v2 = dot(vs, vs);
+    v = vec3<f64>(0.0);
+    if v2 > 0.0 {
+        v = vs * inverseSqrt(v2);
     }
     let h2 = dot(sigma.h, sigma.h);
     // h is 0 only for S exactly behind the light: sigma = pi.

@@ -14,8 +14,8 @@ use std::ops::Range;
 
 use glam::{DVec3, Vec3};
 
-use crate::gpu::kernel::KernelParams;
-use crate::problem::{LocalLight, Sphere};
+use crate::gpu::kernel::{EnvGrid, KernelParams, PlaneGrid, env_grid_table, pack_local};
+use crate::problem::{LocalLight, Sphere, WorldPoint};
 use crate::shader::variant::ReceiverKind;
 
 /// Default receivers per band (a band is at least one row): 2¹⁸ keeps the
@@ -169,28 +169,31 @@ impl Grid {
     /// receivers are those of a dispatch over the whole grid, bit for bit,
     /// however the grid is cut into bands.
     pub fn band(&self, rows: Range<u32>) -> Band {
-        let r = self.sphere.radius;
-        let f32x4 = |v: DVec3, w: f32| {
-            let v = v.as_vec3();
-            [v.x, v.y, v.z, w]
-        };
-        let mut geometry = KernelParams {
-            width: self.width,
-            first: rows.start,
-            origin: f32x4(self.sphere.to_local(self.origin), 1.0),
-            axis_u: f32x4(self.axis_u / r, 0.0),
-            axis_v: f32x4(self.axis_v / r, 0.0),
-            ..bytemuck::Zeroable::zeroed()
-        };
+        let mut geometry: KernelParams = bytemuck::Zeroable::zeroed();
         let mut table = Vec::new();
+        let corner = WorldPoint(self.origin);
         if self.kind == ReceiverKind::EnvGrid {
-            geometry.axis_w = f32x4(self.axis_w / r, 0.0);
+            let grid = EnvGrid {
+                centre: corner,
+                axes: [self.axis_u, self.axis_v, self.axis_w],
+                width: self.width,
+            };
+            geometry.set_env_geometry(&self.sphere, &grid, rows.clone());
             // Every column's longitude, then every row's latitude: W + H
             // entries, at most 256 KiB.
-            let cos_sin = |a: f64| [a.cos() as f32, a.sin() as f32];
-            table.extend((0..self.width).map(|c| cos_sin(self.longitude(c))));
-            table.extend((0..self.height).map(|row| cos_sin(self.latitude(row))));
+            let lon: Vec<f64> = (0..self.width).map(|c| self.longitude(c)).collect();
+            let lat: Vec<f64> = (0..self.height).map(|r| self.latitude(r)).collect();
+            table = env_grid_table(&lon, &lat);
+        } else {
+            let grid = PlaneGrid {
+                corner,
+                step_u: self.axis_u,
+                step_v: self.axis_v,
+                width: self.width,
+            };
+            geometry.set_plane_geometry(&self.sphere, &grid, rows.clone());
         }
+        geometry.count = 0;
         Band {
             kind: self.kind,
             first_row: rows.start,
@@ -269,7 +272,7 @@ impl Band {
 
     /// Points: the receivers rounded to f32 and padded, as uploaded.
     pub fn packed_points(&self) -> Vec<[f32; 4]> {
-        crate::gpu::kernel::pack_receivers(&self.points)
+        pack_local(self.points.iter().copied())
     }
 
     /// The sphere-local f32 position of every receiver of the band, as the

@@ -57,19 +57,22 @@
 //!    [`gpu::kernel::output_buffer`] create them with the right usages.
 //! 4. **Record.** [`Kernel::record`] adds one compute pass to your encoder.
 //!    It never submits, never blocks, and keeps no global state. World
-//!    coordinates go through [`Sphere::to_local`] in f64 first.
+//!    points ([`WorldPoint`]) become sphere-local ([`LocalPoint`]) through
+//!    [`Sphere::local`] in f64 first; the receivers buffer takes only the
+//!    local type.
 //!
 //! ```no_run
 //! use alhazen::gpu::kernel::{self, Kernel, KernelBindings, KernelParams};
-//! use alhazen::{GpuContext, Light, Output, ReceiverKind, Setup, Sphere, Variant};
+//! use alhazen::{GpuContext, Light, Output, ReceiverKind, Setup, Sphere, Variant, WorldPoint};
 //! use glam::DVec3;
 //!
 //! # fn main() -> alhazen::Result<()> {
 //! let gpu = GpuContext::new()?;
-//! let setup = Setup::new(Sphere::UNIT, Light::Point(DVec3::new(0.0, 0.0, 3.0)))?;
+//! let sphere = Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0)?;
+//! let setup = Setup::new(sphere, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
 //! let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])?;
 //! let kernel = Kernel::new(&gpu.device, &variant)?;
-//! let receivers = kernel::pack_receivers(&[setup.sphere.to_local(DVec3::new(2.0, 0.0, 2.0))]);
+//! let receivers = kernel::pack_receivers(&[sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)))]);
 //! let input = kernel::receivers_buffer(&gpu.device, &receivers);
 //! let normal = kernel::output_buffer(&gpu.device, Output::Normal, 1);
 //! let mask = kernel::output_buffer(&gpu.device, Output::Mask, 1);
@@ -104,7 +107,7 @@ pub mod solve;
 pub use error::{Error, Result};
 pub use gpu::GpuContext;
 pub use gpu::kernel::{Kernel, KernelParams};
-pub use problem::{Light, LocalLight, Setup, Sphere, Status, StatusCounts};
+pub use problem::{Light, LocalLight, LocalPoint, Setup, Sphere, Status, StatusCounts, WorldPoint};
 pub use scene::Scene;
 pub use shader::variant::{LightKind, Output, ReceiverKind, Solver, Variant};
 pub use solve::{Backend, solve};

@@ -115,6 +115,31 @@ impl FromIterator<Status> for StatusCounts {
     }
 }
 
+/// A point for a message: each coordinate in shortest round-trip form
+/// (at most 17 significant digits), in exponent notation when that is
+/// shorter, so that 1e-200 prints as `1e-200`, not as 200 digits.
+///
+/// ```
+/// use alhazen::problem::short;
+/// use glam::DVec3;
+/// assert_eq!(short(DVec3::new(1e-200, 0.5, -3.0)), "(1e-200, 0.5, -3)");
+/// ```
+pub fn short(p: DVec3) -> String {
+    format!(
+        "({}, {}, {})",
+        short_f64(p.x),
+        short_f64(p.y),
+        short_f64(p.z)
+    )
+}
+
+/// One number for a message, as in [`short`].
+pub fn short_f64(x: f64) -> String {
+    let plain = format!("{x}");
+    let exp = format!("{x:e}");
+    if plain.len() <= exp.len() { plain } else { exp }
+}
+
 /// A sphere in world coordinates.
 ///
 /// ```
@@ -158,12 +183,12 @@ impl Sphere {
         if !self.centre.is_finite() {
             return Err(Error::InvalidInput(format!(
                 "sphere centre {} is not finite",
-                self.centre
+                short(self.centre)
             )));
         }
         if !(self.radius.is_finite() && self.radius > 0.0) {
             return Err(Error::InvalidInput(format!(
-                "sphere radius {} must be finite and > 0",
+                "sphere radius {:e} must be finite and > 0",
                 self.radius
             )));
         }
@@ -178,6 +203,67 @@ impl Sphere {
     /// World point `C + R n` of a sphere-local point.
     pub fn to_world(&self, n: DVec3) -> DVec3 {
         self.centre + self.radius * n
+    }
+
+    /// The typed form of [`Sphere::to_local`]: what the kernel's receivers
+    /// take ([`crate::gpu::kernel::pack_receivers`]).
+    ///
+    /// ```
+    /// use alhazen::{Sphere, WorldPoint};
+    /// use glam::DVec3;
+    /// let sphere = Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0).unwrap();
+    /// let local = sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)));
+    /// assert_eq!(local.get(), DVec3::new(2.0, 0.0, 2.0));
+    /// assert_eq!(sphere.world(local), WorldPoint(DVec3::new(14.0, 0.0, 4.0)));
+    /// ```
+    pub fn local(&self, p: WorldPoint) -> LocalPoint {
+        LocalPoint(self.to_local(p.0))
+    }
+
+    /// The typed form of [`Sphere::to_world`].
+    pub fn world(&self, p: LocalPoint) -> WorldPoint {
+        WorldPoint(self.to_world(p.0))
+    }
+}
+
+/// A point in world coordinates. The sphere-local form that the kernel
+/// takes is a different type, [`LocalPoint`], made by [`Sphere::local`], so
+/// that passing world coordinates where local ones are needed does not
+/// compile:
+///
+/// ```compile_fail
+/// use alhazen::gpu::kernel::pack_receivers;
+/// use alhazen::WorldPoint;
+/// use glam::DVec3;
+/// pack_receivers(&[WorldPoint(DVec3::new(14.0, 0.0, 4.0))]); // error: expected LocalPoint
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct WorldPoint(pub DVec3);
+
+/// A point in sphere-local coordinates `(X − C) / R`: the sphere is the unit
+/// sphere at the origin. Made from a world point by [`Sphere::local`] (in
+/// f64), or from coordinates already local by [`LocalPoint::from_local`].
+///
+/// ```
+/// use alhazen::LocalPoint;
+/// use glam::DVec3;
+/// let p = LocalPoint::from_local(DVec3::new(0.0, 0.0, 3.0));
+/// assert_eq!(p.get().z, 3.0);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LocalPoint(DVec3);
+
+impl LocalPoint {
+    /// Coordinates that are already sphere-local (for the unit sphere at the
+    /// origin world and local coordinates agree; for any other sphere use
+    /// [`Sphere::local`]).
+    pub fn from_local(local: DVec3) -> LocalPoint {
+        LocalPoint(local)
+    }
+
+    /// The sphere-local coordinates.
+    pub fn get(self) -> DVec3 {
+        self.0
     }
 }
 
@@ -300,7 +386,8 @@ impl Setup {
             Light::Point(p) => {
                 if !p.is_finite() {
                     return Err(Error::InvalidInput(format!(
-                        "light position {p} is not finite"
+                        "light position {} is not finite",
+                        short(p)
                     )));
                 }
                 let local = self.sphere.to_local(p);
@@ -310,8 +397,9 @@ impl Setup {
                 }
                 if !local.as_vec3().is_finite() {
                     return Err(Error::InvalidInput(format!(
-                        "light position {p} is too far from the sphere for f32 \
-                         ({distance:e} radii); use a directional light"
+                        "light position {} is too far from the sphere for f32 \
+                         ({distance:e} radii); use a directional light",
+                        short(p)
                     )));
                 }
                 Ok(LocalLight(local.extend(1.0)))
@@ -319,16 +407,20 @@ impl Setup {
             Light::Directional(d) => {
                 if !d.is_finite() {
                     return Err(Error::InvalidInput(format!(
-                        "light direction {d} is not finite"
+                        "light direction {} is not finite",
+                        short(d)
                     )));
                 }
-                let len = d.length();
-                if len == 0.0 || !len.is_finite() {
-                    return Err(Error::InvalidInput(format!(
-                        "light direction {d} has zero or non-finite length"
-                    )));
+                // Scaled by its largest component first, so that the
+                // length neither under- nor overflows: (1e-200, 0, 1e-200),
+                // (5e-324, 0, 0) and (1e200, 1e200, 0) are valid directions.
+                let largest = d.abs().max_element();
+                if largest == 0.0 {
+                    return Err(Error::InvalidInput(
+                        "light direction (0, 0, 0) is zero".into(),
+                    ));
                 }
-                Ok(LocalLight((d / len).extend(0.0)))
+                Ok(LocalLight((d / largest).normalize().extend(0.0)))
             }
         }
     }

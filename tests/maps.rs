@@ -15,7 +15,7 @@ use alhazen::optics::optics;
 use alhazen::reference;
 use alhazen::render::{RenderOptions, render};
 use alhazen::scene::{Light, ReceiverSpec, Scene, Setup, Sphere, Status};
-use alhazen::{Backend, Error};
+use alhazen::{Backend, Error, LocalPoint};
 use glam::DVec3;
 
 use common::{Rng, gpu, temp_dir};
@@ -657,7 +657,7 @@ fn irradiance_agrees_with_monte_carlo_at_several_incidences() {
         let variant = Variant::new(ReceiverKind::Points, &[Output::Irradiance])
             .unwrap()
             .with_light(LightKind::of(&light));
-        let packed = pack_receivers(&[s]);
+        let packed = pack_receivers(&[LocalPoint::from_local(s)]);
         let job = Job {
             params: KernelParams::points(&light, &sphere, intensity as f32, 0),
             total: 1,
@@ -680,8 +680,9 @@ fn irradiance_is_finite_and_non_negative_up_to_the_shadow_boundary() {
     else {
         return;
     };
-    // Receivers on rays reflected within 1e-3 rad of grazing, for a point
-    // light and a directional one: the last lit receivers.
+    // Receivers on rays reflected 1e-3 to 1e-9 rad from grazing, for a
+    // point light and a directional one: the last lit receivers. Before the
+    // clamp the GPU gave −1.6e-8 at cos θ ≈ 2e-8 (the CPU +1.6e-8).
     let sphere = Sphere::UNIT;
     for light in [
         Light::Point(DVec3::new(0.0, 0.0, 4.0)),
@@ -691,17 +692,22 @@ fn irradiance_is_finite_and_non_negative_up_to_the_shadow_boundary() {
         let l = (!local.is_directional()).then(|| local.xyz());
         let mut receivers = Vec::new();
         for k in 0..200 {
-            let theta = std::f64::consts::FRAC_PI_2 - 1e-3 * (k as f64 + 0.5) / 200.0;
+            let theta = std::f64::consts::FRAC_PI_2 - 10f64.powf(-3.0 - 6.0 * k as f64 / 199.0);
             let (_, s) = receiver_at_incidence(l.map(|l| DVec3::new(l.z, 0.0, 0.0)), theta, 3.0);
             // Rotate x to z (the light's axis) and spin about it.
             let phi = k as f64 * 0.37;
             let r = DVec3::new(s.y * phi.cos(), s.y * phi.sin(), s.x);
             receivers.push(r);
         }
-        let variant = Variant::new(ReceiverKind::Points, &[Output::Irradiance, Output::Mask])
+        let outputs = [Output::Irradiance, Output::Mask, Output::Incidence];
+        let variant = Variant::new(ReceiverKind::Points, &outputs)
             .unwrap()
             .with_light(LightKind::of(&local));
-        let packed = pack_receivers(&receivers);
+        let local_receivers: Vec<_> = receivers
+            .iter()
+            .map(|&r| LocalPoint::from_local(r))
+            .collect();
+        let packed = pack_receivers(&local_receivers);
         let job = Job {
             params: KernelParams::points(&local, &sphere, 1.0, 0),
             total: packed.len() as u64,
@@ -709,12 +715,26 @@ fn irradiance_is_finite_and_non_negative_up_to_the_shadow_boundary() {
             table: None,
         };
         let (data, _) = gpu.run_collect(&variant, &job).unwrap();
+        let mut lit = 0;
         for (i, (&e, &m)) in data.irradiance.iter().zip(&data.mask).enumerate() {
             assert!(
                 e.is_finite() && e >= 0.0,
                 "{light:?} receiver {i} ({m}): irradiance {e}"
             );
+            if m == 0 {
+                lit += 1;
+                let c = data.incidence[i];
+                assert!(
+                    (0.0..=1.0).contains(&c),
+                    "{light:?} receiver {i}: cos θ {c}"
+                );
+            }
         }
+        // The grazing receivers must be lit for the check to mean anything.
+        assert!(
+            lit >= 150,
+            "{light:?}: only {lit} of 200 grazing receivers lit"
+        );
     }
 }
 

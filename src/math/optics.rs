@@ -28,6 +28,11 @@
 //! depend on the unit of length, so they are formed in sphere-local units
 //! (R = 1) and only E₀ = I/(R d₁)² needs the world radius. The mirror is
 //! taken as perfect (reflectance 1).
+//!
+//! At exact grazing (cos θ = 0) the tangential radius ρₜ is 0 and the beam
+//! is spread over an infinite angle: the irradiance is defined as 0 there,
+//! and is computed without dividing by cos θ (see [`spreading`]), so it is
+//! ≥ 0 for every lit receiver, on the CPU and in the kernel alike.
 
 use glam::DVec3;
 
@@ -40,11 +45,13 @@ use crate::problem::{LocalLight, Sphere, Status};
 pub struct Optics {
     /// World reflection point C + R·N.
     pub point: DVec3,
-    /// World path length |L − P| + |P − S|; for a directional light the
-    /// first leg is measured from the plane through C normal to the beam,
-    /// as in the kernel.
+    /// World path length |L − P| + |P − S|. For a directional light the
+    /// first leg is measured from the wavefront that touches the sphere (the
+    /// plane normal to the beam through C + R·u, u towards the light) to P:
+    /// R(1 − cos θ) + |P − S|, ≥ 0, as in the kernel. Differences between
+    /// receivers are the true differences of optical path.
     pub path_length: f64,
-    /// cos θ, θ the angle of incidence.
+    /// cos θ, θ the angle of incidence, clamped to [0, 1] (0 at grazing).
     pub cos_incidence: f64,
     /// Irradiance at S normal to the reflected ray.
     pub irradiance: f64,
@@ -62,14 +69,41 @@ impl Optics {
 
 /// The irradiance factor 1 / ((1 + d₂/ρₜ)(1 + d₂/ρₛ)) in sphere-local units:
 /// `inv_d1` = 1/d₁ (0 for a directional light), `d2`, and cos θ.
+///
+/// The tangential factor is multiplied through by cos θ, so that nothing
+/// divides by it: cos θ / ((cos θ (1 + d₂/d₁) + 2 d₂)(1 + d₂ (1/d₁ + 2 cos θ))).
+/// For `d2` > 0 (every lit receiver) and cos θ ≥ 0 it is ≥ 0, and exactly 0
+/// at grazing (cos θ = 0, where the reflected beam is spread over an
+/// infinite angle), as in the kernel.
+///
+/// ```
+/// use alhazen::math::optics::spreading;
+/// assert_eq!(spreading(0.25, 3.0, 0.0), 0.0);
+/// assert!((spreading(0.0, 1e-9, 0.5) - 1.0).abs() < 1e-8);
+/// ```
 pub fn spreading(inv_d1: f64, d2: f64, cos_incidence: f64) -> f64 {
-    let tangential = 1.0 + d2 * (inv_d1 + 2.0 / cos_incidence);
+    let tangential = cos_incidence * (1.0 + d2 * inv_d1) + 2.0 * d2;
     let sagittal = 1.0 + d2 * (inv_d1 + 2.0 * cos_incidence);
-    1.0 / (tangential * sagittal)
+    cos_incidence / tangential / sagittal
 }
 
 /// The optics of a receiver at sphere-local `s` with its reflection, for a
 /// light of `intensity` (see `SceneLight::intensity` in a scene).
+///
+/// cos θ is clamped to [0, 1] (exactly 0 at grazing), and for a directional
+/// light the path starts at the wavefront that touches the sphere (see
+/// [`Optics::path_length`]), as in the kernel.
+///
+/// ```
+/// use alhazen::math::optics::optics;
+/// use alhazen::{reference, LocalLight, Sphere};
+/// use glam::{DVec3, DVec4};
+/// let sun = LocalLight(DVec4::new(0.0, 0.0, 1.0, 0.0));
+/// let s = DVec3::new(0.0, 0.0, 3.0);
+/// let o = optics(s, &sun, &reference::reflection_point(s, &sun), &Sphere::UNIT, 1.0);
+/// // Straight back up the beam: no first leg, 2 radii to the receiver.
+/// assert!((o.path_length - 2.0).abs() < 1e-15 && o.cos_incidence == 1.0);
+/// ```
 pub fn optics(
     s: DVec3,
     light: &LocalLight,
@@ -82,15 +116,16 @@ pub fn optics(
     }
     let n = reflection.normal;
     let d2 = (s - n).length();
-    let (d1, cos_incidence, inv_d1, e0) = if light.is_directional() {
-        let u = light.xyz().normalize();
-        (-n.dot(u), n.dot(u), 0.0, intensity)
+    let (d1, cos_raw, inv_d1, e0) = if light.is_directional() {
+        let cos_raw = n.dot(light.xyz().normalize());
+        (1.0 - cos_raw.clamp(0.0, 1.0), cos_raw, 0.0, intensity)
     } else {
         let to_light = light.xyz() - n;
         let d1 = to_light.length();
         let e0 = intensity / (sphere.radius * d1).powi(2);
         (d1, n.dot(to_light) / d1, 1.0 / d1, e0)
     };
+    let cos_incidence = cos_raw.clamp(0.0, 1.0);
     Optics {
         point: sphere.to_world(n),
         path_length: sphere.radius * (d1 + d2),

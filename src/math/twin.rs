@@ -230,9 +230,15 @@ pub fn sigma_frame<T: Real>(s: V3<T>, light: &PreparedLight<T>) -> SigmaFrame<T>
 
 /// The plane of S and the light, with the half angle of σ.
 pub fn plane_frame<T: Real>(sigma: &SigmaFrame<T>, light: &PreparedLight<T>) -> PlaneFrame<T> {
-    let mut v = V3::ZERO;
-    if sigma.w2 > T::ZERO {
-        v = light.u.cross(sigma.w * sigma.w2.inverse_sqrt());
+    // Re-orthogonalised against u and normalised by its own length (see the
+    // WGSL for why), after a power-of-two scaling.
+    let mut v = light.u.cross(sigma.w);
+    v = v - light.u * v.dot(light.u);
+    let vs = v * pow2_scale(v).0;
+    let v2 = vs.dot(vs);
+    v = V3::ZERO;
+    if v2 > T::ZERO {
+        v = vs * v2.inverse_sqrt();
     }
     let (hx, hy) = sigma.h;
     let h2 = hx * hx + hy * hy;

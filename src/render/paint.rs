@@ -186,6 +186,9 @@ impl Painter {
             ]),
             Painter::PathLength(_, scale) => {
                 lines.push("|L - P| + |P - S|".into());
+                lines.push("light at infinity: from".into());
+                lines.push("the wavefront touching".into());
+                lines.push("the sphere".into());
                 Legend::Bar {
                     gradient: colorous::VIRIDIS,
                     scale,

@@ -63,10 +63,11 @@ pub enum Output {
     /// World reflection point C + R·N (`vec4<f32>`).
     Point,
     /// Path length |L − P| + |P − S| in world units (`f32`). For a
-    /// directional light the first leg is measured from the plane through C
-    /// normal to the beam.
+    /// directional light the first leg is measured from the wavefront that
+    /// touches the sphere (the plane normal to the beam through C + R·u) to
+    /// P, R(1 − cos θ), so the length is ≥ 0.
     PathLength,
-    /// cos θ, the cosine of the angle of incidence (`f32`).
+    /// cos θ, the cosine of the angle of incidence, in [0, 1] (`f32`).
     Incidence,
     /// Reflected irradiance at the receiver (`f32`).
     Irradiance,
