@@ -20,6 +20,7 @@ fn gpu(c: &mut Criterion) {
         params,
         total: (512 * 256) as u64,
         receivers: None,
+        wide_receivers: None,
         table: Some(&table),
     };
     let mut group = c.benchmark_group(format!(

@@ -12,11 +12,35 @@
 // out_irradiance (any subset), needs_solve and needs_world (set by the host
 // from the outputs), and one solver: solver_robust (default), solver_fixed,
 // solver_closed_form, solver_f64, or store_only (the timing floor: writes
-// the same outputs, solves nothing).
+// the same outputs, solves nothing), and precision_f64: f64 end to end
+// (f64 receivers, light and grid in, f64 outputs; points and plane grids,
+// the robust solve of reflection_f64.wgsl; needs SHADER_F64).
 //
 // The bindings below are the one copy of the binding numbers: the host reads
 // the bind-group layout of each variant from its naga module by these names
 // (src/shader/bindings.rs).
+
+// The scalar of receivers and outputs: f32, or f64 end to end.
+//#if precision_f64
+alias real = f64;
+//#else
+alias real = f32;
+//#endif
+
+//#if precision_f64
+// The light, prepared in f64 on the host, and the grid and sphere in f64,
+// for the f64 end-to-end kernel.
+struct WideParams {
+    light: vec4<f64>,
+    light_dir: vec4<f64>,
+    light_u: vec4<f64>,
+    light_terms: vec4<f64>,
+    origin: vec4<f64>,
+    axis_u: vec4<f64>,
+    axis_v: vec4<f64>,
+    sphere: vec4<f64>,
+}
+//#endif
 
 // The host's twin is `KernelParams` in src/gpu/kernel.rs (same fields, same
 // layout, size asserted there).
@@ -48,32 +72,39 @@ struct Params {
     width: u32,
     // Light intensity (point) or beam irradiance (directional).
     intensity: f32,
+//#if precision_f64
+    // The f64 end-to-end kernel reads the light, grid and sphere from here.
+    wide: WideParams,
+//#else
+    // The same 256 bytes, unused by the f32 kernels.
+    wide: array<vec4<u32>, 16>,
+//#endif
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
 //#if receivers_points
-@group(0) @binding(1) var<storage, read> receivers: array<vec4<f32>>;
+@group(0) @binding(1) var<storage, read> receivers: array<vec4<real>>;
 //#endif
 //#if receivers_env
 @group(0) @binding(1) var<storage, read> grid_table: array<vec2<f32>>;
 //#endif
 //#if out_normal
-@group(0) @binding(2) var<storage, read_write> out_normal: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> out_normal: array<vec4<real>>;
 //#endif
 //#if out_mask
 @group(0) @binding(3) var<storage, read_write> out_mask: array<u32>;
 //#endif
 //#if out_point
-@group(0) @binding(4) var<storage, read_write> out_point: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read_write> out_point: array<vec4<real>>;
 //#endif
 //#if out_path_length
-@group(0) @binding(5) var<storage, read_write> out_path_length: array<f32>;
+@group(0) @binding(5) var<storage, read_write> out_path_length: array<real>;
 //#endif
 //#if out_incidence
-@group(0) @binding(6) var<storage, read_write> out_incidence: array<f32>;
+@group(0) @binding(6) var<storage, read_write> out_incidence: array<real>;
 //#endif
 //#if out_irradiance
-@group(0) @binding(7) var<storage, read_write> out_irradiance: array<f32>;
+@group(0) @binding(7) var<storage, read_write> out_irradiance: array<real>;
 //#endif
 
 const WORKGROUP_SIZE: u32 = 64u;
@@ -83,17 +114,42 @@ const WORKGROUP_SIZE: u32 = 64u;
 // the compiler drops the other light's code.
 override LIGHT_W: f32;
 
+// The scalar helpers and grid parameters of each precision.
+//#if precision_f64
+fn length_real(v: vec3<f64>) -> f64 {
+    return length_scaled_f64(v);
+}
+fn nan_real() -> f64 {
+    return nan_f32_f64();
+}
+fn grid_plane(col: u32, row: u32) -> vec3<f64> {
+    let fc = f64(col) + 0.5;
+    let fr = f64(row) + 0.5;
+    return params.wide.origin.xyz + fc * params.wide.axis_u.xyz + fr * params.wide.axis_v.xyz;
+}
+//#else
+fn length_real(v: vec3<f32>) -> f32 {
+    return length_scaled(v);
+}
+fn nan_real() -> f32 {
+    return nan_f32();
+}
+fn grid_plane(col: u32, row: u32) -> vec3<f32> {
+    let fc = f32(col) + 0.5;
+    let fr = f32(row) + 0.5;
+    return params.origin.xyz + fc * params.axis_u.xyz + fr * params.axis_v.xyz;
+}
+//#endif
+
 // Sphere-local position of receiver `i` of this dispatch, at grid column
 // `col` and grid row `row` (grids only).
 // Its f32 twin is `receiver_position` in src/grid.rs (same operations).
-fn receiver_position(i: u32, col: u32, row: u32) -> vec3<f32> {
+fn receiver_position(i: u32, col: u32, row: u32) -> vec3<real> {
 //#if receivers_points
     return receivers[i].xyz;
 //#endif
 //#if receivers_plane
-    let fc = f32(col) + 0.5;
-    let fr = f32(row) + 0.5;
-    return params.origin.xyz + fc * params.axis_u.xyz + fr * params.axis_v.xyz;
+    return grid_plane(col, row);
 //#endif
 //#if receivers_env
     // Per-column (cos, sin) of longitude, then per-row (cos, sin) of latitude.
@@ -128,6 +184,27 @@ fn main(
     let row = params.first + wg.y;
 //#endif
     let s = receiver_position(i, col, row);
+//#if precision_f64
+    let wide = params.wide;
+    let light = vec4<f64>(wide.light.xyz, f64(LIGHT_W));
+    let terms = wide.light_terms;
+    let prepared = PreparedLight_f64(
+        wide.light_dir.xyz,
+        wide.light_u.xyz,
+        BodyTerms_f64(terms.x, terms.y, terms.z, terms.w, false),
+    );
+    let light_u = wide.light_u.xyz;
+    let sphere_centre = wide.sphere.xyz;
+    let sphere_radius = wide.sphere.w;
+    let intensity = f64(params.intensity);
+//#if needs_solve
+    let r = reflection_point_prepared_f64(s, prepared);
+    let status = r.status;
+    let n = r.normal;
+//#else
+    let status = receiver_status_prepared_f64(s, prepared);
+//#endif
+//#else
     let light = vec4<f32>(params.light.xyz, LIGHT_W);
     let terms = params.light_terms;
     let prepared = PreparedLight(
@@ -135,6 +212,10 @@ fn main(
         params.light_u.xyz,
         BodyTerms(terms.x, terms.y, terms.z, terms.w, false),
     );
+    let light_u = params.light_u.xyz;
+    let sphere_centre = params.sphere.xyz;
+    let sphere_radius = params.sphere.w;
+    let intensity = params.intensity;
 //#if store_only
     let status = select(STATUS_INSIDE, STATUS_LIT, s.x > 0.0);
     let n = s;
@@ -159,31 +240,31 @@ fn main(
     let status = receiver_status_prepared(s, prepared);
 //#endif
 //#endif
+//#endif
 //#if out_mask
     out_mask[i] = status;
 //#endif
 //#if out_normal
-    out_normal[i] = vec4<f32>(n, 0.0);
+    out_normal[i] = vec4<real>(n, 0.0);
 //#endif
 //#if needs_world
     // Its f64 twin is `optics` in src/math/optics.rs.
-    let nan = nan_f32();
+    let nan = nan_real();
     let lit = status == STATUS_LIT;
-    let sphere_radius = params.sphere.w;
     // Lengths in sphere-local units (radii).
     let to_receiver = s - n;
-    let d2 = length_scaled(to_receiver);
-    var d1: f32;
-    var cos_raw: f32;
+    let d2 = length_real(to_receiver);
+    var d1: real;
+    var cos_raw: real;
     if LIGHT_W == 0.0 {
-        cos_raw = dot(n, params.light_u.xyz);
+        cos_raw = dot(n, light_u);
         // A light at infinity: the first leg runs from the wavefront that
         // touches the sphere (the plane normal to the beam through C + R u)
         // to P, 1 - cos(theta) radii, >= 0 and 0 at the sub-light point.
         d1 = 1.0 - clamp(cos_raw, 0.0, 1.0);
     } else {
         let to_light = light.xyz - n;
-        d1 = length_scaled(to_light);
+        d1 = length_real(to_light);
         cos_raw = dot(n, to_light) / d1;
     }
     // cos(theta) in [0, 1]: exactly 0 at grazing, and never the negative
@@ -191,7 +272,7 @@ fn main(
     let cos_incidence = clamp(cos_raw, 0.0, 1.0);
 //#endif
 //#if out_point
-    out_point[i] = select(vec4<f32>(nan), vec4<f32>(params.sphere.xyz + sphere_radius * n, 1.0), lit);
+    out_point[i] = select(vec4<real>(nan), vec4<real>(sphere_centre + sphere_radius * n, 1.0), lit);
 //#endif
 //#if out_path_length
     out_path_length[i] = select(nan, sphere_radius * (d1 + d2), lit);
@@ -208,11 +289,11 @@ fn main(
     // receiver (d2 > 0), so E >= 0 always, and E = 0 exactly at grazing
     // (cos = 0: the reflected beam is spread over an infinite angle).
     // Its f64 twin is `spreading` in src/math/optics.rs.
-    var e0 = params.intensity;
-    var inv_d1 = 0.0;
+    var e0 = intensity;
+    var inv_d1: real = 0.0;
     if LIGHT_W != 0.0 {
         inv_d1 = 1.0 / d1;
-        e0 = params.intensity * inv_d1 * inv_d1 / (sphere_radius * sphere_radius);
+        e0 = intensity * inv_d1 * inv_d1 / (sphere_radius * sphere_radius);
     }
     let tangential = cos_incidence * (1.0 + d2 * inv_d1) + 2.0 * d2;
     let sagittal = 1.0 + d2 * (inv_d1 + 2.0 * cos_incidence);

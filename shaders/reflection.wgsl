@@ -84,7 +84,7 @@ struct PlaneFrame {
 }
 
 // #region exact-arithmetic
-// The f64 file replaces this region with plain f64 arithmetic (see
+// The f64 file replaces this region with the twin's fma algorithms (see
 // src/shader/precision.rs); keep every bit trick inside it.
 
 // A quiet NaN, for "no reflection".

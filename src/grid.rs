@@ -258,16 +258,7 @@ impl Band {
 
     /// The kernel parameters of this band for one light.
     pub fn params(&self, light: &LocalLight, sphere: &Sphere, intensity: f64) -> KernelParams {
-        let base = KernelParams::points(light, sphere, intensity as f32, 0);
-        KernelParams {
-            origin: self.geometry.origin,
-            axis_u: self.geometry.axis_u,
-            axis_v: self.geometry.axis_v,
-            axis_w: self.geometry.axis_w,
-            width: self.geometry.width,
-            first: self.geometry.first,
-            ..base
-        }
+        KernelParams::points(light, sphere, intensity as f32, 0).with_geometry_of(&self.geometry)
     }
 
     /// Points: the receivers rounded to f32 and padded, as uploaded.
@@ -284,6 +275,30 @@ impl Band {
                 .map(|i| receiver_position(self.kind, &self.geometry, &self.table, &[], i))
                 .collect(),
         }
+    }
+
+    /// The receivers in f64 as the f64 end-to-end kernel takes them: points
+    /// exactly as given, plane-grid receivers generated in f64. (Environment
+    /// grids have no f64 kernel; they give their f32 positions.)
+    pub fn positions_f64(&self) -> Vec<DVec3> {
+        match self.kind {
+            ReceiverKind::PlaneGrid => (0..self.len() as u32)
+                .map(|i| {
+                    let row = self.geometry.first + i / self.width;
+                    self.geometry.plane_position_f64(i % self.width, row)
+                })
+                .collect(),
+            _ => self.exact_positions(),
+        }
+    }
+
+    /// Points: the receivers in f64, padded, as an f64 end-to-end kernel
+    /// reads them.
+    pub fn packed_points_f64(&self) -> Vec<[f64; 4]> {
+        self.points
+            .iter()
+            .map(|p| p.extend(0.0).to_array())
+            .collect()
     }
 
     /// The receivers in f64 as a CPU solver takes them: points exactly as

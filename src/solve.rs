@@ -18,7 +18,7 @@ use crate::io::Normals;
 use crate::math::optics::optics;
 use crate::math::reference::{self, Reflection};
 use crate::problem::{BeyondF32, LocalLight, Setup, Sphere, Status, StatusCounts, local_f32};
-use crate::shader::variant::{LightKind, Output, ReceiverKind, Solver, Variant};
+use crate::shader::variant::{LightKind, Output, Precision, ReceiverKind, Solver, Variant};
 
 /// Where to solve.
 ///
@@ -164,6 +164,7 @@ pub struct SolveTimes {
 pub struct GpuBands<'a> {
     gpu: &'a mut GpuSolver,
     solver: Solver,
+    precision: Precision,
     /// GPU time between the kernel passes' timestamps, summed; `None`
     /// without timestamp queries or before any band.
     pub kernel_time: Option<Duration>,
@@ -177,9 +178,19 @@ impl<'a> GpuBands<'a> {
         GpuBands {
             gpu,
             solver,
+            precision: Precision::F32,
             kernel_time: None,
             wall_time: Duration::ZERO,
         }
+    }
+}
+
+impl GpuBands<'_> {
+    /// The same bands in another precision: [`Precision::F64`] runs the
+    /// f64 end-to-end kernel (f64 receivers, light and outputs).
+    pub fn with_precision(mut self, precision: Precision) -> Self {
+        self.precision = precision;
+        self
     }
 }
 
@@ -192,18 +203,47 @@ impl BandSolver for GpuBands<'_> {
     ) -> Result<BandResults> {
         let variant = Variant::new(band.kind, &wanted.outputs())?
             .with_light(LightKind::of(&light.light))
-            .with_solver(self.solver);
-        let packed = band.packed_points();
+            .with_solver(self.solver)
+            .with_precision(self.precision);
+        let points = band.kind == ReceiverKind::Points;
+        let (packed, wide) = match self.precision {
+            Precision::F32 => (band.packed_points(), Vec::new()),
+            Precision::F64 => (Vec::new(), band.packed_points_f64()),
+        };
         let job = Job {
             params: band.params(&light.light, &light.sphere, light.intensity),
             total: band.len() as u64,
-            receivers: (band.kind == ReceiverKind::Points).then_some(&packed[..]),
+            receivers: (points && self.precision == Precision::F32).then_some(&packed[..]),
+            wide_receivers: (points && self.precision == Precision::F64).then_some(&wide[..]),
             table: (band.kind == ReceiverKind::EnvGrid).then_some(&band.table[..]),
         };
         let (data, stats) = self.gpu.run_collect(&variant, &job)?;
         self.wall_time += stats.wall_time;
         if let Some(k) = stats.kernel_time {
             *self.kernel_time.get_or_insert(Duration::ZERO) += k;
+        }
+        if self.precision == Precision::F64 {
+            let w = data.wide;
+            return Ok(BandResults {
+                status: data
+                    .mask
+                    .iter()
+                    .map(|&m| Status::try_from(m))
+                    .collect::<Result<_>>()?,
+                normal: w
+                    .normal
+                    .iter()
+                    .map(|n| DVec3::new(n[0], n[1], n[2]))
+                    .collect(),
+                point: w
+                    .point
+                    .iter()
+                    .map(|p| DVec3::new(p[0], p[1], p[2]))
+                    .collect(),
+                path_length: w.path_length,
+                cos_incidence: w.incidence,
+                irradiance: w.irradiance,
+            });
         }
         let widen = |v: &[f32]| v.iter().map(|&x| f64::from(x)).collect();
         Ok(BandResults {

@@ -278,6 +278,7 @@ fn environment_grid_generated_in_the_shader_matches_its_cpu_twin() {
         params,
         total: points.len() as u64,
         receivers: None,
+        wide_receivers: None,
         table: Some(&table),
     };
     // Small tiles, so that rows are split over several dispatches.

@@ -370,6 +370,7 @@ fn the_twin_gives_exactly_the_gpus_receivers() {
                 params: band.params(&light, &sphere, 1.0),
                 total: band.len() as u64,
                 receivers: None,
+                wide_receivers: None,
                 table: (grid.kind == ReceiverKind::EnvGrid).then_some(&band.table[..]),
             };
             let saved = gpu.tile_receivers;
@@ -662,6 +663,7 @@ fn irradiance_agrees_with_monte_carlo_at_several_incidences() {
             params: KernelParams::points(&light, &sphere, intensity as f32, 0),
             total: 1,
             receivers: Some(&packed),
+            wide_receivers: None,
             table: None,
         };
         let (data, _) = gpu.run_collect(&variant, &job).unwrap();
@@ -712,6 +714,7 @@ fn irradiance_is_finite_and_non_negative_up_to_the_shadow_boundary() {
             params: KernelParams::points(&local, &sphere, 1.0, 0),
             total: packed.len() as u64,
             receivers: Some(&packed),
+            wide_receivers: None,
             table: None,
         };
         let (data, _) = gpu.run_collect(&variant, &job).unwrap();

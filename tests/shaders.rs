@@ -4,6 +4,7 @@
 //! Needs no GPU.
 
 use alhazen::gpu::kernel::{KernelParams, WORKGROUP_SIZE};
+use alhazen::kernel::Precision;
 use alhazen::math::twin::Real;
 use alhazen::shader::assemble::{Feature, Features, preprocess};
 use alhazen::shader::bindings::{Role, reflect};
@@ -162,6 +163,22 @@ fn all_variants() -> Vec<Variant> {
                     Variant::new(receivers, outputs)
                         .unwrap()
                         .with_solver(solver),
+                );
+            }
+        }
+        // f64 end to end: every subset of outputs, points and plane grids.
+        if receivers != ReceiverKind::EnvGrid {
+            for mask in 1u32..(1 << Output::ALL.len()) {
+                let outputs: Vec<Output> = Output::ALL
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| mask & (1 << i) != 0)
+                    .map(|(_, &o)| o)
+                    .collect();
+                variants.push(
+                    Variant::new(receivers, &outputs)
+                        .unwrap()
+                        .with_precision(Precision::F64),
                 );
             }
         }

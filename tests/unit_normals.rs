@@ -241,6 +241,7 @@ fn gpu_normals_are_unit_near_sigma_pi_and_everywhere() {
                 params: KernelParams::points(light, &Sphere::UNIT, 1.0, 0),
                 total: packed.len() as u64,
                 receivers: Some(&packed),
+                wide_receivers: None,
                 table: None,
             };
             let (data, _) = gpu.run_collect(&variant, &job).unwrap();
@@ -338,6 +339,7 @@ fn directional_path_length_is_non_negative_on_cpu_and_gpu() {
         params: KernelParams::points(&sun, &sphere, 1.0, 0),
         total: packed.len() as u64,
         receivers: Some(&packed),
+        wide_receivers: None,
         table: None,
     };
     let (data, _) = gpu.run_collect(&variant, &job).unwrap();

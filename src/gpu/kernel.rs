@@ -19,7 +19,7 @@
 //!
 //! | binding | name            | element            | stride | content |
 //! |---------|-----------------|--------------------|--------|---------|
-//! | 0       | params          | [`KernelParams`]   | 160    | uniform |
+//! | 0       | params          | [`KernelParams`]   | 416    | uniform |
 //! | 1       | receivers       | `vec4<f32>`        | 16     | sphere-local S in xyz, w ignored (points mode) |
 //! | 1       | grid_table      | `vec2<f32>`        | 8      | (cos, sin) of each column's longitude, then of each row's latitude (environment grid) |
 //! | 2       | out_normal      | `vec4<f32>`        | 16     | N in xyz (NaN unless lit), w = 0 |
@@ -28,6 +28,11 @@
 //! | 5       | out_path_length | `f32`              | 4      | world path length light → P → S (NaN unless lit) |
 //! | 6       | out_incidence   | `f32`              | 4      | cos θ of the angle of incidence (NaN unless lit) |
 //! | 7       | out_irradiance  | `f32`              | 4      | reflected irradiance at S, normal to the ray (0 unless lit) |
+//!
+//! With [`Precision::F64`] (f64 end to end) every `f32` above is `f64`
+//! and every stride doubles (the mask stays `u32`): `receivers` and
+//! `out_normal` are `vec4<f64>` of 32 bytes, see [`pack_receivers_f64`] and
+//! [`Variant::stride`].
 //!
 //! Only the bindings of the variant's outputs exist in its layout.
 //! [`Kernel::record`] refuses a binding too small for the dispatch.
@@ -40,11 +45,11 @@ use glam::DVec3;
 use wgpu::util::DeviceExt;
 
 use crate::error::{Error, Result};
-use crate::math::reference::prepared_f32;
+use crate::math::reference::{self, prepared_f32};
 use crate::problem::{LocalLight, LocalPoint, Sphere, WorldPoint};
 use crate::shader::bindings::{Binding, Role, input_name, reflect};
 use crate::shader::validate::validate_wgsl;
-use crate::shader::variant::{LightKind, Output, ReceiverKind, Solver, Variant};
+use crate::shader::variant::{LightKind, Output, Precision, ReceiverKind, Solver, Variant};
 
 /// Invocations per workgroup: `WORKGROUP_SIZE` in `shaders/kernel.wgsl` (a
 /// test checks that they agree).
@@ -90,9 +95,25 @@ pub struct KernelParams {
     pub(crate) width: u32,
     /// Point light intensity, or directional beam irradiance.
     pub(crate) intensity: f32,
+    /// The same light (prepared in f64 from the light as given, not rounded),
+    /// grid and sphere in f64, for the f64 end-to-end kernel: light,
+    /// light_dir, light_u, light_terms, origin, axis_u, axis_v, sphere.
+    pub(crate) wide: [[f64; 4]; 8],
 }
 
-const _: () = assert!(std::mem::size_of::<KernelParams>() == 160);
+const _: () = assert!(std::mem::size_of::<KernelParams>() == 416);
+
+/// Indices into [`KernelParams`]'s `wide` block (`struct WideParams`).
+mod wide {
+    pub const LIGHT: usize = 0;
+    pub const LIGHT_DIR: usize = 1;
+    pub const LIGHT_U: usize = 2;
+    pub const LIGHT_TERMS: usize = 3;
+    pub const ORIGIN: usize = 4;
+    pub const AXIS_U: usize = 5;
+    pub const AXIS_V: usize = 6;
+    pub const SPHERE: usize = 7;
+}
 
 impl KernelParams {
     /// Parameters for a points dispatch of `count` receivers (read from the
@@ -114,6 +135,8 @@ impl KernelParams {
             intensity,
             ..Zeroable::zeroed()
         };
+        let c = sphere.centre;
+        params.wide[wide::SPHERE] = [c.x, c.y, c.z, sphere.radius];
         params.set_light(light);
         params
     }
@@ -188,9 +211,13 @@ impl KernelParams {
         rows: Range<u32>,
     ) {
         let r = sphere.radius;
-        self.origin = local_f32x4(sphere.local(grid.corner).get(), 1.0);
+        let origin = sphere.local(grid.corner).get();
+        self.origin = local_f32x4(origin, 1.0);
         self.axis_u = local_f32x4(grid.step_u / r, 0.0);
         self.axis_v = local_f32x4(grid.step_v / r, 0.0);
+        self.wide[wide::ORIGIN] = origin.extend(1.0).to_array();
+        self.wide[wide::AXIS_U] = (grid.step_u / r).extend(0.0).to_array();
+        self.wide[wide::AXIS_V] = (grid.step_v / r).extend(0.0).to_array();
         self.set_rows(grid.width, rows);
     }
 
@@ -204,6 +231,31 @@ impl KernelParams {
         self.set_rows(grid.width, rows);
     }
 
+    /// These parameters (light, sphere, intensity) with the grid geometry
+    /// (origin, axes, width, first row, in f32 and f64) of `geometry`.
+    pub(crate) fn with_geometry_of(mut self, geometry: &KernelParams) -> KernelParams {
+        self.origin = geometry.origin;
+        self.axis_u = geometry.axis_u;
+        self.axis_v = geometry.axis_v;
+        self.axis_w = geometry.axis_w;
+        self.width = geometry.width;
+        self.first = geometry.first;
+        for i in [wide::ORIGIN, wide::AXIS_U, wide::AXIS_V] {
+            self.wide[i] = geometry.wide[i];
+        }
+        self
+    }
+
+    /// The f64 sphere-local position of plane-grid receiver (`col`, `row`),
+    /// as the f64 end-to-end kernel generates it (`grid_plane`).
+    pub(crate) fn plane_position_f64(&self, col: u32, row: u32) -> DVec3 {
+        let v = |a: [f64; 4]| DVec3::new(a[0], a[1], a[2]);
+        let (fc, fr) = (col as f64 + 0.5, row as f64 + 0.5);
+        v(self.wide[wide::ORIGIN])
+            + fc * v(self.wide[wide::AXIS_U])
+            + fr * v(self.wide[wide::AXIS_V])
+    }
+
     fn set_rows(&mut self, width: u32, rows: Range<u32>) {
         self.width = width;
         self.first = rows.start;
@@ -211,8 +263,21 @@ impl KernelParams {
     }
 
     /// Sets the light and its terms, prepared on the host in f64 from the
-    /// f32-rounded light ([`prepared_f32`]) and rounded to f32.
+    /// f32-rounded light ([`prepared_f32`]) and rounded to f32, and for the
+    /// f64 end-to-end kernel prepared in f64 from the light as given.
     pub fn set_light(&mut self, light: &LocalLight) {
+        let w = reference::prepared(light);
+        let v4 = |v: crate::math::twin::V3<f64>, w: f64| [v.x, v.y, v.z, w];
+        let t = w.terms;
+        self.wide[wide::LIGHT] = light.0.to_array();
+        self.wide[wide::LIGHT_DIR] = v4(w.dir, 0.0);
+        self.wide[wide::LIGHT_U] = v4(w.u, 0.0);
+        self.wide[wide::LIGHT_TERMS] = [
+            t.inv,
+            t.one_minus_inv,
+            t.tan_half_cap,
+            t.one_minus_tan_half_cap,
+        ];
         let p = prepared_f32(light);
         let t = p.terms;
         self.light = light.to_f32();
@@ -389,8 +454,9 @@ impl Kernel {
     /// # Ok::<(), alhazen::Error>(())
     /// ```
     pub fn new(device: &wgpu::Device, variant: &Variant) -> Result<Kernel> {
-        if variant.solver == Solver::F64 && !device.features().contains(wgpu::Features::SHADER_F64)
-        {
+        variant.check()?;
+        let wants_f64 = variant.solver == Solver::F64 || variant.precision == Precision::F64;
+        if wants_f64 && !device.features().contains(wgpu::Features::SHADER_F64) {
             return Err(Error::MissingFeature(
                 "SHADER_F64 (for the f64 kernel)".into(),
             ));
@@ -670,6 +736,24 @@ pub fn pack_receivers(local: &[LocalPoint]) -> Vec<[f32; 4]> {
     pack_local(local.iter().map(|p| p.get()))
 }
 
+/// Sphere-local receivers in f64, padded to `vec4<f64>`: the `receivers`
+/// binding of an f64 end-to-end points kernel ([`Precision::F64`]).
+///
+/// ```
+/// use alhazen::gpu::kernel::pack_receivers_f64;
+/// use alhazen::{Sphere, WorldPoint};
+/// use glam::DVec3;
+/// let earth = Sphere::new(DVec3::ZERO, 6.371e6).unwrap();
+/// let s = earth.local(WorldPoint(DVec3::new(0.0, 0.0, 6.371e6 + 10.0)));
+/// assert_eq!(pack_receivers_f64(&[s])[0][2], 1.0 + 10.0 / 6.371e6);
+/// ```
+pub fn pack_receivers_f64(local: &[LocalPoint]) -> Vec<[f64; 4]> {
+    local
+        .iter()
+        .map(|p| p.get().extend(0.0).to_array())
+        .collect()
+}
+
 /// [`pack_receivers`] of coordinates known to be sphere-local (the crate's
 /// own bands).
 pub(crate) fn pack_local(local: impl Iterator<Item = DVec3>) -> Vec<[f32; 4]> {
@@ -692,7 +776,38 @@ pub fn receivers_buffer(device: &wgpu::Device, receivers: &[[f32; 4]]) -> wgpu::
     })
 }
 
-/// A storage buffer for `count` receivers of `output`. Usage:
+/// A storage buffer of f64 receivers ([`pack_receivers_f64`]) for an f64
+/// end-to-end points kernel. Usage: `STORAGE | COPY_DST`.
+pub fn receivers_buffer_f64(device: &wgpu::Device, receivers: &[[f64; 4]]) -> wgpu::Buffer {
+    let contents: &[u8] = if receivers.is_empty() {
+        &[0; 32]
+    } else {
+        bytemuck::cast_slice(receivers)
+    };
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("alhazen receivers f64"),
+        contents,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+    })
+}
+
+/// A storage buffer for `count` receivers of `output` in `variant`'s
+/// precision ([`Variant::stride`]). Usage: `STORAGE | COPY_SRC`.
+pub fn variant_output_buffer(
+    device: &wgpu::Device,
+    variant: &Variant,
+    output: Output,
+    count: u32,
+) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(&format!("alhazen {} output", output.name())),
+        size: count.max(1) as u64 * variant.stride(output),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    })
+}
+
+/// A storage buffer for `count` f32 receivers of `output`. Usage:
 /// `STORAGE | COPY_SRC`, so that it can be read back or copied on.
 pub fn output_buffer(device: &wgpu::Device, output: Output, count: u32) -> wgpu::Buffer {
     device.create_buffer(&wgpu::BufferDescriptor {

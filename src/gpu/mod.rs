@@ -6,4 +6,6 @@ pub mod kernel;
 pub mod runner;
 
 pub use device::GpuContext;
-pub use runner::{GpuSolver, Job, MAX_TILE_RECEIVERS, OutputData, RunStats, Tile, download};
+pub use runner::{
+    GpuSolver, Job, MAX_TILE_RECEIVERS, OutputData, RunStats, Tile, WideOutputData, download,
+};

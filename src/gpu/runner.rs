@@ -17,7 +17,7 @@ use crate::error::{Error, Result};
 use crate::gpu::device::GpuContext;
 use crate::gpu::kernel::{Kernel, KernelBindings, KernelParams, MAX_WORKGROUPS_PER_DIMENSION};
 use crate::problem::Status;
-use crate::shader::variant::{Output, ReceiverKind, Variant};
+use crate::shader::variant::{Output, Precision, ReceiverKind, Variant};
 
 /// Upper bound on receivers per tile, whatever the device allows: 4 Mi
 /// receivers is 64 MiB per `vec4` output, which keeps host memory bounded.
@@ -39,6 +39,24 @@ pub struct OutputData {
     pub incidence: Vec<f32>,
     /// Reflected irradiance.
     pub irradiance: Vec<f32>,
+    /// The f64 outputs of an f64 end-to-end run ([`Precision::F64`]); the
+    /// f32 vectors above are then empty (but for `mask`).
+    pub wide: WideOutputData,
+}
+
+/// The outputs of an f64 end-to-end run, as [`OutputData`] in f64.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct WideOutputData {
+    /// N in xyz, w = 0 (NaN unless lit).
+    pub normal: Vec<[f64; 4]>,
+    /// World reflection points.
+    pub point: Vec<[f64; 4]>,
+    /// World path lengths.
+    pub path_length: Vec<f64>,
+    /// cos θ.
+    pub incidence: Vec<f64>,
+    /// Reflected irradiance.
+    pub irradiance: Vec<f64>,
 }
 
 impl OutputData {
@@ -48,8 +66,17 @@ impl OutputData {
         self.mask.iter().map(|&m| Status::try_from(m)).collect()
     }
 
-    /// The normals widened to f64 (exactly).
+    /// The normals in f64: widened exactly from f32, or the f64 ones of an
+    /// f64 end-to-end run.
     pub fn normals(&self) -> Vec<DVec3> {
+        if !self.wide.normal.is_empty() {
+            return self
+                .wide
+                .normal
+                .iter()
+                .map(|n| DVec3::new(n[0], n[1], n[2]))
+                .collect();
+        }
         self.normal
             .iter()
             .map(|n| glam::Vec3::new(n[0], n[1], n[2]).as_dvec3())
@@ -63,9 +90,26 @@ impl OutputData {
         self.path_length.extend(other.path_length);
         self.incidence.extend(other.incidence);
         self.irradiance.extend(other.irradiance);
+        self.wide.normal.extend(other.wide.normal);
+        self.wide.point.extend(other.wide.point);
+        self.wide.path_length.extend(other.wide.path_length);
+        self.wide.incidence.extend(other.wide.incidence);
+        self.wide.irradiance.extend(other.wide.irradiance);
     }
 
-    fn set_bytes(&mut self, output: Output, bytes: &[u8]) {
+    fn set_bytes(&mut self, output: Output, precision: Precision, bytes: &[u8]) {
+        if precision == Precision::F64 {
+            let w = &mut self.wide;
+            match output {
+                Output::Normal => w.normal = bytemuck::pod_collect_to_vec(bytes),
+                Output::Mask => self.mask = bytemuck::pod_collect_to_vec(bytes),
+                Output::Point => w.point = bytemuck::pod_collect_to_vec(bytes),
+                Output::PathLength => w.path_length = bytemuck::pod_collect_to_vec(bytes),
+                Output::Incidence => w.incidence = bytemuck::pod_collect_to_vec(bytes),
+                Output::Irradiance => w.irradiance = bytemuck::pod_collect_to_vec(bytes),
+            }
+            return;
+        }
         match output {
             Output::Normal => self.normal = bytemuck::pod_collect_to_vec(bytes),
             Output::Mask => self.mask = bytemuck::pod_collect_to_vec(bytes),
@@ -99,6 +143,9 @@ pub struct Job<'a> {
     pub total: u64,
     /// Sphere-local receivers (points variants).
     pub receivers: Option<&'a [[f32; 4]]>,
+    /// Sphere-local receivers in f64 (points variants of
+    /// [`Precision::F64`], which read these instead of `receivers`).
+    pub wide_receivers: Option<&'a [[f64; 4]]>,
     /// Grid table (environment grid variants).
     pub table: Option<&'a [[f32; 2]]>,
 }
@@ -239,9 +286,12 @@ impl TileBuffers {
         let device = &ctx.device;
         let label = format!("alhazen {}", variant.name());
         let input = match (variant.receivers, job.receivers, job.table) {
-            (ReceiverKind::Points, Some(_), _) => {
-                Some(storage(device, &label, tile_cap.max(1) * 16, true))
-            }
+            (ReceiverKind::Points, _, _) => Some(storage(
+                device,
+                &label,
+                tile_cap.max(1) * variant.receiver_stride(),
+                true,
+            )),
             (ReceiverKind::EnvGrid, _, Some(table)) => {
                 let buffer = storage(device, &label, (table.len() as u64 * 8).max(8), true);
                 ctx.queue
@@ -254,7 +304,7 @@ impl TileBuffers {
             .outputs
             .iter()
             .map(|&o| {
-                let size = tile_cap.max(1) * o.stride();
+                let size = tile_cap.max(1) * variant.stride(o);
                 (
                     o,
                     storage(device, &label, size, false),
@@ -294,13 +344,15 @@ impl TileBuffers {
         first: u64,
         count: u64,
     ) -> Result<(OutputData, Option<Duration>)> {
-        let receivers = kernel.variant().receivers;
-        if let (Some(buffer), Some(points), ReceiverKind::Points) =
-            (&self.input, job.receivers, receivers)
-        {
-            let slice = &points[first as usize..(first + count) as usize];
-            ctx.queue
-                .write_buffer(buffer, 0, bytemuck::cast_slice(slice));
+        let variant = kernel.variant();
+        let receivers = variant.receivers;
+        let range = first as usize..(first + count) as usize;
+        if let (Some(buffer), ReceiverKind::Points) = (&self.input, receivers) {
+            let bytes: &[u8] = match variant.precision {
+                Precision::F32 => bytemuck::cast_slice(&job.receivers.unwrap_or(&[])[range]),
+                Precision::F64 => bytemuck::cast_slice(&job.wide_receivers.unwrap_or(&[])[range]),
+            };
+            ctx.queue.write_buffer(buffer, 0, bytes);
         }
         let mut params = job.params;
         params.count = count as u32;
@@ -326,7 +378,7 @@ impl TileBuffers {
             None => kernel.record(device, &mut encoder, &params, &bindings)?,
         }
         for (o, buffer, stage) in &self.outputs {
-            encoder.copy_buffer_to_buffer(buffer, 0, stage, 0, count * o.stride());
+            encoder.copy_buffer_to_buffer(buffer, 0, stage, 0, count * variant.stride(*o));
         }
         if let Some((set, resolve, stage)) = &self.queries {
             encoder.resolve_query_set(set, 0..2, resolve, 0);
@@ -335,7 +387,8 @@ impl TileBuffers {
         ctx.queue.submit([encoder.finish()]);
         let mut data = OutputData::default();
         for (o, _, stage) in &self.outputs {
-            data.set_bytes(*o, &read_buffer(ctx, stage, count * o.stride())?);
+            let bytes = read_buffer(ctx, stage, count * variant.stride(*o))?;
+            data.set_bytes(*o, variant.precision, &bytes);
         }
         let time = match &self.queries {
             Some((_, _, stage)) => {
@@ -353,7 +406,10 @@ impl TileBuffers {
 fn check_job(variant: &Variant, job: &Job<'_>) -> Result<()> {
     match variant.receivers {
         ReceiverKind::Points => {
-            let n = job.receivers.map_or(0, |r| r.len() as u64);
+            let n = match variant.precision {
+                Precision::F32 => job.receivers.map_or(0, |r| r.len() as u64),
+                Precision::F64 => job.wide_receivers.map_or(0, |r| r.len() as u64),
+            };
             if n != job.total {
                 return Err(Error::InvalidInput(format!(
                     "job has {} receivers but total is {}",

@@ -9,14 +9,14 @@
 //!
 //! | WGSL | twin | |
 //! |---|---|---|
-//! | `pow2_scale` | [`pow2_scale`] | the same power of two, read off the exponent bits; `reflection_f64.wgsl` scales by 1 (WGSL has no bit casts of f64, and f32 inputs cannot overflow f64), and scaling by a power of two is exact, so the results are the same |
+//! | `pow2_scale` | [`pow2_scale`] | the same power of two, read off the exponent bits; `reflection_f64.wgsl` scales by 1 (WGSL has no bit casts of f64, and the squares of receivers within the 1e30-radii range check cannot overflow f64), and scaling by a power of two is exact, so the results are the same |
 //! | `length_scaled`, `body_terms_from_inv`, `body_terms`, `light_terms` | same names | |
 //! | `PreparedLight`, `prepare_light`, `SigmaFrame`, `sigma_frame` | same names | |
 //! | `PlaneFrame`, `plane_frame`, `is_shadowed` | same names | |
 //! | `reflection_residual`, `visible_bracket`, `initial_guess`, `solve_in_plane` | same names | |
 //! | `normal_from_tau`, `receiver_status_prepared`, `receiver_status` | same names | |
 //! | `reflection_point_prepared`, `reflection_point`, `Reflection`, `BodyTerms` | same names | |
-//! | `difference_of_products`, `cross_accurate`, `norm2_minus_one` | same names, same contract | exact with a fused multiply-add (Rust's `mul_add` is always fused) instead of 12-bit splits; `reflection_f64.wgsl` writes them as plain f64 products, which are exact there because its inputs are f32, where the twin stays exact for any f64 input |
+//! | `difference_of_products`, `cross_accurate`, `norm2_minus_one` | same names, same contract | exact with a fused multiply-add (Rust's `mul_add` is always fused) instead of 12-bit splits; `reflection_f64.wgsl` (which takes f64 receivers, f64 end to end) uses the same algorithms with WGSL's `fma`, which is exact where the driver fuses it |
 //! | `split_f32`, `two_sum` | none | the shader's way to exact products without a guaranteed fma; the twin does not need it |
 //! | `nan_f32` | none | [`Real::nan`] |
 //!

@@ -53,11 +53,13 @@ pub enum Feature {
     SolverF64,
     /// No solve: the timing floor.
     StoreOnly,
+    /// f64 end to end: f64 receivers, light, grid and outputs.
+    PrecisionF64,
 }
 
 impl Feature {
     /// Every feature.
-    pub const ALL: [Feature; 16] = [
+    pub const ALL: [Feature; 17] = [
         Feature::ReceiversPoints,
         Feature::ReceiversPlane,
         Feature::ReceiversEnv,
@@ -74,6 +76,7 @@ impl Feature {
         Feature::SolverClosedForm,
         Feature::SolverF64,
         Feature::StoreOnly,
+        Feature::PrecisionF64,
     ];
 
     /// The name used in `//#if` lines.
@@ -95,6 +98,7 @@ impl Feature {
             Feature::SolverClosedForm => "solver_closed_form",
             Feature::SolverF64 => "solver_f64",
             Feature::StoreOnly => "store_only",
+            Feature::PrecisionF64 => "precision_f64",
         }
     }
 

@@ -12,8 +12,9 @@
 //!   `// #endregion NAME`) is replaced by the region of the same name in
 //!   `shaders/reflection_f64_regions.wgsl`, written for f64 by hand: the
 //!   per-precision constants, and the exact-arithmetic helpers, which f64
-//!   does not need (its products of f32 inputs are exact) and could not
-//!   write (WGSL has no bit casts of f64).
+//!   writes with `fma` as the CPU twin does (the f64 kernel takes f64
+//!   receivers, so plain products are not exact), since WGSL has no bit
+//!   casts of f64 for the 12-bit splits.
 //!
 //! Nothing is patched by value. A region missing on either side, or an f64
 //! region that does not define (with the suffix) every name of its f32

@@ -269,6 +269,61 @@ pub struct Variant {
     pub light: LightKind,
     /// Root finder.
     pub solver: Solver,
+    /// The scalar of receivers, light, grid and outputs.
+    pub precision: Precision,
+}
+
+/// The scalar type of a kernel's inputs and outputs.
+///
+/// ```
+/// use alhazen::kernel::Precision;
+/// assert_eq!("f64".parse::<Precision>().unwrap(), Precision::F64);
+/// assert_eq!(Precision::default().name(), "f32");
+/// assert_eq!(Precision::F64.bytes(), 8);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    /// f32 in and out (the default): every solver variant.
+    #[default]
+    F32,
+    /// f64 end to end: receivers read (points) or generated (plane grids)
+    /// in f64, the light prepared in f64, the robust method of
+    /// `reflection_f64.wgsl`, and f64 outputs (the mask stays `u32`). Needs
+    /// `Features::SHADER_F64`; environment grids are f32 only.
+    F64,
+}
+
+impl Precision {
+    /// Both precisions.
+    pub const ALL: [Precision; 2] = [Precision::F32, Precision::F64];
+
+    /// The name, as on the command line and in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F32 => "f32",
+            Precision::F64 => "f64",
+        }
+    }
+
+    /// Bytes of one scalar.
+    pub fn bytes(self) -> u64 {
+        match self {
+            Precision::F32 => 4,
+            Precision::F64 => 8,
+        }
+    }
+}
+
+impl std::str::FromStr for Precision {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Precision, String> {
+        Precision::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| format!("unknown precision '{s}': f32 or f64"))
+    }
 }
 
 impl Variant {
@@ -287,6 +342,7 @@ impl Variant {
             outputs,
             light: LightKind::default(),
             solver: Solver::default(),
+            precision: Precision::default(),
         })
     }
 
@@ -300,6 +356,46 @@ impl Variant {
     pub fn with_solver(mut self, solver: Solver) -> Variant {
         self.solver = solver;
         self
+    }
+
+    /// The same variant in another precision ([`Precision::F64`]: f64 end
+    /// to end, checked by [`Variant::check`]).
+    pub fn with_precision(mut self, precision: Precision) -> Variant {
+        self.precision = precision;
+        self
+    }
+
+    /// Refuses combinations that have no kernel: f64 end to end takes
+    /// points and plane grids and the robust method (`robust` or `f64`).
+    pub fn check(&self) -> Result<()> {
+        if self.precision == Precision::F64 {
+            if self.receivers == ReceiverKind::EnvGrid {
+                return Err(Error::InvalidInput(
+                    "precision f64 takes points and plane grids; environment grids are f32 only"
+                        .into(),
+                ));
+            }
+            if !matches!(self.solver, Solver::Robust | Solver::F64) {
+                return Err(Error::InvalidInput(format!(
+                    "precision f64 runs the robust method in f64; solver {} is f32 only",
+                    self.solver.name()
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Element stride of an output's buffer in this variant's precision.
+    pub fn stride(&self, output: Output) -> u64 {
+        match (output, self.precision) {
+            (Output::Mask, _) | (_, Precision::F32) => output.stride(),
+            (_, Precision::F64) => 2 * output.stride(),
+        }
+    }
+
+    /// Element stride of the `receivers` binding (points): `vec4` of the precision.
+    pub fn receiver_stride(&self) -> u64 {
+        4 * self.precision.bytes()
     }
 
     /// True when this variant contains an output.
@@ -321,7 +417,11 @@ impl Variant {
         if self.outputs.iter().any(|o| o.needs_world()) {
             features.insert(Feature::NeedsWorld);
         }
-        features.insert(self.solver.feature());
+        if self.precision == Precision::F64 {
+            features.insert(Feature::PrecisionF64);
+        } else {
+            features.insert(self.solver.feature());
+        }
         features
     }
 
@@ -339,12 +439,16 @@ impl Variant {
     /// A short name, used in labels and reports.
     pub fn name(&self) -> String {
         let outputs: Vec<_> = self.outputs.iter().map(|o| o.name()).collect();
+        let solver = match self.precision {
+            Precision::F32 => self.solver.name(),
+            Precision::F64 => "f64 end to end".into(),
+        };
         format!(
             "{:?}/{:?}/{}/{}",
             self.receivers,
             self.light,
             outputs.join("+"),
-            self.solver.name()
+            solver
         )
     }
 
@@ -354,7 +458,11 @@ impl Variant {
     pub fn wgsl(&self) -> Result<String> {
         let features = self.features();
         let mut source = preprocess("reflection.wgsl", REFLECTION_WGSL, &features)?;
-        match self.solver {
+        let solver = match self.precision {
+            Precision::F32 => self.solver,
+            Precision::F64 => Solver::F64,
+        };
+        match solver {
             Solver::FixedNewton(_) | Solver::ClosedForm => {
                 source.push('\n');
                 source.push_str(&preprocess("variants.wgsl", VARIANTS_WGSL, &features)?);

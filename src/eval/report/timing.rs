@@ -83,6 +83,7 @@ pub(super) fn gpu_rows(
         params: w.params,
         total: count as u64,
         receivers: (kind == ReceiverKind::Points).then_some(&packed[..]),
+        wide_receivers: None,
         table: (kind == ReceiverKind::EnvGrid).then_some(&w.table[..]),
     };
     let times = timed_runs(gpu, &configs, options.runs, &job_for)?;

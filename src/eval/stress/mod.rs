@@ -48,7 +48,7 @@ use crate::gpu::GpuSolver;
 use crate::io::write_atomic;
 use crate::math::reference;
 use crate::problem::{LocalLight, Status};
-use crate::shader::variant::Solver;
+use crate::shader::variant::{Precision, Solver};
 use crate::solve::{GpuBands, solve_local};
 
 mod condition;
@@ -83,6 +83,28 @@ pub fn gpu_solve_with(
     solve_local(&mut GpuBands::new(gpu, solver), local, light)
 }
 
+/// True when the adapter has `SHADER_F64` (the f64 kernels).
+pub fn has_f64(gpu: &GpuSolver) -> bool {
+    gpu.context
+        .device
+        .features()
+        .contains(wgpu::Features::SHADER_F64)
+}
+
+/// Every scene on the GPU's default kernel in `precision`.
+fn gpu_run(
+    gpu: &mut GpuSolver,
+    scenes: &[Scene],
+    precision: Precision,
+) -> Result<Vec<(DVec3, Status)>> {
+    let mut bands = GpuBands::new(gpu, Solver::Robust).with_precision(precision);
+    let mut all = Vec::new();
+    for scene in scenes {
+        all.extend(solve_local(&mut bands, &scene.receivers, &scene.light)?);
+    }
+    Ok(all)
+}
+
 /// Measures `scenes` with the suite's rules: the truth and κ on all cores,
 /// the f64 reference, and the GPU kernel when `gpu` is given.
 pub fn run_scenes(scenes: &[Scene], gpu: Option<&mut GpuSolver>) -> Result<StressReport> {
@@ -109,14 +131,13 @@ pub fn run_scenes(scenes: &[Scene], gpu: Option<&mut GpuSolver>) -> Result<Stres
 
     let start = Instant::now();
     let mut gpu_results: Option<Vec<(DVec3, Status)>> = None;
+    let mut gpu_f64_results: Option<Vec<(DVec3, Status)>> = None;
     let adapter = gpu.as_ref().map(|g| g.context.describe());
     if let Some(gpu) = gpu {
-        let mut bands = GpuBands::new(gpu, Solver::Robust);
-        let mut all = Vec::with_capacity(flat.len());
-        for scene in scenes {
-            all.extend(solve_local(&mut bands, &scene.receivers, &scene.light)?);
+        gpu_results = Some(gpu_run(gpu, scenes, Precision::F32)?);
+        if has_f64(gpu) {
+            gpu_f64_results = Some(gpu_run(gpu, scenes, Precision::F64)?);
         }
-        gpu_results = Some(all);
     }
     times.gpu = start.elapsed();
 
@@ -140,6 +161,9 @@ pub fn run_scenes(scenes: &[Scene], gpu: Option<&mut GpuSolver>) -> Result<Stres
                 gpu: gpu_results
                     .as_ref()
                     .map(|g| judge(Candidate::Gpu, c, g[j].1, g[j].0)),
+                gpu_f64: gpu_f64_results
+                    .as_ref()
+                    .map(|g| judge(Candidate::GpuF64, c, g[j].1, g[j].0)),
                 reference: judge(Candidate::Reference, c, r.status, r.normal),
             }
         })

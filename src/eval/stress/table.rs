@@ -19,7 +19,9 @@ impl StressReport {
     pub fn failures(&self) -> Vec<&PointResult> {
         self.points
             .iter()
-            .filter(|p| !p.reference.ok || p.gpu.is_some_and(|g| !g.ok))
+            .filter(|p| {
+                !p.reference.ok || p.gpu.is_some_and(|g| !g.ok) || p.gpu_f64.is_some_and(|g| !g.ok)
+            })
             .collect()
     }
 
@@ -28,7 +30,7 @@ impl StressReport {
         let mut out = String::new();
         let _ = writeln!(
             out,
-            "{:<22} {:<8} {:>6} {:>5} {:>10} {:>8} {:>10} {:>11} {:>4}",
+            "{:<22} {:<18} {:>6} {:>5} {:>10} {:>8} {:>10} {:>11} {:>4}",
             "category",
             "solver",
             "points",
@@ -53,7 +55,7 @@ impl StressReport {
             };
             let _ = writeln!(
                 out,
-                "{:<22} {:<8} {:>6} {:>5} {:>10.2e} {:>8} {:>10.2e} {:>11} {:>4}",
+                "{:<22} {:<18} {:>6} {:>5} {:>10.2e} {:>8} {:>10.2e} {:>11} {:>4}",
                 r.category.map_or("all", Category::name),
                 r.candidate.name(),
                 r.points,
@@ -79,7 +81,7 @@ impl StressReport {
             .collect();
         let lo = kappas.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = kappas.iter().copied().fold(0.0, f64::max);
-        for (i, candidate) in [Candidate::Gpu, Candidate::Reference]
+        for (i, candidate) in [Candidate::Gpu, Candidate::GpuF64, Candidate::Reference]
             .into_iter()
             .enumerate()
         {
@@ -189,7 +191,7 @@ pub(super) fn rows(points: &[PointResult]) -> Vec<CategoryRow> {
     categories.sort();
     categories.dedup();
     let mut rows = Vec::new();
-    for candidate in [Candidate::Gpu, Candidate::Reference] {
+    for candidate in [Candidate::Gpu, Candidate::GpuF64, Candidate::Reference] {
         for &category in &categories {
             let in_category: Vec<&PointResult> =
                 points.iter().filter(|p| p.category == category).collect();

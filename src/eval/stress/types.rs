@@ -29,7 +29,7 @@ pub const STATUS_BAND_ROUNDING_UNITS: f64 = 64.0;
 
 /// One line on what the table's columns measure, printed above it.
 pub const TOLERANCE_NOTE: &str = "columns: error = angle to the double-double truth; tol = \
-max(1e-6, 8 kappa) for gpu f32, max(1e-12, 8 kappa 2^-29) for cpu f64; mismatches: \
+max(1e-6, 8 kappa) for gpu f32, max(1e-12, 8 kappa 2^-29) for gpu f64 end to end and cpu f64; mismatches: \
 status differs from the truth (allowed only in the 64-ulp boundary band, else counted in '!')";
 
 /// Errors below this are drawn at this value on the log-log chart.
@@ -118,12 +118,15 @@ pub struct Conditioned {
     pub in_status_band: bool,
 }
 
-/// The two solvers the suite measures.
+/// The solvers the suite measures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Candidate {
     /// The default WGSL kernel, f32 on the GPU.
     Gpu,
+    /// The WGSL kernel f64 end to end on the GPU (where the adapter has
+    /// `SHADER_F64`): judged with the f64 tolerance.
+    GpuF64,
     /// The CPU f64 reference.
     Reference,
 }
@@ -133,6 +136,7 @@ impl Candidate {
     pub fn name(self) -> &'static str {
         match self {
             Candidate::Gpu => "gpu f32",
+            Candidate::GpuF64 => "gpu f64 end to end",
             Candidate::Reference => "cpu f64",
         }
     }
@@ -141,7 +145,7 @@ impl Candidate {
     pub fn tolerance(self, kappa: f64) -> f64 {
         match self {
             Candidate::Gpu => GPU_TOLERANCE_FLOOR_RAD.max(KAPPA_FACTOR * kappa),
-            Candidate::Reference => {
+            Candidate::Reference | Candidate::GpuF64 => {
                 REFERENCE_TOLERANCE_FLOOR_RAD.max(KAPPA_FACTOR * kappa * F64_PER_F32_ROUNDING)
             }
         }
@@ -184,6 +188,8 @@ pub struct PointResult {
     pub in_status_band: bool,
     /// The GPU kernel, when it ran.
     pub gpu: Option<Outcome>,
+    /// The GPU kernel f64 end to end, when the adapter has `SHADER_F64`.
+    pub gpu_f64: Option<Outcome>,
     /// The f64 reference.
     pub reference: Outcome,
 }
@@ -204,7 +210,7 @@ impl PointResult {
             ),
         };
         format!(
-            "{} scene {}: S {:?} light {:?}: truth {}, kappa {:.2e}{}; gpu {}; cpu {}",
+            "{} scene {}: S {:?} light {:?}: truth {}, kappa {:.2e}{}; gpu {}; gpu f64 {}; cpu {}",
             self.category.name(),
             self.scene,
             self.s.to_array(),
@@ -217,6 +223,7 @@ impl PointResult {
                 ""
             },
             outcome(self.gpu.as_ref()),
+            outcome(self.gpu_f64.as_ref()),
             outcome(Some(&self.reference)),
         )
     }
@@ -225,6 +232,7 @@ impl PointResult {
     pub fn outcome(&self, candidate: Candidate) -> Option<&Outcome> {
         match candidate {
             Candidate::Gpu => self.gpu.as_ref(),
+            Candidate::GpuF64 => self.gpu_f64.as_ref(),
             Candidate::Reference => Some(&self.reference),
         }
     }

@@ -1,0 +1,187 @@
+//! The f64 end-to-end GPU kernel ([`Precision::F64`]): f64 receivers in
+//! (points, and plane grids generated in f64), the light prepared in f64,
+//! f64 outputs, against the CPU f64 twin with its optics, on random scenes
+//! and at Earth scale, where an f32 receiver is off by decimetres.
+
+mod common;
+
+use alhazen::grid::{Band, Grid};
+use alhazen::kernel::Precision;
+use alhazen::solve::{BandLight, BandResults, BandSolver, CpuBands, GpuBands, Wanted};
+use alhazen::{Light, Output, ReceiverKind, Setup, Solver, Sphere, Status, Variant};
+use common::{Rng, gpu};
+use glam::DVec3;
+
+const ALL: Wanted = Wanted {
+    normal: true,
+    point: true,
+    path_length: true,
+    incidence: true,
+    irradiance: true,
+};
+
+/// Largest normal angle, and relative differences of the world outputs,
+/// over receivers lit in both; and the number of status mismatches.
+fn compare(gpu: &BandResults, cpu: &BandResults) -> (f64, f64, usize, usize) {
+    let (mut angle, mut rel, mut mismatches, mut lit) = (0.0f64, 0.0f64, 0, 0);
+    let r = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
+    for i in 0..cpu.status.len() {
+        if gpu.status[i] != cpu.status[i] {
+            mismatches += 1;
+            continue;
+        }
+        if cpu.status[i] != Status::Lit {
+            assert!(gpu.normal[i].is_nan() && gpu.irradiance[i] == 0.0);
+            continue;
+        }
+        lit += 1;
+        angle = angle.max(angle_between(gpu.normal[i], cpu.normal[i]));
+        let dp = (gpu.point[i] - cpu.point[i]).length() / cpu.point[i].length().max(1.0);
+        rel = rel
+            .max(dp)
+            .max(r(gpu.path_length[i], cpu.path_length[i]))
+            .max((gpu.cos_incidence[i] - cpu.cos_incidence[i]).abs())
+            .max(r(gpu.irradiance[i], cpu.irradiance[i]));
+        assert!(
+            (gpu.normal[i].length() - 1.0).abs() <= 4.0 * f64::EPSILON,
+            "|N| − 1 = {:e}",
+            gpu.normal[i].length() - 1.0
+        );
+    }
+    (angle, rel, mismatches, lit)
+}
+
+/// The angle between two vectors, accurate for small angles (glam's
+/// `angle_between` takes an arccosine, which bottoms out at 2e-8).
+fn angle_between(a: DVec3, b: DVec3) -> f64 {
+    a.cross(b).length().atan2(a.dot(b))
+}
+
+#[test]
+fn f64_variants_are_checked_before_compiling() {
+    let env = Variant::new(ReceiverKind::EnvGrid, &[Output::Normal])
+        .unwrap()
+        .with_precision(Precision::F64);
+    assert!(env.check().unwrap_err().to_string().contains("environment"));
+    let fixed = Variant::new(ReceiverKind::Points, &[Output::Normal])
+        .unwrap()
+        .with_solver(Solver::FixedNewton(2))
+        .with_precision(Precision::F64);
+    assert!(fixed.check().is_err());
+    let points = Variant::new(ReceiverKind::Points, &[Output::Normal])
+        .unwrap()
+        .with_precision(Precision::F64);
+    assert!(points.check().is_ok());
+    assert_eq!(points.stride(Output::Normal), 32);
+    assert_eq!(points.stride(Output::Mask), 4);
+    assert_eq!(points.receiver_stride(), 32);
+}
+
+#[test]
+fn gpu_f64_end_to_end_agrees_with_the_cpu_twin_on_random_scenes() {
+    let Some(mut gpu) = gpu("gpu_f64_end_to_end_agrees_with_the_cpu_twin_on_random_scenes") else {
+        return;
+    };
+    if !gpu
+        .context
+        .device
+        .features()
+        .contains(wgpu::Features::SHADER_F64)
+    {
+        panic!("lavapipe has SHADER_F64; this adapter does not");
+    }
+    let mut rng = Rng(64);
+    let (mut worst_angle, mut worst_rel, mut lit_total) = (0.0f64, 0.0f64, 0);
+    for k in 0..12 {
+        let sphere = Sphere::new(rng.in_cube(1e3), rng.log_range(1e-2, 1e4)).unwrap();
+        let light = if k % 3 == 0 {
+            Light::Directional(rng.direction())
+        } else {
+            Light::Point(sphere.to_world(rng.direction() * rng.log_range(1.01, 1e6)))
+        };
+        let setup = Setup::new(sphere, light).unwrap();
+        let band_light = BandLight {
+            light: setup.local_light().unwrap(),
+            sphere,
+            intensity: 2.0,
+        };
+        let local: Vec<DVec3> = (0..2000)
+            .map(|_| rng.direction() * rng.log_range(1.0 + 1e-6, 1e5))
+            .collect();
+        let band = Band::points(local, 0);
+        let mut bands = GpuBands::new(&mut gpu, Solver::Robust).with_precision(Precision::F64);
+        let g = bands.solve_band(&band, &band_light, ALL).unwrap();
+        let c = CpuBands::default()
+            .solve_band(&band, &band_light, ALL)
+            .unwrap();
+        let (angle, rel, mismatches, lit) = compare(&g, &c);
+        // The same method in the same precision: statuses agree exactly here
+        // (no receiver of these scenes is within rounding of a boundary).
+        assert_eq!(mismatches, 0, "scene {k}");
+        worst_angle = worst_angle.max(angle);
+        worst_rel = worst_rel.max(rel);
+        lit_total += lit;
+    }
+    eprintln!(
+        "f64 end to end vs CPU twin: {lit_total} lit, normal angle ≤ {worst_angle:.2e} rad, \
+         world outputs ≤ {worst_rel:.2e} relative"
+    );
+    assert!(lit_total > 5000);
+    // The f64 tolerance of the stress suite's floor, and far below f32.
+    assert!(worst_angle <= 1e-12, "{worst_angle:e}");
+    assert!(worst_rel <= 1e-10, "{worst_rel:e}");
+}
+
+#[test]
+fn gpu_f64_plane_grid_is_generated_in_f64() {
+    let Some(mut gpu) = gpu("gpu_f64_plane_grid_is_generated_in_f64") else {
+        return;
+    };
+    // A grid 10 m above an Earth-sized sphere, 1 m cells: f32 cannot place
+    // these receivers to better than decimetres; f64 does.
+    let earth = Sphere::new(DVec3::ZERO, 6.371e6).unwrap();
+    let corner = DVec3::new(-32.0, -16.0, 6.371e6 + 10.0);
+    let grid = Grid::plane(corner, DVec3::X * 64.0, DVec3::Y * 32.0, [64, 32], &earth);
+    let sat = Light::Point(DVec3::new(1.2e7, 3.0e6, 2.3e7));
+    let setup = Setup::new(earth, sat).unwrap();
+    let band_light = BandLight {
+        light: setup.local_light().unwrap(),
+        sphere: earth,
+        intensity: 1.0,
+    };
+    let band = grid.band(0..32);
+    let f64_positions = band.positions_f64();
+    let world = |i: usize| earth.to_world(f64_positions[i]);
+    // The f64 positions are the grid's own, to well under a micrometre.
+    for (i, row, col) in [(0, 0, 0), (64 * 31 + 63, 31, 63), (64 * 7 + 5, 7, 5)] {
+        let exact = grid.world_position(col, row);
+        assert!(
+            (world(i) - exact).length() < 1e-6,
+            "{:?} vs {exact:?}",
+            world(i)
+        );
+    }
+    let mut bands = GpuBands::new(&mut gpu, Solver::Robust).with_precision(Precision::F64);
+    let g = bands.solve_band(&band, &band_light, ALL).unwrap();
+    // The CPU twin at the same f64 receivers.
+    let cpu_band = Band::points(f64_positions, 0);
+    let c = CpuBands::default()
+        .solve_band(&cpu_band, &band_light, ALL)
+        .unwrap();
+    let (angle, rel, mismatches, lit) = compare(&g, &c);
+    assert_eq!((mismatches, lit), (0, 64 * 32));
+    // In metres: the specular point to a micrometre, the path to 1e-6 m.
+    let worst_point = (0..lit)
+        .map(|i| (g.point[i] - c.point[i]).length())
+        .fold(0.0, f64::max);
+    let worst_path = (0..lit)
+        .map(|i| (g.path_length[i] - c.path_length[i]).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "earth grid: angle {angle:.2e}, rel {rel:.2e}, point {worst_point:.2e} m, path {worst_path:.2e} m"
+    );
+    assert!(
+        worst_point < 1e-6 && worst_path < 1e-6,
+        "{worst_point:e} m, {worst_path:e} m"
+    );
+}
