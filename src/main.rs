@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use glam::DVec3;
 
 use alhazen::gpu::GpuSolver;
+use alhazen::kernel::Precision;
 use alhazen::render::{Progress, RenderOptions, render};
 use alhazen::{Backend, Light, Scene, Setup, Solver, Sphere};
 
@@ -131,6 +132,9 @@ struct RenderFlags {
     /// Override the scene's backend.
     #[arg(long, value_enum)]
     backend: Option<BackendArg>,
+    /// Override the scene's GPU precision: f32, or f64 end to end (needs SHADER_F64).
+    #[arg(long)]
+    precision: Option<Precision>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -156,6 +160,9 @@ struct SolveArgs {
     /// GPU solver: robust (default), newton-K (K fixed Newton steps), closed-form, f64, store-only.
     #[arg(long, value_parser = parse_solver, default_value = "robust")]
     solver: Solver,
+    /// GPU precision: f32 (default), or f64 end to end (f64 receivers in, float64 normals out; needs SHADER_F64).
+    #[arg(long, default_value = "f32")]
+    precision: Precision,
 }
 
 fn parse_solver(s: &str) -> Result<Solver, String> {
@@ -226,8 +233,19 @@ fn run_solve(args: &SolveArgs, verbose: bool) -> anyhow::Result<()> {
     alhazen::io::refuse_overwrite(&args.out, &[&args.points])?;
     let points = alhazen::io::read_points(&args.points)?;
     let backend = args.backend.into();
-    let mut gpu = open_gpu(backend, verbose)?;
-    let solved = alhazen::solve::solve_with(&setup, &points, backend, gpu.as_mut(), args.solver)?;
+    let gpu = open_gpu(backend, verbose)?;
+    let (mut gpu, warning) = alhazen::solve::gpu_for_precision(gpu, backend, args.precision)?;
+    if let Some(w) = warning {
+        eprintln!("warning: {w}");
+    }
+    let solved = alhazen::solve::solve_in(
+        &setup,
+        &points,
+        backend,
+        gpu.as_mut(),
+        args.solver,
+        args.precision,
+    )?;
     alhazen::io::write_solve_npz(&args.out, &solved.normals, &solved.status)
         .with_context(|| format!("writing {}", args.out.display()))?;
     println!("{}", alhazen::solve::summary_line(&solved));
@@ -324,9 +342,16 @@ fn run_render(scene: Option<&PathBuf>, args: &RenderFlags, verbose: bool) -> any
             .set_grid_resolution(resolution)
             .context("--resolution")?;
     }
+    if let Some(precision) = args.precision {
+        scene.precision = precision;
+    }
     let backend_arg = args.backend.map(Backend::from);
     let backend = backend_arg.unwrap_or(scene.backend);
-    let mut gpu = open_gpu(backend, verbose)?;
+    let gpu = open_gpu(backend, verbose)?;
+    let (mut gpu, warning) = alhazen::solve::gpu_for_precision(gpu, backend, scene.precision)?;
+    if let Some(w) = warning {
+        eprintln!("warning: {w}");
+    }
     let out = &args.out;
     let mut options = RenderOptions::new(out);
     options.npz = args.npz;

@@ -342,10 +342,18 @@ impl BandSolver for CpuBands {
     }
 }
 
-/// The f64 reference at exactly the receivers and the light the f32 kernel
-/// solved (both rounded to f32), so that a difference from the kernel is the
-/// solver's alone: what the error map compares with.
-pub fn reference_at_kernel_inputs(band: &Band, light: &LocalLight) -> Vec<Reflection> {
+/// The f64 reference at exactly the receivers and the light the kernel
+/// solved (for [`Precision::F32`] both rounded to f32; for
+/// [`Precision::F64`] the f64 receivers and light), so that a difference
+/// from the kernel is the solver's alone: what the error map compares with.
+pub fn reference_at_kernel_inputs(
+    band: &Band,
+    light: &LocalLight,
+    precision: Precision,
+) -> Vec<Reflection> {
+    if precision == Precision::F64 {
+        return reference::reflection_points(&band.positions_f64(), light);
+    }
     let local: Vec<DVec3> = band.positions().iter().map(|p| p.as_dvec3()).collect();
     reference::reflection_points(&local, &light.rounded_to_f32())
 }
@@ -441,6 +449,56 @@ pub fn solve_with(
     gpu: Option<&mut GpuSolver>,
     solver: Solver,
 ) -> Result<Solved> {
+    solve_in(setup, points, backend, gpu, solver, Precision::F32)
+}
+
+/// True when the GPU has `SHADER_F64`, which [`Precision::F64`] needs.
+pub fn has_f64(gpu: &GpuSolver) -> bool {
+    gpu.context
+        .device
+        .features()
+        .contains(wgpu::Features::SHADER_F64)
+}
+
+/// The GPU to use for `precision`: with [`Precision::F64`] an adapter
+/// without `SHADER_F64` is an error ([`Error::MissingFeature`], exit code 3)
+/// for [`Backend::Gpu`], and for [`Backend::Auto`] is dropped, with the
+/// warning to print, so that the CPU runs instead.
+pub fn gpu_for_precision(
+    gpu: Option<GpuSolver>,
+    backend: Backend,
+    precision: Precision,
+) -> Result<(Option<GpuSolver>, Option<String>)> {
+    match gpu {
+        Some(g) if precision == Precision::F64 && !has_f64(&g) => {
+            let missing = Error::MissingFeature(format!(
+                "SHADER_F64, which --precision f64 on the GPU needs ({})",
+                g.context.describe()
+            ));
+            if backend == Backend::Auto {
+                Ok((
+                    None,
+                    Some(format!("{missing}; falling back to the CPU reference")),
+                ))
+            } else {
+                Err(missing)
+            }
+        }
+        gpu => Ok((gpu, None)),
+    }
+}
+
+/// [`solve_with`] in a chosen precision: [`Precision::F64`] runs the GPU
+/// kernel f64 end to end (f64 receivers in, f64 normals out, needs
+/// `SHADER_F64`); the CPU is f64 in any case.
+pub fn solve_in(
+    setup: &Setup,
+    points: &[DVec3],
+    backend: Backend,
+    gpu: Option<&mut GpuSolver>,
+    solver: Solver,
+    precision: Precision,
+) -> Result<Solved> {
     let light = BandLight {
         light: setup.local_light()?,
         sphere: setup.sphere,
@@ -455,7 +513,9 @@ pub fn solve_with(
     };
     let start = Instant::now();
     let mut solver: Box<dyn BandSolver + '_> = match (backend, gpu) {
-        (Backend::Gpu | Backend::Auto, Some(gpu)) => Box::new(GpuBands::new(gpu, solver)),
+        (Backend::Gpu | Backend::Auto, Some(gpu)) => {
+            Box::new(GpuBands::new(gpu, solver).with_precision(precision))
+        }
         (Backend::Gpu, None) => {
             return Err(Error::NoAdapter {
                 backend: "GPU".into(),
@@ -466,7 +526,9 @@ pub fn solve_with(
     let r = solver.solve_band(&band, &light, wanted)?;
     let normals = match solver.backend() {
         // Exact: the f32 values the GPU wrote, widened and narrowed again.
-        Backend::Gpu => Normals::F32(r.normal.iter().map(|n| n.as_vec3().to_array()).collect()),
+        Backend::Gpu if precision == Precision::F32 => {
+            Normals::F32(r.normal.iter().map(|n| n.as_vec3().to_array()).collect())
+        }
         _ => Normals::F64(r.normal.iter().map(|n| n.to_array()).collect()),
     };
     Ok(Solved {

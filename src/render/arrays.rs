@@ -110,7 +110,8 @@ impl NpzFiles {
             ReceiverKind::Points => vec![shape[0]],
             _ => shape.to_vec(),
         };
-        let gpu = plan.backend == Backend::Gpu;
+        let gpu = plan.backend == Backend::Gpu
+            && plan.precision == crate::shader::variant::Precision::F32;
         let (w, e) = (plan.wanted, plan.error);
         let arrays: Vec<Array> = [
             (Array::Receiver, true),

@@ -37,7 +37,7 @@ impl Bands<'_> {
             };
             if plan.error {
                 let start = Instant::now();
-                r.reference = reference_at_kernel_inputs(band, &light.light);
+                r.reference = reference_at_kernel_inputs(band, &light.light, plan.precision);
                 r.error = r
                     .band
                     .status

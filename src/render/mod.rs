@@ -82,7 +82,9 @@ pub fn render(
         source,
     })?;
     let solver: Box<dyn BandSolver + '_> = match (plan.backend, gpu) {
-        (Backend::Gpu, Some(gpu)) => Box::new(GpuBands::new(gpu, scene.solver)),
+        (Backend::Gpu, Some(gpu)) => {
+            Box::new(GpuBands::new(gpu, scene.solver).with_precision(scene.precision))
+        }
         _ => Box::new(CpuBands::default()),
     };
     let adapter = solver.adapter();

@@ -16,6 +16,8 @@ use crate::solve::{Backend, BandLight, Wanted};
 pub struct Plan {
     /// The backend that runs: [`Backend::Gpu`] or [`Backend::Cpu`].
     pub backend: Backend,
+    /// The GPU's precision (the scene's `precision`).
+    pub precision: crate::shader::variant::Precision,
     /// The validated lights with their intensities.
     pub setups: Vec<LitSetup>,
     /// The same lights as band solves take them.
@@ -94,6 +96,7 @@ impl Plan {
             .collect();
         Ok(Plan {
             backend,
+            precision: scene.precision,
             setups,
             lights,
             wanted,
