@@ -41,7 +41,7 @@ fn main() -> anyhow::Result<()> {
     };
     let angle = n.angle_between(reference);
     println!("solve() gives N = {reference:?}; angle between them {angle:.2e} rad");
-    if !(angle < 1e-6) {
+    if angle.is_nan() || angle >= 1e-6 {
         anyhow::bail!("the kernel and solve() disagree by {angle:e} rad");
     }
     Ok(())

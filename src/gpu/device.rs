@@ -25,6 +25,12 @@ pub fn requested_backends() -> wgpu::Backends {
 }
 
 /// An adapter, its device and queue, and what the crate learned about them.
+///
+/// ```no_run
+/// let gpu = alhazen::GpuContext::new()?; // Vulkan unless ALHAZEN_BACKEND says otherwise
+/// println!("{}", gpu.describe());
+/// # Ok::<(), alhazen::Error>(())
+/// ```
 #[derive(Debug)]
 pub struct GpuContext {
     /// The adapter the device was created on.

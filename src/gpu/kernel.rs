@@ -38,15 +38,14 @@
 //! [`Kernel::record`] refuses a binding too small for the dispatch.
 
 use std::borrow::Cow;
-use std::ops::Range;
 
-use bytemuck::{Pod, Zeroable};
 use glam::DVec3;
 use wgpu::util::DeviceExt;
 
 use crate::error::{Error, Result};
-use crate::math::reference::{self, prepared_f32};
-use crate::problem::{LocalLight, LocalPoint, Sphere, WorldPoint};
+use crate::gpu::params::local_f32x4;
+pub use crate::gpu::params::{EnvGrid, KernelParams, PlaneGrid, env_grid_table};
+use crate::problem::LocalPoint;
 use crate::shader::bindings::{Binding, Role, input_name, reflect};
 use crate::shader::validate::validate_wgsl;
 use crate::shader::variant::{LightKind, Output, Precision, ReceiverKind, Solver, Variant};
@@ -57,310 +56,6 @@ pub const WORKGROUP_SIZE: u32 = 64;
 
 /// Workgroups per dispatch dimension that every adapter supports.
 pub const MAX_WORKGROUPS_PER_DIMENSION: u32 = 65535;
-
-/// Uniform parameters of one dispatch: the host's twin of `struct Params` in
-/// `shaders/kernel.wgsl` (the size is asserted here and checked against the
-/// module's when a kernel is built).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct KernelParams {
-    /// Sphere-local light, homogeneous: w = 1 point, w = 0 directional.
-    /// Set it, and the three prepared fields after it, with
-    /// [`KernelParams::set_light`] (or a constructor): the kernel
-    /// reads the prepared fields, not this one, for the solve.
-    pub(crate) light: [f32; 4],
-    /// The prepared light's scaled direction, w = 0 (see
-    /// [`crate::math::twin::PreparedLight`]). Set with [`KernelParams::set_light`].
-    pub(crate) light_dir: [f32; 4],
-    /// The prepared light's unit direction, w = 0.
-    pub(crate) light_u: [f32; 4],
-    /// The prepared light's distance terms: 1/d, 1 − 1/d, tan(α/2), 1 − tan(α/2).
-    pub(crate) light_terms: [f32; 4],
-    /// Grid origin (plane: first cell's corner; env: map centre), sphere-local.
-    pub(crate) origin: [f32; 4],
-    /// Plane: step between columns. Env: map x axis × map radius.
-    pub(crate) axis_u: [f32; 4],
-    /// Plane: step between rows. Env: map y axis × map radius.
-    pub(crate) axis_v: [f32; 4],
-    /// Env: map z (up) axis × map radius.
-    pub(crate) axis_w: [f32; 4],
-    /// World sphere centre (xyz) and radius (w).
-    pub(crate) sphere: [f32; 4],
-    /// Receivers in this dispatch.
-    pub(crate) count: u32,
-    /// Grids: the grid row of the dispatch's first receiver (grid dispatches
-    /// cover whole rows: `count` is a multiple of `width`). Points: unused.
-    pub(crate) first: u32,
-    /// Grid columns.
-    pub(crate) width: u32,
-    /// Point light intensity, or directional beam irradiance.
-    pub(crate) intensity: f32,
-    /// The same light (prepared in f64 from the light as given, not rounded),
-    /// grid and sphere in f64, for the f64 end-to-end kernel: light,
-    /// light_dir, light_u, light_terms, origin, axis_u, axis_v, sphere.
-    pub(crate) wide: [[f64; 4]; 8],
-}
-
-const _: () = assert!(std::mem::size_of::<KernelParams>() == 416);
-
-/// Indices into [`KernelParams`]'s `wide` block (`struct WideParams`).
-mod wide {
-    pub const LIGHT: usize = 0;
-    pub const LIGHT_DIR: usize = 1;
-    pub const LIGHT_U: usize = 2;
-    pub const LIGHT_TERMS: usize = 3;
-    pub const ORIGIN: usize = 4;
-    pub const AXIS_U: usize = 5;
-    pub const AXIS_V: usize = 6;
-    pub const SPHERE: usize = 7;
-}
-
-impl KernelParams {
-    /// Parameters for a points dispatch of `count` receivers (read from the
-    /// `receivers` binding, see [`pack_receivers`]).
-    ///
-    /// ```
-    /// use alhazen::{KernelParams, Light, Setup, Sphere};
-    /// use glam::DVec3;
-    /// let sphere = Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0).unwrap();
-    /// let setup = Setup::new(sphere, Light::Point(DVec3::new(10.0, 0.0, 6.0))).unwrap();
-    /// let params = KernelParams::points(&setup.local_light().unwrap(), &sphere, 1.0, 4);
-    /// assert_eq!(params.count(), 4);
-    /// assert_eq!(params.light(), [0.0, 0.0, 3.0, 1.0]);
-    /// ```
-    pub fn points(light: &LocalLight, sphere: &Sphere, intensity: f32, count: u32) -> Self {
-        let mut params = KernelParams {
-            sphere: sphere_f32(sphere),
-            count,
-            intensity,
-            ..Zeroable::zeroed()
-        };
-        let c = sphere.centre;
-        params.wide[wide::SPHERE] = [c.x, c.y, c.z, sphere.radius];
-        params.set_light(light);
-        params
-    }
-
-    /// Parameters for a plane-grid dispatch over the grid rows `rows`
-    /// (`count` = width × rows). The grid is given in world coordinates and
-    /// mapped to sphere-local f32 here, in f64.
-    ///
-    /// ```
-    /// use alhazen::gpu::kernel::PlaneGrid;
-    /// use alhazen::{KernelParams, Light, Setup, Sphere, WorldPoint};
-    /// use glam::DVec3;
-    /// let sphere = Sphere::new(DVec3::new(0.0, 0.0, 1.0), 2.0).unwrap();
-    /// let light = Setup::new(sphere, Light::Directional(DVec3::Z)).unwrap().local_light().unwrap();
-    /// let floor = PlaneGrid {
-    ///     corner: WorldPoint(DVec3::new(-4.0, -4.0, 0.0)),
-    ///     step_u: DVec3::new(0.5, 0.0, 0.0),
-    ///     step_v: DVec3::new(0.0, 0.5, 0.0),
-    ///     width: 16,
-    /// };
-    /// let params = KernelParams::plane_grid(&light, &sphere, 1.0, &floor, 0..16);
-    /// assert_eq!((params.count(), params.width(), params.first_row()), (256, 16, 0));
-    /// ```
-    pub fn plane_grid(
-        light: &LocalLight,
-        sphere: &Sphere,
-        intensity: f32,
-        grid: &PlaneGrid,
-        rows: Range<u32>,
-    ) -> Self {
-        let mut params = KernelParams::points(light, sphere, intensity, 0);
-        params.set_plane_geometry(sphere, grid, rows);
-        params
-    }
-
-    /// Parameters for an environment-grid dispatch over the grid rows
-    /// `rows`. The `grid_table` binding holds the (cos, sin) of each
-    /// column's longitude, then of each row's latitude
-    /// ([`env_grid_table`]).
-    ///
-    /// ```
-    /// use alhazen::gpu::kernel::EnvGrid;
-    /// use alhazen::{KernelParams, Light, Setup, Sphere, WorldPoint};
-    /// use glam::DVec3;
-    /// let sphere = Sphere::UNIT;
-    /// let light = Setup::new(sphere, Light::Directional(DVec3::Z)).unwrap().local_light().unwrap();
-    /// let sky = EnvGrid {
-    ///     centre: WorldPoint(DVec3::ZERO),
-    ///     axes: [DVec3::X * 10.0, DVec3::Y * 10.0, DVec3::Z * 10.0],
-    ///     width: 64,
-    /// };
-    /// let params = KernelParams::env_grid(&light, &sphere, 1.0, &sky, 8..16);
-    /// assert_eq!((params.count(), params.first_row()), (512, 8));
-    /// ```
-    pub fn env_grid(
-        light: &LocalLight,
-        sphere: &Sphere,
-        intensity: f32,
-        grid: &EnvGrid,
-        rows: Range<u32>,
-    ) -> Self {
-        let mut params = KernelParams::points(light, sphere, intensity, 0);
-        params.set_env_geometry(sphere, grid, rows);
-        params
-    }
-
-    /// Sets the plane-grid fields (origin, axes, width, first row, count).
-    pub(crate) fn set_plane_geometry(
-        &mut self,
-        sphere: &Sphere,
-        grid: &PlaneGrid,
-        rows: Range<u32>,
-    ) {
-        let r = sphere.radius;
-        let origin = sphere.local(grid.corner).get();
-        self.origin = local_f32x4(origin, 1.0);
-        self.axis_u = local_f32x4(grid.step_u / r, 0.0);
-        self.axis_v = local_f32x4(grid.step_v / r, 0.0);
-        self.wide[wide::ORIGIN] = origin.extend(1.0).to_array();
-        self.wide[wide::AXIS_U] = (grid.step_u / r).extend(0.0).to_array();
-        self.wide[wide::AXIS_V] = (grid.step_v / r).extend(0.0).to_array();
-        self.set_rows(grid.width, rows);
-    }
-
-    /// Sets the environment-grid fields (centre, axes, width, first row, count).
-    pub(crate) fn set_env_geometry(&mut self, sphere: &Sphere, grid: &EnvGrid, rows: Range<u32>) {
-        let r = sphere.radius;
-        self.origin = local_f32x4(sphere.local(grid.centre).get(), 1.0);
-        self.axis_u = local_f32x4(grid.axes[0] / r, 0.0);
-        self.axis_v = local_f32x4(grid.axes[1] / r, 0.0);
-        self.axis_w = local_f32x4(grid.axes[2] / r, 0.0);
-        self.set_rows(grid.width, rows);
-    }
-
-    /// These parameters (light, sphere, intensity) with the grid geometry
-    /// (origin, axes, width, first row, in f32 and f64) of `geometry`.
-    pub(crate) fn with_geometry_of(mut self, geometry: &KernelParams) -> KernelParams {
-        self.origin = geometry.origin;
-        self.axis_u = geometry.axis_u;
-        self.axis_v = geometry.axis_v;
-        self.axis_w = geometry.axis_w;
-        self.width = geometry.width;
-        self.first = geometry.first;
-        for i in [wide::ORIGIN, wide::AXIS_U, wide::AXIS_V] {
-            self.wide[i] = geometry.wide[i];
-        }
-        self
-    }
-
-    /// The f64 sphere-local position of plane-grid receiver (`col`, `row`),
-    /// as the f64 end-to-end kernel generates it (`grid_plane`).
-    pub(crate) fn plane_position_f64(&self, col: u32, row: u32) -> DVec3 {
-        let v = |a: [f64; 4]| DVec3::new(a[0], a[1], a[2]);
-        let (fc, fr) = (col as f64 + 0.5, row as f64 + 0.5);
-        v(self.wide[wide::ORIGIN])
-            + fc * v(self.wide[wide::AXIS_U])
-            + fr * v(self.wide[wide::AXIS_V])
-    }
-
-    fn set_rows(&mut self, width: u32, rows: Range<u32>) {
-        self.width = width;
-        self.first = rows.start;
-        self.count = width.saturating_mul(rows.end.saturating_sub(rows.start));
-    }
-
-    /// Sets the light and its terms, prepared on the host in f64 from the
-    /// f32-rounded light ([`prepared_f32`]) and rounded to f32, and for the
-    /// f64 end-to-end kernel prepared in f64 from the light as given.
-    pub fn set_light(&mut self, light: &LocalLight) {
-        let w = reference::prepared(light);
-        let v4 = |v: crate::math::twin::V3<f64>, w: f64| [v.x, v.y, v.z, w];
-        let t = w.terms;
-        self.wide[wide::LIGHT] = light.0.to_array();
-        self.wide[wide::LIGHT_DIR] = v4(w.dir, 0.0);
-        self.wide[wide::LIGHT_U] = v4(w.u, 0.0);
-        self.wide[wide::LIGHT_TERMS] = [
-            t.inv,
-            t.one_minus_inv,
-            t.tan_half_cap,
-            t.one_minus_tan_half_cap,
-        ];
-        let p = prepared_f32(light);
-        let t = p.terms;
-        self.light = light.to_f32();
-        self.light_dir = [p.dir.x, p.dir.y, p.dir.z, 0.0];
-        self.light_u = [p.u.x, p.u.y, p.u.z, 0.0];
-        self.light_terms = [
-            t.inv,
-            t.one_minus_inv,
-            t.tan_half_cap,
-            t.one_minus_tan_half_cap,
-        ];
-    }
-
-    /// Receivers in the dispatch.
-    pub fn count(&self) -> u32 {
-        self.count
-    }
-
-    /// Grids: the grid row of the dispatch's first receiver.
-    pub fn first_row(&self) -> u32 {
-        self.first
-    }
-
-    /// Grids: columns.
-    pub fn width(&self) -> u32 {
-        self.width
-    }
-
-    /// The sphere-local homogeneous light, rounded to f32.
-    pub fn light(&self) -> [f32; 4] {
-        self.light
-    }
-}
-
-/// A plane grid in world coordinates: receiver (col, row) is at
-/// `corner + (col + ½) step_u + (row + ½) step_v`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PlaneGrid {
-    /// Corner of the grid's first cell (column 0, row 0).
-    pub corner: WorldPoint,
-    /// World step between columns.
-    pub step_u: DVec3,
-    /// World step between rows.
-    pub step_v: DVec3,
-    /// Columns.
-    pub width: u32,
-}
-
-/// An equirectangular environment grid in world coordinates: receiver
-/// (col, row) is at `centre + cos(lat) (cos(lon) axes[0] + sin(lon)
-/// axes[1]) + sin(lat) axes[2]`, with (lon, lat) from the grid table.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EnvGrid {
-    /// Centre of the map.
-    pub centre: WorldPoint,
-    /// World axes times the map radius: longitude 0, longitude +90°, up.
-    pub axes: [DVec3; 3],
-    /// Columns.
-    pub width: u32,
-}
-
-/// The `grid_table` binding of an environment grid: the (cos, sin) of each
-/// longitude, then of each latitude, rounded to f32.
-///
-/// ```
-/// let table = alhazen::gpu::kernel::env_grid_table(&[0.0], &[std::f64::consts::FRAC_PI_2]);
-/// assert_eq!(table[0], [1.0, 0.0]);
-/// assert_eq!(table.len(), 2);
-/// ```
-pub fn env_grid_table(longitudes: &[f64], latitudes: &[f64]) -> Vec<[f32; 2]> {
-    let cos_sin = |a: &f64| [a.cos() as f32, a.sin() as f32];
-    longitudes.iter().chain(latitudes).map(cos_sin).collect()
-}
-
-fn local_f32x4(v: DVec3, w: f32) -> [f32; 4] {
-    let v = v.as_vec3();
-    [v.x, v.y, v.z, w]
-}
-
-fn sphere_f32(sphere: &Sphere) -> [f32; 4] {
-    let c = sphere.centre.as_vec3();
-    [c.x, c.y, c.z, sphere.radius as f32]
-}
 
 /// Buffers of one dispatch. Each binding must hold at least `count` elements
 /// from its offset; outputs the variant lacks must be `None`.
@@ -536,6 +231,27 @@ impl Kernel {
     }
 
     /// Records one dispatch over `params.count` receivers into `encoder`.
+    ///
+    /// ```no_run
+    /// use alhazen::gpu::kernel::{self, KernelBindings};
+    /// use alhazen::{GpuContext, Kernel, KernelParams, Light, Output, ReceiverKind, Setup, Sphere, Variant, WorldPoint};
+    /// use glam::DVec3;
+    /// let gpu = GpuContext::new()?;
+    /// let sphere = Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0)?;
+    /// let setup = Setup::new(sphere, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
+    /// let kernel = Kernel::new(&gpu.device, &Variant::new(ReceiverKind::Points, &[Output::Mask])?)?;
+    /// let input = kernel::receivers_buffer(
+    ///     &gpu.device,
+    ///     &kernel::pack_receivers(&[sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)))]),
+    /// );
+    /// let mask = kernel::output_buffer(&gpu.device, Output::Mask, 1);
+    /// let bindings = KernelBindings::points(&input).with_output(Output::Mask, mask.as_entire_buffer_binding());
+    /// let params = KernelParams::points(&setup.local_light()?, &sphere, 1.0, 1);
+    /// let mut encoder = gpu.device.create_command_encoder(&Default::default());
+    /// kernel.record(&gpu.device, &mut encoder, &params, &bindings)?;
+    /// gpu.queue.submit([encoder.finish()]);
+    /// # Ok::<(), alhazen::Error>(())
+    /// ```
     ///
     /// Creates one 160-byte uniform buffer for `params` (mapped at creation,
     /// so no queue write is needed) and one bind group. `count` may be up to
@@ -722,7 +438,8 @@ pub fn grid_workgroups(params: &KernelParams) -> Result<(u32, u32)> {
 
 /// Sphere-local receivers rounded to f32 and padded to `vec4<f32>`, the
 /// layout of the `receivers` binding in points mode. It takes only
-/// [`LocalPoint`]s: world points go through [`Sphere::local`] first.
+/// [`LocalPoint`]s: world points go through
+/// [`Sphere::local`](crate::Sphere::local) first.
 ///
 /// ```
 /// use alhazen::gpu::kernel::pack_receivers;

@@ -3,6 +3,7 @@
 
 pub mod device;
 pub mod kernel;
+pub mod params;
 pub mod runner;
 
 pub use device::GpuContext;

@@ -163,6 +163,32 @@ pub struct RunStats {
 }
 
 /// Kernels compiled on one device, cached by variant.
+///
+/// ```no_run
+/// use alhazen::gpu::{GpuSolver, Job};
+/// use alhazen::kernel::{Precision, pack_receivers_f64};
+/// use alhazen::{KernelParams, Light, LightKind, Output, ReceiverKind, Setup, Sphere, Variant, WorldPoint};
+/// use glam::DVec3;
+/// let earth = Sphere::new(DVec3::ZERO, 6.371e6)?;
+/// let setup = Setup::new(earth, Light::Point(DVec3::new(0.0, 1e7, 2.4e7)))?;
+/// let light = setup.local_light()?;
+/// let mut gpu = GpuSolver::open()?;
+/// // f64 end to end: f64 receivers in, f64 normals out (needs SHADER_F64).
+/// let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])?
+///     .with_light(LightKind::of(&light))
+///     .with_precision(Precision::F64);
+/// let receivers = pack_receivers_f64(&[earth.local(WorldPoint(DVec3::new(0.0, 0.0, 6.371e6 + 10.0)))]);
+/// let job = Job {
+///     params: KernelParams::points(&light, &earth, 1.0, 0),
+///     total: 1,
+///     receivers: None,
+///     wide_receivers: Some(&receivers),
+///     table: None,
+/// };
+/// let (data, stats) = gpu.run_collect(&variant, &job)?;
+/// println!("N = {:?} in {:?}", data.wide.normal[0], stats.wall_time);
+/// # Ok::<(), alhazen::Error>(())
+/// ```
 #[derive(Debug)]
 pub struct GpuSolver {
     /// The device everything runs on.

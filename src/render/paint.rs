@@ -81,6 +81,15 @@ pub enum Painter {
     Error(usize),
 }
 
+/// What the path-length map shows; for a light at infinity the first leg
+/// starts at the wavefront that touches the sphere (`Output::PathLength`).
+const PATH_LENGTH_LINES: [&str; 4] = [
+    "|L - P| + |P - S|",
+    "light at infinity: from",
+    "the wavefront touching",
+    "the sphere",
+];
+
 impl Painter {
     /// The light this map belongs to; `None` for the total irradiance.
     pub fn light(&self) -> Option<usize> {
@@ -185,10 +194,7 @@ impl Painter {
                 (INSIDE, "inside the sphere".into()),
             ]),
             Painter::PathLength(_, scale) => {
-                lines.push("|L - P| + |P - S|".into());
-                lines.push("light at infinity: from".into());
-                lines.push("the wavefront touching".into());
-                lines.push("the sphere".into());
+                lines.extend(PATH_LENGTH_LINES.map(String::from));
                 Legend::Bar {
                     gradient: colorous::VIRIDIS,
                     scale,

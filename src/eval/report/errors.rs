@@ -4,7 +4,7 @@
 
 use glam::{DVec3, Vec3};
 
-use super::types::{ErrorRow, ReportOptions};
+use super::types::{ErrorRow, GpuVariant, ReportOptions};
 use super::workload::Workload;
 use crate::error::Result;
 use crate::gpu::GpuSolver;
@@ -23,20 +23,21 @@ fn pairs(results: &[Reflection]) -> Vec<(DVec3, Status)> {
 /// Every compared solver on one workload, against the reference.
 fn compare_all(
     gpu: &mut GpuSolver,
-    variants: &[(String, Solver, Vec<Output>)],
+    variants: &[GpuVariant],
     local: &[DVec3],
     light: &LocalLight,
 ) -> Result<Vec<(String, Comparison)>> {
     let reference = pairs(&reference::reflection_points(local, light));
     let mut rows = Vec::new();
-    for (name, solver, outputs) in variants {
+    for (name, solver, outputs, precision) in variants {
         // The normal + mask rows of each solver; the others are the same
         // solver with other outputs.
         if *solver == Solver::StoreOnly || !outputs.contains(&Output::Normal) || outputs.len() != 2
         {
             continue;
         }
-        let result = solve_local(&mut GpuBands::new(gpu, *solver), local, light)?;
+        let mut bands = GpuBands::new(gpu, *solver).with_precision(*precision);
+        let result = solve_local(&mut bands, local, light)?;
         rows.push((name.clone(), Comparison::new(&result, &reference)));
     }
     let quartic = pairs(&eberly::reflection_points(local, light));
@@ -59,7 +60,7 @@ fn compare_all(
 pub(super) fn error_rows(
     gpu: &mut GpuSolver,
     options: &ReportOptions,
-    variants: &[(String, Solver, Vec<Output>)],
+    variants: &[GpuVariant],
     stress: &[(Vec<Vec3>, LocalLight)],
     light: &LocalLight,
     progress: &mut dyn FnMut(&str),

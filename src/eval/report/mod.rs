@@ -21,7 +21,7 @@ use glam::Vec3;
 use crate::error::Result;
 use crate::gpu::GpuSolver;
 use crate::problem::LocalLight;
-use crate::shader::variant::Solver;
+use crate::shader::variant::{Precision, Solver};
 
 mod errors;
 mod output;
@@ -50,11 +50,11 @@ pub fn run_report(
         .contains(wgpu::Features::SHADER_F64);
     let mut not_available = Vec::new();
     if !has_f64 {
-        not_available.push("gpu f64: adapter lacks SHADER_F64".to_string());
+        not_available.push("gpu f64, gpu f64 end to end: adapter lacks SHADER_F64".to_string());
     }
     let variants: Vec<_> = gpu_variants()
         .into_iter()
-        .filter(|(_, s, _)| has_f64 || *s != Solver::F64)
+        .filter(|(_, s, _, p)| has_f64 || (*s != Solver::F64 && *p != Precision::F64))
         .collect();
     let mut timing = Vec::new();
     for &size in &options.sizes {

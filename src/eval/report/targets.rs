@@ -33,7 +33,7 @@ pub(super) fn targets(timing: &[TimingRow]) -> Vec<Target> {
         // layers redesign; Eberly's quartic is the method it had before, the
         // one the 5× target was set against.
         for (name, required) in [
-            ("cpu f64 reference rayon", 5.0),
+            ("cpu f64 fast rayon", 5.0),
             ("cpu f64 eberly quartic rayon", 5.0),
             ("cpu roots baseline rayon", 10.0),
         ] {
@@ -52,6 +52,7 @@ pub(super) fn targets(timing: &[TimingRow]) -> Vec<Target> {
             }
         }
     }
+    f64_targets(size, &find, &mut push);
     if let (Some(mask), Some(full)) = (
         find("gpu robust mask-only", "grid"),
         find("gpu robust full", "grid"),
@@ -64,4 +65,43 @@ pub(super) fn targets(timing: &[TimingRow]) -> Vec<Target> {
         );
     }
     out
+}
+
+/// f64 end to end on the GPU against the fast CPU backend (the f64
+/// reference) on the same receivers as points, and the fast CPU backend
+/// against the `roots` baseline.
+fn f64_targets<'a>(
+    size: u32,
+    find: &dyn Fn(&str, &str) -> Option<&'a TimingRow>,
+    push: &mut dyn FnMut(String, f64, f64),
+) {
+    if let (Some(g), Some(cpu)) = (
+        find("gpu f64 end to end", "points"),
+        find("cpu f64 fast rayon", "points"),
+    ) {
+        let kernel = g.kernel.map_or(g.wall.median_ms, |k| k.median_ms);
+        push(
+            format!("{size}²: cpu f64 fast rayon wall / gpu f64 end to end kernel time"),
+            cpu.wall.median_ms / kernel,
+            5.0,
+        );
+        push(
+            format!(
+                "{size}²: cpu f64 fast rayon wall / gpu f64 end to end wall time (upload + readback)"
+            ),
+            cpu.wall.median_ms / g.wall.median_ms,
+            2.0,
+        );
+    }
+    // The fast CPU backend at most the `roots` baseline's time per receiver.
+    if let (Some(fast), Some(roots)) = (
+        find("cpu f64 fast rayon", "points"),
+        find("cpu roots baseline rayon", "points"),
+    ) {
+        push(
+            format!("{size}²: cpu roots baseline rayon / cpu f64 fast rayon, ns per receiver"),
+            roots.ns_per_receiver / fast.ns_per_receiver,
+            1.0,
+        );
+    }
 }

@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use glam::DVec3;
 
-use super::types::{MIN_RUNS, ReportOptions, Spread, TimingRow, outputs_name};
+use super::types::{GpuVariant, MIN_RUNS, ReportOptions, Spread, TimingRow, outputs_name};
 use super::workload::Workload;
 use crate::error::Result;
 use crate::gpu::{GpuSolver, Job};
@@ -13,11 +13,12 @@ use crate::math::baseline::roots_baseline;
 use crate::math::eberly;
 use crate::math::reference::{self, Reflection};
 use crate::problem::LocalLight;
-use crate::shader::variant::{LightKind, Output, ReceiverKind, Solver, Variant};
+use crate::shader::variant::{LightKind, Output, Precision, ReceiverKind, Solver, Variant};
 
 /// One timed GPU configuration.
 struct Config<'a> {
     name: &'a str,
+    precision: Precision,
     solver: Solver,
     outputs: &'a [Output],
     kind: ReceiverKind,
@@ -30,21 +31,50 @@ fn timed_runs<'j>(
     gpu: &mut GpuSolver,
     configs: &[Config<'_>],
     runs: usize,
-    job_for: &dyn Fn(ReceiverKind) -> Job<'j>,
+    job_for: &dyn Fn(ReceiverKind, Precision) -> Job<'j>,
 ) -> Result<Vec<(Vec<Duration>, Vec<Duration>)>> {
     for c in configs {
-        gpu.run(&c.variant, &job_for(c.kind), |_| Ok(()))?;
+        gpu.run(&c.variant, &job_for(c.kind, c.precision), |_| Ok(()))?;
     }
     let mut times = vec![(Vec::new(), Vec::new()); configs.len()];
     for _ in 0..runs.max(MIN_RUNS) {
         for (c, (walls, kernels)) in configs.iter().zip(&mut times) {
             let start = Instant::now();
-            let stats = gpu.run(&c.variant, &job_for(c.kind), |_| Ok(()))?;
+            let stats = gpu.run(&c.variant, &job_for(c.kind, c.precision), |_| Ok(()))?;
             walls.push(start.elapsed());
             kernels.extend(stats.kernel_time);
         }
     }
     Ok(times)
+}
+
+/// Every variant compiled, on the grid and as points (f64 end to end as
+/// points only: environment grids have no f64 kernel).
+fn configs<'a>(gpu: &mut GpuSolver, variants: &'a [GpuVariant]) -> Result<Vec<Config<'a>>> {
+    let mut configs = Vec::new();
+    for (name, solver, outputs, precision) in variants {
+        for kind in [ReceiverKind::EnvGrid, ReceiverKind::Points] {
+            // Environment grids have no f64 end-to-end kernel.
+            if *precision == Precision::F64 && kind == ReceiverKind::EnvGrid {
+                continue;
+            }
+            let variant = Variant::new(kind, outputs)?
+                .with_light(LightKind::Point)
+                .with_solver(*solver)
+                .with_precision(*precision);
+            let compile = gpu.kernel(&variant)?.1;
+            configs.push(Config {
+                name,
+                precision: *precision,
+                solver: *solver,
+                outputs,
+                kind,
+                variant,
+                compile,
+            });
+        }
+    }
+    Ok(configs)
 }
 
 /// Every GPU variant at one grid size, on the grid and as points.
@@ -55,35 +85,27 @@ fn timed_runs<'j>(
 pub(super) fn gpu_rows(
     gpu: &mut GpuSolver,
     options: &ReportOptions,
-    variants: &[(String, Solver, Vec<Output>)],
+    variants: &[GpuVariant],
     size: u32,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Vec<TimingRow>> {
     let w = Workload::default_scene(size, size)?;
     let packed: Vec<[f32; 4]> = w.points.iter().map(|p| [p.x, p.y, p.z, 0.0]).collect();
+    // The f64 end-to-end rows read the same receivers as f64.
+    let wide: Vec<[f64; 4]> = w
+        .points
+        .iter()
+        .map(|p| p.as_dvec3().extend(0.0).to_array())
+        .collect();
     let count = w.points.len();
-    let mut configs = Vec::new();
-    for (name, solver, outputs) in variants {
-        for kind in [ReceiverKind::EnvGrid, ReceiverKind::Points] {
-            let variant = Variant::new(kind, outputs)?
-                .with_light(LightKind::Point)
-                .with_solver(*solver);
-            let compile = gpu.kernel(&variant)?.1;
-            configs.push(Config {
-                name,
-                solver: *solver,
-                outputs,
-                kind,
-                variant,
-                compile,
-            });
-        }
-    }
-    let job_for = |kind: ReceiverKind| Job {
+    let configs = configs(gpu, variants)?;
+    let job_for = |kind: ReceiverKind, precision: Precision| Job {
         params: w.params,
         total: count as u64,
-        receivers: (kind == ReceiverKind::Points).then_some(&packed[..]),
-        wide_receivers: None,
+        receivers: (kind == ReceiverKind::Points && precision == Precision::F32)
+            .then_some(&packed[..]),
+        wide_receivers: (kind == ReceiverKind::Points && precision == Precision::F64)
+            .then_some(&wide[..]),
         table: (kind == ReceiverKind::EnvGrid).then_some(&w.table[..]),
     };
     let times = timed_runs(gpu, &configs, options.runs, &job_for)?;
@@ -128,19 +150,26 @@ pub(super) fn gpu_rows(
     Ok(rows)
 }
 
-/// A warm-up run, then the wall time of `runs` more (at least [`MIN_RUNS`]).
-fn wall_times<T>(runs: usize, mut f: impl FnMut() -> T) -> Vec<Duration> {
-    f();
-    (0..runs.max(MIN_RUNS))
-        .map(|_| {
+/// A warm-up run of each, then `runs` rounds (at least [`MIN_RUNS`]) that
+/// time each function in turn, so that a slow spell of a shared machine
+/// affects every row alike: the wall times of each.
+fn interleaved_wall_times<T>(runs: usize, fs: &[&dyn Fn() -> T]) -> Vec<Vec<Duration>> {
+    for f in fs {
+        std::hint::black_box(f());
+    }
+    let mut times = vec![Vec::new(); fs.len()];
+    for _ in 0..runs.max(MIN_RUNS) {
+        for (f, t) in fs.iter().zip(&mut times) {
             let start = Instant::now();
             std::hint::black_box(f());
-            start.elapsed()
-        })
-        .collect()
+            t.push(start.elapsed());
+        }
+    }
+    times
 }
 
-/// The CPU solvers at one grid size: the f64 reference (the kernel's twin)
+/// The CPU solvers at one grid size: the fast CPU backend (the f64 twin of
+/// the kernel, which is also the reference and what `--backend cpu` runs)
 /// on one thread and on all cores, Eberly's quartic, and the `roots`
 /// baseline.
 pub(super) fn cpu_rows(
@@ -155,11 +184,11 @@ pub(super) fn cpu_rows(
     type CpuRow<'a> = (&'a str, Box<dyn Fn() -> Vec<Reflection> + 'a>);
     let cpu_rows: Vec<CpuRow> = vec![
         (
-            "cpu f64 reference 1 thread",
+            "cpu f64 fast 1 thread",
             Box::new(|| reference::reflection_points_serial(&local, light)),
         ),
         (
-            "cpu f64 reference rayon",
+            "cpu f64 fast rayon",
             Box::new(|| reference::reflection_points(&local, light)),
         ),
         (
@@ -171,12 +200,16 @@ pub(super) fn cpu_rows(
             Box::new(|| roots_baseline(&local, light)),
         ),
     ];
+    let cpu_rows: Vec<CpuRow> = cpu_rows
+        .into_iter()
+        .filter(|(name, _)| !(name.contains("1 thread") && count > options.max_serial_receivers))
+        .collect();
+    let fs: Vec<&dyn Fn() -> Vec<Reflection>> = cpu_rows.iter().map(|(_, f)| f.as_ref()).collect();
+    let times = interleaved_wall_times(options.runs, &fs);
     let mut rows = Vec::new();
-    for (name, f) in cpu_rows {
-        if name.contains("1 thread") && count > options.max_serial_receivers {
-            continue;
-        }
-        let wall = Spread::from(&wall_times(options.runs, f));
+    for ((name, _), walls) in cpu_rows.iter().zip(&times) {
+        let name = *name;
+        let wall = Spread::from(walls);
         progress(&format!(
             "{name:<26} points {size:>5}²  {:>9.3} ms  {:>7.2} ns/receiver",
             wall.median_ms,

@@ -5,7 +5,7 @@ use std::time::Duration;
 use serde::Serialize;
 
 use crate::math::compare::ErrorStats;
-use crate::shader::variant::{Output, Solver};
+use crate::shader::variant::{Output, Precision, Solver};
 
 /// Timed runs per row, after one warm-up run.
 pub const MIN_RUNS: usize = 5;
@@ -146,8 +146,11 @@ pub struct Report {
     pub not_available: Vec<String>,
 }
 
+/// A GPU row of the report: display name, solver, outputs, precision.
+pub type GpuVariant = (String, Solver, Vec<Output>, Precision);
+
 /// The GPU variants of the report, with their display names.
-pub fn gpu_variants() -> Vec<(String, Solver, Vec<Output>)> {
+pub fn gpu_variants() -> Vec<GpuVariant> {
     let nm = vec![Output::Normal, Output::Mask];
     let mut v = vec![(
         "gpu store-only floor".to_string(),
@@ -163,7 +166,7 @@ pub fn gpu_variants() -> Vec<(String, Solver, Vec<Output>)> {
         ));
     }
     v.push(("gpu closed-form".into(), Solver::ClosedForm, nm.clone()));
-    v.push(("gpu f64".into(), Solver::F64, nm));
+    v.push(("gpu f64".into(), Solver::F64, nm.clone()));
     v.push((
         "gpu robust mask-only".into(),
         Solver::Robust,
@@ -197,6 +200,16 @@ pub fn gpu_variants() -> Vec<(String, Solver, Vec<Output>)> {
             Output::ALL.to_vec(),
         ),
     );
+    let mut v: Vec<GpuVariant> = v
+        .into_iter()
+        .map(|(name, solver, outputs)| (name, solver, outputs, Precision::F32))
+        .collect();
+    v.push((
+        "gpu f64 end to end".into(),
+        Solver::Robust,
+        nm,
+        Precision::F64,
+    ));
     v
 }
 
