@@ -8,7 +8,7 @@
 mod common;
 
 use alhazen::gpu::Job;
-use alhazen::kernel::pack_receivers;
+use alhazen::kernel::{Precision, pack_receivers};
 use alhazen::math::optics::optics;
 use alhazen::reference::{self, Reflection};
 use alhazen::{
@@ -223,25 +223,31 @@ fn gpu_normals_are_unit_near_sigma_pi_and_everywhere() {
         .device
         .features()
         .contains(wgpu::Features::SHADER_F64);
-    let mut solvers = vec![Solver::Robust];
+    // (solver, precision, bound): the f32 kernel, the f64 solve with f32
+    // in and out, and the kernel f64 end to end (f64 normals).
+    let mut solvers = vec![(Solver::Robust, Precision::F32, F32_BOUND)];
     if has_f64 {
-        solvers.push(Solver::F64);
+        solvers.push((Solver::F64, Precision::F32, F32_BOUND));
+        solvers.push((Solver::Robust, Precision::F64, F64_BOUND));
     } else {
-        eprintln!("the adapter has no SHADER_F64: the f64 kernel is not checked");
+        eprintln!("the adapter has no SHADER_F64: the f64 kernels are not checked");
     }
     let mut lit = 0;
     for (light, receivers) in sigma_near_pi_cases().iter().chain(&random_cases()) {
         let packed = pack_local(receivers);
-        for &solver in &solvers {
+        let wide: Vec<[f64; 4]> = receivers.iter().map(|r| r.extend(0.0).to_array()).collect();
+        for &(solver, precision, bound) in &solvers {
             let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])
                 .unwrap()
                 .with_light(LightKind::of(light))
-                .with_solver(solver);
+                .with_solver(solver)
+                .with_precision(precision);
+            let f64_in = precision == Precision::F64;
             let job = Job {
                 params: KernelParams::points(light, &Sphere::UNIT, 1.0, 0),
                 total: packed.len() as u64,
-                receivers: Some(&packed),
-                wide_receivers: None,
+                receivers: (!f64_in).then_some(&packed[..]),
+                wide_receivers: f64_in.then_some(&wide[..]),
                 table: None,
             };
             let (data, _) = gpu.run_collect(&variant, &job).unwrap();
@@ -250,13 +256,12 @@ fn gpu_normals_are_unit_near_sigma_pi_and_everywhere() {
                 .into_iter()
                 .zip(data.statuses().unwrap())
                 .collect();
-            // Both kernels write f32 normals.
             lit += check(
-                &format!("gpu {}", solver.name()),
+                &format!("gpu {} {}", solver.name(), precision.name()),
                 light,
                 receivers,
                 &results,
-                F32_BOUND,
+                bound,
             );
         }
     }
