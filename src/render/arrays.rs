@@ -158,11 +158,15 @@ impl NpzFiles {
             return Ok(());
         }
         let sphere = plan.lights[0].sphere;
-        let world: Vec<DVec3> = band
-            .exact_positions()
-            .iter()
-            .map(|&p| sphere.to_world(p))
-            .collect();
+        // The receivers the backend solved: f64 ones for the f64 kernel.
+        let positions = if plan.backend == Backend::Gpu
+            && plan.precision == crate::shader::variant::Precision::F64
+        {
+            band.positions_f64()
+        } else {
+            band.exact_positions()
+        };
+        let world: Vec<DVec3> = positions.iter().map(|&p| sphere.to_world(p)).collect();
         for (set, r) in self.sets.iter_mut().zip(results) {
             for (a, stream) in &mut set.arrays {
                 a.values(r, &world, &mut self.buffer);
