@@ -22,6 +22,7 @@ fn gpu(c: &mut Criterion) {
         receivers: None,
         wide_receivers: None,
         table: Some(&table),
+        wide_table: None,
     };
     let mut group = c.benchmark_group(format!(
         "gpu 512x256 environment grid, {}",

@@ -45,6 +45,7 @@ fn run_gpu(
         receivers: (precision == Precision::F32).then_some(&f32_points[..]),
         wide_receivers: (precision == Precision::F64).then_some(&f64_points[..]),
         table: None,
+        wide_table: None,
     };
     let (data, _): (OutputData, _) = gpu.run_collect(&variant, &job)?;
     Ok(match precision {

@@ -13,7 +13,7 @@
 // from the outputs), and one solver: solver_robust (default), solver_fixed,
 // solver_closed_form, solver_f64, or store_only (the timing floor: writes
 // the same outputs, solves nothing), and precision_f64: f64 end to end
-// (f64 receivers, light and grid in, f64 outputs; points and plane grids,
+// (f64 receivers, light, grid and grid table in, f64 outputs; every receiver kind,
 // the robust solve of reflection_f64.wgsl; needs SHADER_F64).
 //
 // The bindings below are the one copy of the binding numbers: the host reads
@@ -39,6 +39,7 @@ struct WideParams {
     axis_u: vec4<f64>,
     axis_v: vec4<f64>,
     sphere: vec4<f64>,
+    axis_w: vec4<f64>,
 }
 //#endif
 
@@ -76,8 +77,8 @@ struct Params {
     // The f64 end-to-end kernel reads the light, grid and sphere from here.
     wide: WideParams,
 //#else
-    // The same 256 bytes, unused by the f32 kernels.
-    wide: array<vec4<u32>, 16>,
+    // The same 288 bytes, unused by the f32 kernels.
+    wide: array<vec4<u32>, 18>,
 //#endif
 }
 
@@ -86,7 +87,7 @@ struct Params {
 @group(0) @binding(1) var<storage, read> receivers: array<vec4<real>>;
 //#endif
 //#if receivers_env
-@group(0) @binding(1) var<storage, read> grid_table: array<vec2<f32>>;
+@group(0) @binding(1) var<storage, read> grid_table: array<vec2<real>>;
 //#endif
 //#if out_normal
 @group(0) @binding(2) var<storage, read_write> out_normal: array<vec4<real>>;
@@ -127,6 +128,12 @@ fn grid_plane(col: u32, row: u32) -> vec3<f64> {
     let fr = f64(row) + 0.5;
     return params.wide.origin.xyz + fc * params.wide.axis_u.xyz + fr * params.wide.axis_v.xyz;
 }
+fn grid_origin() -> vec3<f64> {
+    return params.wide.origin.xyz;
+}
+fn grid_axes() -> mat3x3<f64> {
+    return mat3x3<f64>(params.wide.axis_u.xyz, params.wide.axis_v.xyz, params.wide.axis_w.xyz);
+}
 //#else
 fn length_real(v: vec3<f32>) -> f32 {
     return length_scaled(v);
@@ -138,6 +145,12 @@ fn grid_plane(col: u32, row: u32) -> vec3<f32> {
     let fc = f32(col) + 0.5;
     let fr = f32(row) + 0.5;
     return params.origin.xyz + fc * params.axis_u.xyz + fr * params.axis_v.xyz;
+}
+fn grid_origin() -> vec3<f32> {
+    return params.origin.xyz;
+}
+fn grid_axes() -> mat3x3<f32> {
+    return mat3x3<f32>(params.axis_u.xyz, params.axis_v.xyz, params.axis_w.xyz);
 }
 //#endif
 
@@ -155,8 +168,9 @@ fn receiver_position(i: u32, col: u32, row: u32) -> vec3<real> {
     // Per-column (cos, sin) of longitude, then per-row (cos, sin) of latitude.
     let lon = grid_table[col];
     let lat = grid_table[params.width + row];
-    let horizontal = lon.x * params.axis_u.xyz + lon.y * params.axis_v.xyz;
-    return params.origin.xyz + lat.x * horizontal + lat.y * params.axis_w.xyz;
+    let axes = grid_axes();
+    let horizontal = lon.x * axes[0] + lon.y * axes[1];
+    return grid_origin() + lat.x * horizontal + lat.y * axes[2];
 //#endif
 }
 

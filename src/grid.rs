@@ -14,7 +14,9 @@ use std::ops::Range;
 
 use glam::{DVec3, Vec3};
 
-use crate::gpu::kernel::{EnvGrid, KernelParams, PlaneGrid, env_grid_table, pack_local};
+use crate::gpu::kernel::{
+    EnvGrid, KernelParams, PlaneGrid, env_grid_table, env_grid_table_f64, pack_local,
+};
 use crate::problem::{LocalLight, Sphere, WorldPoint};
 use crate::shader::variant::ReceiverKind;
 
@@ -171,6 +173,7 @@ impl Grid {
     pub fn band(&self, rows: Range<u32>) -> Band {
         let mut geometry: KernelParams = bytemuck::Zeroable::zeroed();
         let mut table = Vec::new();
+        let mut table_f64 = Vec::new();
         let corner = WorldPoint(self.origin);
         if self.kind == ReceiverKind::EnvGrid {
             let grid = EnvGrid {
@@ -184,6 +187,7 @@ impl Grid {
             let lon: Vec<f64> = (0..self.width).map(|c| self.longitude(c)).collect();
             let lat: Vec<f64> = (0..self.height).map(|r| self.latitude(r)).collect();
             table = env_grid_table(&lon, &lat);
+            table_f64 = env_grid_table_f64(&lon, &lat);
         } else {
             let grid = PlaneGrid {
                 corner,
@@ -201,6 +205,7 @@ impl Grid {
             width: self.width,
             geometry,
             table,
+            table_f64,
             points: Vec::new(),
         }
     }
@@ -224,6 +229,8 @@ pub struct Band {
     /// Environment grids: (cos, sin) of each column's longitude, then of
     /// each row's latitude (the `grid_table` binding).
     pub table: Vec<[f32; 2]>,
+    /// Environment grids: the same table in f64, for the f64 end-to-end kernel.
+    pub table_f64: Vec<[f64; 2]>,
     /// Points: sphere-local receivers in f64; the GPU gets them rounded to
     /// f32 ([`Band::packed_points`]), the CPU solves them as they are.
     pub points: Vec<DVec3>,
@@ -239,6 +246,7 @@ impl Band {
             width: points.len() as u32,
             geometry: bytemuck::Zeroable::zeroed(),
             table: Vec::new(),
+            table_f64: Vec::new(),
             points,
         }
     }
@@ -278,17 +286,19 @@ impl Band {
     }
 
     /// The receivers in f64 as the f64 end-to-end kernel takes them: points
-    /// exactly as given, plane-grid receivers generated in f64. (Environment
-    /// grids have no f64 kernel; they give their f32 positions.)
+    /// exactly as given, grid receivers generated in f64 (from the f64 grid
+    /// parameters and, for environment grids, the f64 table).
     pub fn positions_f64(&self) -> Vec<DVec3> {
+        let (g, w) = (&self.geometry, self.width);
+        let at = |i: u32| (i % w, g.first + i / w);
         match self.kind {
             ReceiverKind::PlaneGrid => (0..self.len() as u32)
-                .map(|i| {
-                    let row = self.geometry.first + i / self.width;
-                    self.geometry.plane_position_f64(i % self.width, row)
-                })
+                .map(|i| g.plane_position_f64(at(i).0, at(i).1))
                 .collect(),
-            _ => self.exact_positions(),
+            ReceiverKind::EnvGrid => (0..self.len() as u32)
+                .map(|i| g.env_position_f64(&self.table_f64, at(i).0, at(i).1))
+                .collect(),
+            ReceiverKind::Points => self.exact_positions(),
         }
     }
 

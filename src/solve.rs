@@ -215,7 +215,10 @@ impl BandSolver for GpuBands<'_> {
             total: band.len() as u64,
             receivers: (points && self.precision == Precision::F32).then_some(&packed[..]),
             wide_receivers: (points && self.precision == Precision::F64).then_some(&wide[..]),
-            table: (band.kind == ReceiverKind::EnvGrid).then_some(&band.table[..]),
+            table: (band.kind == ReceiverKind::EnvGrid && self.precision == Precision::F32)
+                .then_some(&band.table[..]),
+            wide_table: (band.kind == ReceiverKind::EnvGrid && self.precision == Precision::F64)
+                .then_some(&band.table_f64[..]),
         };
         let (data, stats) = self.gpu.run_collect(&variant, &job)?;
         self.wall_time += stats.wall_time;

@@ -62,7 +62,7 @@ fn f64_variants_are_checked_before_compiling() {
     let env = Variant::new(ReceiverKind::EnvGrid, &[Output::Normal])
         .unwrap()
         .with_precision(Precision::F64);
-    assert!(env.check().unwrap_err().to_string().contains("environment"));
+    assert!(env.check().is_ok());
     let fixed = Variant::new(ReceiverKind::Points, &[Output::Normal])
         .unwrap()
         .with_solver(Solver::FixedNewton(2))
@@ -132,6 +132,59 @@ fn gpu_f64_end_to_end_agrees_with_the_cpu_twin_on_random_scenes() {
     assert!(worst_rel <= 1e-10, "{worst_rel:e}");
 }
 
+/// The band on the f64 end-to-end kernel, and the CPU twin at the same
+/// f64 receivers (`positions`, the band's [`Band::positions_f64`]).
+fn f64_gpu_and_cpu(
+    gpu: &mut alhazen::gpu::GpuSolver,
+    band: &Band,
+    positions: Vec<DVec3>,
+    light: &BandLight,
+) -> (BandResults, BandResults) {
+    let mut bands = GpuBands::new(gpu, Solver::Robust).with_precision(Precision::F64);
+    let g = bands.solve_band(band, light, ALL).unwrap();
+    let c = CpuBands::default()
+        .solve_band(&Band::points(positions, 0), light, ALL)
+        .unwrap();
+    (g, c)
+}
+
+/// A satellite over the Earth-sized sphere, as a band light.
+fn satellite(earth: Sphere) -> BandLight {
+    let setup = Setup::new(earth, Light::Point(DVec3::new(1.2e7, 3.0e6, 2.3e7))).unwrap();
+    BandLight {
+        light: setup.local_light().unwrap(),
+        sphere: earth,
+        intensity: 1.0,
+    }
+}
+
+#[test]
+fn gpu_f64_environment_grid_is_generated_in_f64() {
+    let Some(mut gpu) = gpu("gpu_f64_environment_grid_is_generated_in_f64") else {
+        return;
+    };
+    // A sky map 20 km around a point 10 m above an Earth-sized sphere.
+    let earth = Sphere::new(DVec3::ZERO, 6.371e6).unwrap();
+    let centre = DVec3::new(0.0, 0.0, 6.371e6 + 10.0);
+    let grid = Grid::environment(centre, 2.0e4, DVec3::Z, DVec3::X, [48, 24], &earth);
+    let band_light = satellite(earth);
+    let band = grid.band(0..24);
+    let positions = band.positions_f64();
+    for (i, row, col) in [(0, 0, 0), (48 * 23 + 47, 23, 47), (48 * 9 + 30, 9, 30)] {
+        let exact = grid.world_position(col, row);
+        let got = earth.to_world(positions[i]);
+        assert!((got - exact).length() < 1e-6, "{got:?} vs {exact:?}");
+    }
+    let (g, c) = f64_gpu_and_cpu(&mut gpu, &band, positions, &band_light);
+    let (angle, rel, mismatches, lit) = compare(&g, &c);
+    eprintln!("earth sky map: {lit} lit, angle {angle:.2e}, rel {rel:.2e}");
+    assert_eq!(mismatches, 0);
+    assert!(
+        lit > 100 && angle <= 1e-12 && rel <= 1e-10,
+        "{lit} {angle:e} {rel:e}"
+    );
+}
+
 #[test]
 fn gpu_f64_plane_grid_is_generated_in_f64() {
     let Some(mut gpu) = gpu("gpu_f64_plane_grid_is_generated_in_f64") else {
@@ -142,13 +195,7 @@ fn gpu_f64_plane_grid_is_generated_in_f64() {
     let earth = Sphere::new(DVec3::ZERO, 6.371e6).unwrap();
     let corner = DVec3::new(-32.0, -16.0, 6.371e6 + 10.0);
     let grid = Grid::plane(corner, DVec3::X * 64.0, DVec3::Y * 32.0, [64, 32], &earth);
-    let sat = Light::Point(DVec3::new(1.2e7, 3.0e6, 2.3e7));
-    let setup = Setup::new(earth, sat).unwrap();
-    let band_light = BandLight {
-        light: setup.local_light().unwrap(),
-        sphere: earth,
-        intensity: 1.0,
-    };
+    let band_light = satellite(earth);
     let band = grid.band(0..32);
     let f64_positions = band.positions_f64();
     let world = |i: usize| earth.to_world(f64_positions[i]);
@@ -161,13 +208,7 @@ fn gpu_f64_plane_grid_is_generated_in_f64() {
             world(i)
         );
     }
-    let mut bands = GpuBands::new(&mut gpu, Solver::Robust).with_precision(Precision::F64);
-    let g = bands.solve_band(&band, &band_light, ALL).unwrap();
-    // The CPU twin at the same f64 receivers.
-    let cpu_band = Band::points(f64_positions, 0);
-    let c = CpuBands::default()
-        .solve_band(&cpu_band, &band_light, ALL)
-        .unwrap();
+    let (g, c) = f64_gpu_and_cpu(&mut gpu, &band, f64_positions, &band_light);
     let (angle, rel, mismatches, lit) = compare(&g, &c);
     assert_eq!((mismatches, lit), (0, 64 * 32));
     // In metres: the specular point to a micrometre, the path to 1e-6 m.

@@ -280,6 +280,7 @@ fn environment_grid_generated_in_the_shader_matches_its_cpu_twin() {
         receivers: None,
         wide_receivers: None,
         table: Some(&table),
+        wide_table: None,
     };
     // Small tiles, so that rows are split over several dispatches.
     let saved = gpu.tile_receivers;

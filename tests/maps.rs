@@ -372,6 +372,7 @@ fn the_twin_gives_exactly_the_gpus_receivers() {
                 receivers: None,
                 wide_receivers: None,
                 table: (grid.kind == ReceiverKind::EnvGrid).then_some(&band.table[..]),
+                wide_table: None,
             };
             let saved = gpu.tile_receivers;
             // Several tiles per band: `first` must be honoured as in the shader.
@@ -665,6 +666,7 @@ fn irradiance_agrees_with_monte_carlo_at_several_incidences() {
             receivers: Some(&packed),
             wide_receivers: None,
             table: None,
+            wide_table: None,
         };
         let (data, _) = gpu.run_collect(&variant, &job).unwrap();
         let rel = data.irradiance[0] as f64 / cpu - 1.0;
@@ -716,6 +718,7 @@ fn irradiance_is_finite_and_non_negative_up_to_the_shadow_boundary() {
             receivers: Some(&packed),
             wide_receivers: None,
             table: None,
+            wide_table: None,
         };
         let (data, _) = gpu.run_collect(&variant, &job).unwrap();
         let mut lit = 0;

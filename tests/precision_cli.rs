@@ -106,8 +106,28 @@ fn solve_precision_f64_writes_float64_normals_at_earth_scale() {
     );
 }
 
+/// Renders `scene` with `--npz`, checks that the normals are float64, and
+/// returns the worst error of the error map of receiver set `set`.
+fn render_f64(scene: &std::path::Path, out: &std::path::Path, set: &str) -> f64 {
+    let (code, stdout, stderr) = run(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--npz",
+    ]);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let npz = out.join(format!("{set}.npz"));
+    assert_eq!(npz_dtype(&npz, "normal").unwrap(), "<f8");
+    let (_, err) = read_npz_f64(&npz, "error").unwrap();
+    err.iter()
+        .copied()
+        .filter(|e| e.is_finite())
+        .fold(0.0, f64::max)
+}
+
 #[test]
-fn render_precision_f64_is_checked_and_runs() {
+fn render_precision_f64_runs_plane_and_environment_grids() {
     if skipped() {
         return;
     }
@@ -133,31 +153,16 @@ resolution = [32, 32]
 "#,
     )
     .unwrap();
-    let out = dir.join("out");
-    let (code, stdout, stderr) = run(&[
-        "render",
-        scene.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--npz",
-    ]);
-    assert_eq!(code, 0, "{stdout}{stderr}");
-    let npz = out.join("plane.npz");
-    assert_eq!(npz_dtype(&npz, "normal").unwrap(), "<f8");
     // The error map compares the f64 kernel with the reference at the same
     // f64 receivers: f64-level differences, not f32 input rounding.
-    let (_, err) = read_npz_f64(&npz, "error").unwrap();
-    let worst = err
-        .iter()
-        .copied()
-        .filter(|e| e.is_finite())
-        .fold(0.0, f64::max);
+    let worst = render_f64(&scene, &dir.join("out"), "plane");
     assert!(worst < 1e-12, "worst error {worst:e}");
-    // Environment grids are f32 only: refused, naming the field.
+    // An environment grid in f64 too: generated from the f64 table.
     let env = dir.join("env.toml");
     std::fs::write(
         &env,
         r#"
+outputs = ["normal", "mask", "error"]
 precision = "f64"
 [sphere]
 centre = [0.0, 0.0, 0.0]
@@ -168,19 +173,10 @@ position = [0.0, 0.0, 3.0]
 kind = "environment"
 centre = [0.0, 0.0, 0.0]
 radius = 5.0
-resolution = [8, 4]
+resolution = [32, 16]
 "#,
     )
     .unwrap();
-    let (code, _, stderr) = run(&[
-        "render",
-        env.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(code, 2, "{stderr}");
-    assert!(
-        stderr.contains("receivers[0]") && stderr.contains("f64"),
-        "{stderr}"
-    );
+    let worst = render_f64(&env, &dir.join("env-out"), "environment");
+    assert!(worst < 1e-12, "environment grid: worst error {worst:e}");
 }

@@ -166,8 +166,8 @@ fn all_variants() -> Vec<Variant> {
                 );
             }
         }
-        // f64 end to end: every subset of outputs, points and plane grids.
-        if receivers != ReceiverKind::EnvGrid {
+        // f64 end to end: every subset of outputs.
+        {
             for mask in 1u32..(1 << Output::ALL.len()) {
                 let outputs: Vec<Output> = Output::ALL
                     .iter()

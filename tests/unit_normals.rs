@@ -249,6 +249,7 @@ fn gpu_normals_are_unit_near_sigma_pi_and_everywhere() {
                 receivers: (!f64_in).then_some(&packed[..]),
                 wide_receivers: f64_in.then_some(&wide[..]),
                 table: None,
+                wide_table: None,
             };
             let (data, _) = gpu.run_collect(&variant, &job).unwrap();
             let results: Vec<_> = data
@@ -346,6 +347,7 @@ fn directional_path_length_is_non_negative_on_cpu_and_gpu() {
         receivers: Some(&packed),
         wide_receivers: None,
         table: None,
+        wide_table: None,
     };
     let (data, _) = gpu.run_collect(&variant, &job).unwrap();
     for (i, (&p, &m)) in data.path_length.iter().zip(&data.mask).enumerate() {

@@ -19,7 +19,7 @@
 //!
 //! | binding | name            | element            | stride | content |
 //! |---------|-----------------|--------------------|--------|---------|
-//! | 0       | params          | [`KernelParams`]   | 416    | uniform |
+//! | 0       | params          | [`KernelParams`]   | 448    | uniform |
 //! | 1       | receivers       | `vec4<f32>`        | 16     | sphere-local S in xyz, w ignored (points mode) |
 //! | 1       | grid_table      | `vec2<f32>`        | 8      | (cos, sin) of each column's longitude, then of each row's latitude (environment grid) |
 //! | 2       | out_normal      | `vec4<f32>`        | 16     | N in xyz (NaN unless lit), w = 0 |
@@ -31,7 +31,8 @@
 //!
 //! With [`Precision::F64`] (f64 end to end) every `f32` above is `f64`
 //! and every stride doubles (the mask stays `u32`): `receivers` and
-//! `out_normal` are `vec4<f64>` of 32 bytes, see [`pack_receivers_f64`] and
+//! `out_normal` are `vec4<f64>` of 32 bytes and `grid_table` `vec2<f64>` of
+//! 16, see [`pack_receivers_f64`], [`env_grid_table_f64`] and
 //! [`Variant::stride`].
 //!
 //! Only the bindings of the variant's outputs exist in its layout.
@@ -44,7 +45,9 @@ use wgpu::util::DeviceExt;
 
 use crate::error::{Error, Result};
 use crate::gpu::params::local_f32x4;
-pub use crate::gpu::params::{EnvGrid, KernelParams, PlaneGrid, env_grid_table};
+pub use crate::gpu::params::{
+    EnvGrid, KernelParams, PlaneGrid, env_grid_table, env_grid_table_f64,
+};
 use crate::problem::LocalPoint;
 use crate::shader::bindings::{Binding, Role, input_name, reflect};
 use crate::shader::validate::validate_wgsl;

@@ -50,11 +50,11 @@ pub struct KernelParams {
     pub(crate) intensity: f32,
     /// The same light (prepared in f64 from the light as given, not rounded),
     /// grid and sphere in f64, for the f64 end-to-end kernel: light,
-    /// light_dir, light_u, light_terms, origin, axis_u, axis_v, sphere.
-    pub(crate) wide: [[f64; 4]; 8],
+    /// light_dir, light_u, light_terms, origin, axis_u, axis_v, sphere, axis_w.
+    pub(crate) wide: [[f64; 4]; 9],
 }
 
-const _: () = assert!(std::mem::size_of::<KernelParams>() == 416);
+const _: () = assert!(std::mem::size_of::<KernelParams>() == 448);
 
 /// Indices into [`KernelParams`]'s `wide` block (`struct WideParams`).
 mod wide {
@@ -66,6 +66,7 @@ mod wide {
     pub const AXIS_U: usize = 5;
     pub const AXIS_V: usize = 6;
     pub const SPHERE: usize = 7;
+    pub const AXIS_W: usize = 8;
 }
 
 impl KernelParams {
@@ -178,10 +179,18 @@ impl KernelParams {
     /// Sets the environment-grid fields (centre, axes, width, first row, count).
     pub(crate) fn set_env_geometry(&mut self, sphere: &Sphere, grid: &EnvGrid, rows: Range<u32>) {
         let r = sphere.radius;
-        self.origin = local_f32x4(sphere.local(grid.centre).get(), 1.0);
+        let centre = sphere.local(grid.centre).get();
+        self.origin = local_f32x4(centre, 1.0);
         self.axis_u = local_f32x4(grid.axes[0] / r, 0.0);
         self.axis_v = local_f32x4(grid.axes[1] / r, 0.0);
         self.axis_w = local_f32x4(grid.axes[2] / r, 0.0);
+        self.wide[wide::ORIGIN] = centre.extend(1.0).to_array();
+        for (i, axis) in [wide::AXIS_U, wide::AXIS_V, wide::AXIS_W]
+            .into_iter()
+            .zip(grid.axes)
+        {
+            self.wide[i] = (axis / r).extend(0.0).to_array();
+        }
         self.set_rows(grid.width, rows);
     }
 
@@ -194,7 +203,7 @@ impl KernelParams {
         self.axis_w = geometry.axis_w;
         self.width = geometry.width;
         self.first = geometry.first;
-        for i in [wide::ORIGIN, wide::AXIS_U, wide::AXIS_V] {
+        for i in [wide::ORIGIN, wide::AXIS_U, wide::AXIS_V, wide::AXIS_W] {
             self.wide[i] = geometry.wide[i];
         }
         self
@@ -208,6 +217,17 @@ impl KernelParams {
         v(self.wide[wide::ORIGIN])
             + fc * v(self.wide[wide::AXIS_U])
             + fr * v(self.wide[wide::AXIS_V])
+    }
+
+    /// The f64 sphere-local position of environment-grid receiver (`col`,
+    /// `row`) from the f64 grid table, as the f64 end-to-end kernel
+    /// generates it (`receiver_position`).
+    pub(crate) fn env_position_f64(&self, table: &[[f64; 2]], col: u32, row: u32) -> DVec3 {
+        let v = |a: [f64; 4]| DVec3::new(a[0], a[1], a[2]);
+        let lon = table[col as usize];
+        let lat = table[(self.width + row) as usize];
+        let horizontal = lon[0] * v(self.wide[wide::AXIS_U]) + lon[1] * v(self.wide[wide::AXIS_V]);
+        v(self.wide[wide::ORIGIN]) + lat[0] * horizontal + lat[1] * v(self.wide[wide::AXIS_W])
     }
 
     fn set_rows(&mut self, width: u32, rows: Range<u32>) {
@@ -303,6 +323,12 @@ pub struct EnvGrid {
 /// ```
 pub fn env_grid_table(longitudes: &[f64], latitudes: &[f64]) -> Vec<[f32; 2]> {
     let cos_sin = |a: &f64| [a.cos() as f32, a.sin() as f32];
+    longitudes.iter().chain(latitudes).map(cos_sin).collect()
+}
+
+/// [`env_grid_table`] in f64, for the f64 end-to-end kernel.
+pub fn env_grid_table_f64(longitudes: &[f64], latitudes: &[f64]) -> Vec<[f64; 2]> {
+    let cos_sin = |a: &f64| [a.cos(), a.sin()];
     longitudes.iter().chain(latitudes).map(cos_sin).collect()
 }
 

@@ -148,6 +148,8 @@ pub struct Job<'a> {
     pub wide_receivers: Option<&'a [[f64; 4]]>,
     /// Grid table (environment grid variants).
     pub table: Option<&'a [[f32; 2]]>,
+    /// Grid table in f64 (environment grid variants of [`Precision::F64`]).
+    pub wide_table: Option<&'a [[f64; 2]]>,
 }
 
 /// Timings of one run.
@@ -184,6 +186,7 @@ pub struct RunStats {
 ///     receivers: None,
 ///     wide_receivers: Some(&receivers),
 ///     table: None,
+///     wide_table: None,
 /// };
 /// let (data, stats) = gpu.run_collect(&variant, &job)?;
 /// println!("N = {:?} in {:?}", data.wide.normal[0], stats.wall_time);
@@ -318,10 +321,13 @@ impl TileBuffers {
                 tile_cap.max(1) * variant.receiver_stride(),
                 true,
             )),
-            (ReceiverKind::EnvGrid, _, Some(table)) => {
-                let buffer = storage(device, &label, (table.len() as u64 * 8).max(8), true);
-                ctx.queue
-                    .write_buffer(&buffer, 0, bytemuck::cast_slice(table));
+            (ReceiverKind::EnvGrid, _, _) => {
+                let bytes: &[u8] = match variant.precision {
+                    Precision::F32 => bytemuck::cast_slice(job.table.unwrap_or(&[])),
+                    Precision::F64 => bytemuck::cast_slice(job.wide_table.unwrap_or(&[])),
+                };
+                let buffer = storage(device, &label, (bytes.len() as u64).max(16), true);
+                ctx.queue.write_buffer(&buffer, 0, bytes);
                 Some(buffer)
             }
             _ => None,
@@ -450,7 +456,11 @@ fn check_job(variant: &Variant, job: &Job<'_>) -> Result<()> {
                     job.total, job.params.first
                 )));
             }
-            if variant.receivers == ReceiverKind::EnvGrid && job.table.is_none() {
+            let table = match variant.precision {
+                Precision::F32 => job.table.is_some(),
+                Precision::F64 => job.wide_table.is_some(),
+            };
+            if variant.receivers == ReceiverKind::EnvGrid && !table {
                 return Err(Error::InvalidInput(
                     "environment grid without its table".into(),
                 ));

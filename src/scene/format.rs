@@ -51,7 +51,7 @@ pub struct Scene {
     #[serde(default)]
     pub solver: Solver,
     /// The GPU kernel's precision: `f32` (default) or `f64` (f64 end to
-    /// end; needs `SHADER_F64`, takes plane grids and points).
+    /// end; needs `SHADER_F64`).
     #[serde(default)]
     pub precision: crate::shader::variant::Precision,
     /// Where the scene came from, for messages: a path or `built-in default`.

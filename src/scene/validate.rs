@@ -30,17 +30,6 @@ impl Scene {
         }
         self.validate_lights()?;
         self.validate_receiver_sets()?;
-        if self.precision == crate::shader::variant::Precision::F64
-            && let Some(i) = self
-                .receivers
-                .iter()
-                .position(|r| r.kind() == "environment")
-        {
-            return Err(self.err(
-                format!("receivers[{i}]"),
-                "precision = \"f64\" takes plane grids and points; environment grids are f32 only",
-            ));
-        }
         if self.outputs.is_empty() {
             return Err(self.err("outputs", "ask for at least one output"));
         }

@@ -287,10 +287,10 @@ pub enum Precision {
     /// f32 in and out (the default): every solver variant.
     #[default]
     F32,
-    /// f64 end to end: receivers read (points) or generated (plane grids)
-    /// in f64, the light prepared in f64, the robust method of
+    /// f64 end to end: receivers read (points) or generated (grids, from
+    /// f64 grid parameters and an f64 grid table) in f64, the light prepared in f64, the robust method of
     /// `reflection_f64.wgsl`, and f64 outputs (the mask stays `u32`). Needs
-    /// `Features::SHADER_F64`; environment grids are f32 only.
+    /// `Features::SHADER_F64`.
     F64,
 }
 
@@ -365,22 +365,15 @@ impl Variant {
         self
     }
 
-    /// Refuses combinations that have no kernel: f64 end to end takes
-    /// points and plane grids and the robust method (`robust` or `f64`).
+    /// Refuses combinations that have no kernel: f64 end to end runs the
+    /// robust method only (`robust` or `f64`).
     pub fn check(&self) -> Result<()> {
-        if self.precision == Precision::F64 {
-            if self.receivers == ReceiverKind::EnvGrid {
-                return Err(Error::InvalidInput(
-                    "precision f64 takes points and plane grids; environment grids are f32 only"
-                        .into(),
-                ));
-            }
-            if !matches!(self.solver, Solver::Robust | Solver::F64) {
-                return Err(Error::InvalidInput(format!(
-                    "precision f64 runs the robust method in f64; solver {} is f32 only",
-                    self.solver.name()
-                )));
-            }
+        if self.precision == Precision::F64 && !matches!(self.solver, Solver::Robust | Solver::F64)
+        {
+            return Err(Error::InvalidInput(format!(
+                "precision f64 runs the robust method in f64; solver {} is f32 only",
+                self.solver.name()
+            )));
         }
         Ok(())
     }

@@ -48,16 +48,11 @@ fn timed_runs<'j>(
     Ok(times)
 }
 
-/// Every variant compiled, on the grid and as points (f64 end to end as
-/// points only: environment grids have no f64 kernel).
+/// Every variant compiled, on the grid and as points.
 fn configs<'a>(gpu: &mut GpuSolver, variants: &'a [GpuVariant]) -> Result<Vec<Config<'a>>> {
     let mut configs = Vec::new();
     for (name, solver, outputs, precision) in variants {
         for kind in [ReceiverKind::EnvGrid, ReceiverKind::Points] {
-            // Environment grids have no f64 end-to-end kernel.
-            if *precision == Precision::F64 && kind == ReceiverKind::EnvGrid {
-                continue;
-            }
             let variant = Variant::new(kind, outputs)?
                 .with_light(LightKind::Point)
                 .with_solver(*solver)
@@ -106,7 +101,10 @@ pub(super) fn gpu_rows(
             .then_some(&packed[..]),
         wide_receivers: (kind == ReceiverKind::Points && precision == Precision::F64)
             .then_some(&wide[..]),
-        table: (kind == ReceiverKind::EnvGrid).then_some(&w.table[..]),
+        table: (kind == ReceiverKind::EnvGrid && precision == Precision::F32)
+            .then_some(&w.table[..]),
+        wide_table: (kind == ReceiverKind::EnvGrid && precision == Precision::F64)
+            .then_some(&w.table_f64[..]),
     };
     let times = timed_runs(gpu, &configs, options.runs, &job_for)?;
     // Store-only time per (outputs, receivers): each row's floor.

@@ -17,6 +17,8 @@ pub struct Workload {
     pub params: KernelParams,
     /// The environment grid's table (binding 1).
     pub table: Vec<[f32; 2]>,
+    /// The same table in f64, for the f64 end-to-end kernel.
+    pub table_f64: Vec<[f64; 2]>,
     /// The same receivers as sphere-local f32 points, bit for bit
     /// ([`crate::grid::receiver_position`]), for points rows and the CPU.
     pub points: Vec<Vec3>,
@@ -51,6 +53,7 @@ impl Workload {
             params,
             points: band.positions(),
             table: band.table,
+            table_f64: band.table_f64,
         })
     }
 
