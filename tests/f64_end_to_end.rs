@@ -226,3 +226,44 @@ fn gpu_f64_plane_grid_is_generated_in_f64() {
         "{worst_point:e} m, {worst_path:e} m"
     );
 }
+
+#[test]
+fn without_shader_f64_gpu_is_an_error_and_auto_falls_back() {
+    use alhazen::gpu::GpuSolver;
+    use alhazen::solve::gpu_for_precision;
+    use alhazen::{Backend, GpuContext, Kernel};
+    if std::env::var(common::SKIP_ENV).is_ok_and(|v| v == "1") {
+        eprintln!("SKIPPED: {}=1", common::SKIP_ENV);
+        return;
+    }
+    // The same adapter, opened without SHADER_F64.
+    let open = || {
+        let backends = alhazen::gpu::device::requested_backends();
+        GpuSolver::new(
+            GpuContext::with_features(backends, wgpu::Features::TIMESTAMP_QUERY).unwrap(),
+        )
+    };
+    let gpu = open();
+    assert!(
+        !gpu.context
+            .device
+            .features()
+            .contains(wgpu::Features::SHADER_F64)
+    );
+    let f64_points = Variant::new(ReceiverKind::Points, &[Output::Normal])
+        .unwrap()
+        .with_precision(Precision::F64);
+    let e = Kernel::new(&gpu.context.device, &f64_points).unwrap_err();
+    assert_eq!(e.exit_code(), 3, "{e}");
+    // --backend gpu: a clear error with exit code 3.
+    let e = gpu_for_precision(Some(gpu), Backend::Gpu, Precision::F64).unwrap_err();
+    assert_eq!(e.exit_code(), 3);
+    assert!(e.to_string().contains("SHADER_F64"), "{e}");
+    // --backend auto: no GPU, and a warning that says why.
+    let (gpu, warning) = gpu_for_precision(Some(open()), Backend::Auto, Precision::F64).unwrap();
+    assert!(gpu.is_none());
+    assert!(warning.is_some_and(|w| w.contains("SHADER_F64") && w.contains("CPU")));
+    // f32 is unaffected.
+    let (gpu, warning) = gpu_for_precision(Some(open()), Backend::Gpu, Precision::F32).unwrap();
+    assert!(gpu.is_some() && warning.is_none());
+}

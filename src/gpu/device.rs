@@ -55,6 +55,16 @@ impl GpuContext {
 
     /// Like [`GpuContext::new`] for an explicit set of backends.
     pub fn with_backends(backends: wgpu::Backends) -> Result<GpuContext> {
+        Self::with_features(
+            backends,
+            wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::SHADER_F64,
+        )
+    }
+
+    /// Like [`GpuContext::with_backends`], asking only for those of
+    /// `wanted` that the adapter has: tests use it to stand in for an
+    /// adapter without `SHADER_F64`.
+    pub fn with_features(backends: wgpu::Backends, wanted: wgpu::Features) -> Result<GpuContext> {
         let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
         descriptor.backends = backends;
         let instance = wgpu::Instance::new(descriptor);
@@ -67,7 +77,6 @@ impl GpuContext {
         .map_err(|_| Error::NoAdapter {
             backend: backend_names(backends),
         })?;
-        let wanted = wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::SHADER_F64;
         let features = adapter.features() & wanted;
         let (device, queue) =
             pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
