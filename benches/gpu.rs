@@ -20,7 +20,9 @@ fn gpu(c: &mut Criterion) {
         params,
         total: (512 * 256) as u64,
         receivers: None,
+        wide_receivers: None,
         table: Some(&table),
+        wide_table: None,
     };
     let mut group = c.benchmark_group(format!(
         "gpu 512x256 environment grid, {}",

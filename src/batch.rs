@@ -15,7 +15,7 @@ use crate::gpu::GpuSolver;
 use crate::io::{PointsReader, refuse_overwrite, write_solve_npz_streamed};
 use crate::problem::{Setup, Status, StatusCounts};
 use crate::progress::{NoProgress, Progress};
-use crate::shader::variant::Solver;
+use crate::shader::variant::{Precision, Solver};
 use crate::solve::{Backend, PointSolve, SolvedChunk};
 
 /// Receivers per chunk by default: 1 Mi rows, about 24 MiB of f64 points
@@ -37,6 +37,8 @@ pub struct FileOptions {
     pub compress: bool,
     /// Told of the rows in all and of each chunk solved.
     pub progress: Arc<dyn Progress>,
+    /// The GPU kernel's precision ([`Precision::F64`]: f64 end to end).
+    pub precision: Precision,
 }
 
 impl Default for FileOptions {
@@ -45,6 +47,7 @@ impl Default for FileOptions {
             chunk_rows: CHUNK_ROWS,
             compress: false,
             progress: Arc::new(NoProgress),
+            precision: Precision::F32,
         }
     }
 }
@@ -54,6 +57,7 @@ impl std::fmt::Debug for FileOptions {
         f.debug_struct("FileOptions")
             .field("chunk_rows", &self.chunk_rows)
             .field("compress", &self.compress)
+            .field("precision", &self.precision)
             .finish_non_exhaustive()
     }
 }
@@ -147,7 +151,8 @@ pub fn solve_file(
     refuse_overwrite(out, &[points])?;
     let mut reader = PointsReader::open(points)?;
     let rows = reader.len();
-    let mut solve = PointSolve::new(setup, backend, gpu, solver)?.reading(points);
+    let mut solve =
+        PointSolve::new_in(setup, backend, gpu, solver, options.precision)?.reading(points);
     let dtype = solve.normal_dtype();
     let chunk_rows = options.chunk_rows.max(1);
     let progress = &*options.progress;

@@ -14,8 +14,10 @@ use std::ops::Range;
 
 use glam::{DVec3, Vec3};
 
-use crate::gpu::kernel::KernelParams;
-use crate::problem::{LocalLight, Sphere};
+use crate::gpu::kernel::{
+    EnvGrid, KernelParams, PlaneGrid, env_grid_table, env_grid_table_f64, pack_local,
+};
+use crate::problem::{LocalLight, Sphere, WorldPoint};
 use crate::shader::variant::ReceiverKind;
 
 /// Default receivers per band (a band is at least one row): 2¹⁸ keeps the
@@ -169,28 +171,33 @@ impl Grid {
     /// receivers are those of a dispatch over the whole grid, bit for bit,
     /// however the grid is cut into bands.
     pub fn band(&self, rows: Range<u32>) -> Band {
-        let r = self.sphere.radius;
-        let f32x4 = |v: DVec3, w: f32| {
-            let v = v.as_vec3();
-            [v.x, v.y, v.z, w]
-        };
-        let mut geometry = KernelParams {
-            width: self.width,
-            first: rows.start,
-            origin: f32x4(self.sphere.to_local(self.origin), 1.0),
-            axis_u: f32x4(self.axis_u / r, 0.0),
-            axis_v: f32x4(self.axis_v / r, 0.0),
-            ..bytemuck::Zeroable::zeroed()
-        };
+        let mut geometry: KernelParams = bytemuck::Zeroable::zeroed();
         let mut table = Vec::new();
+        let mut table_f64 = Vec::new();
+        let corner = WorldPoint(self.origin);
         if self.kind == ReceiverKind::EnvGrid {
-            geometry.axis_w = f32x4(self.axis_w / r, 0.0);
+            let grid = EnvGrid {
+                centre: corner,
+                axes: [self.axis_u, self.axis_v, self.axis_w],
+                width: self.width,
+            };
+            geometry.set_env_geometry(&self.sphere, &grid, rows.clone());
             // Every column's longitude, then every row's latitude: W + H
             // entries, at most 256 KiB.
-            let cos_sin = |a: f64| [a.cos() as f32, a.sin() as f32];
-            table.extend((0..self.width).map(|c| cos_sin(self.longitude(c))));
-            table.extend((0..self.height).map(|row| cos_sin(self.latitude(row))));
+            let lon: Vec<f64> = (0..self.width).map(|c| self.longitude(c)).collect();
+            let lat: Vec<f64> = (0..self.height).map(|r| self.latitude(r)).collect();
+            table = env_grid_table(&lon, &lat);
+            table_f64 = env_grid_table_f64(&lon, &lat);
+        } else {
+            let grid = PlaneGrid {
+                corner,
+                step_u: self.axis_u,
+                step_v: self.axis_v,
+                width: self.width,
+            };
+            geometry.set_plane_geometry(&self.sphere, &grid, rows.clone());
         }
+        geometry.count = 0;
         Band {
             kind: self.kind,
             first_row: rows.start,
@@ -198,6 +205,7 @@ impl Grid {
             width: self.width,
             geometry,
             table,
+            table_f64,
             points: Vec::new(),
         }
     }
@@ -221,6 +229,8 @@ pub struct Band {
     /// Environment grids: (cos, sin) of each column's longitude, then of
     /// each row's latitude (the `grid_table` binding).
     pub table: Vec<[f32; 2]>,
+    /// Environment grids: the same table in f64, for the f64 end-to-end kernel.
+    pub table_f64: Vec<[f64; 2]>,
     /// Points: sphere-local receivers in f64; the GPU gets them rounded to
     /// f32 ([`Band::packed_points`]), the CPU solves them as they are.
     pub points: Vec<DVec3>,
@@ -236,6 +246,7 @@ impl Band {
             width: points.len() as u32,
             geometry: bytemuck::Zeroable::zeroed(),
             table: Vec::new(),
+            table_f64: Vec::new(),
             points,
         }
     }
@@ -255,21 +266,12 @@ impl Band {
 
     /// The kernel parameters of this band for one light.
     pub fn params(&self, light: &LocalLight, sphere: &Sphere, intensity: f64) -> KernelParams {
-        let base = KernelParams::points(light, sphere, intensity as f32, 0);
-        KernelParams {
-            origin: self.geometry.origin,
-            axis_u: self.geometry.axis_u,
-            axis_v: self.geometry.axis_v,
-            axis_w: self.geometry.axis_w,
-            width: self.geometry.width,
-            first: self.geometry.first,
-            ..base
-        }
+        KernelParams::points(light, sphere, intensity as f32, 0).with_geometry_of(&self.geometry)
     }
 
     /// Points: the receivers rounded to f32 and padded, as uploaded.
     pub fn packed_points(&self) -> Vec<[f32; 4]> {
-        crate::gpu::kernel::pack_receivers(&self.points)
+        pack_local(self.points.iter().copied())
     }
 
     /// The sphere-local f32 position of every receiver of the band, as the
@@ -281,6 +283,32 @@ impl Band {
                 .map(|i| receiver_position(self.kind, &self.geometry, &self.table, &[], i))
                 .collect(),
         }
+    }
+
+    /// The receivers in f64 as the f64 end-to-end kernel takes them: points
+    /// exactly as given, grid receivers generated in f64 (from the f64 grid
+    /// parameters and, for environment grids, the f64 table).
+    pub fn positions_f64(&self) -> Vec<DVec3> {
+        let (g, w) = (&self.geometry, self.width);
+        let at = |i: u32| (i % w, g.first + i / w);
+        match self.kind {
+            ReceiverKind::PlaneGrid => (0..self.len() as u32)
+                .map(|i| g.plane_position_f64(at(i).0, at(i).1))
+                .collect(),
+            ReceiverKind::EnvGrid => (0..self.len() as u32)
+                .map(|i| g.env_position_f64(&self.table_f64, at(i).0, at(i).1))
+                .collect(),
+            ReceiverKind::Points => self.exact_positions(),
+        }
+    }
+
+    /// Points: the receivers in f64, padded, as an f64 end-to-end kernel
+    /// reads them.
+    pub fn packed_points_f64(&self) -> Vec<[f64; 4]> {
+        self.points
+            .iter()
+            .map(|p| p.extend(0.0).to_array())
+            .collect()
     }
 
     /// The receivers in f64 as a CPU solver takes them: points exactly as

@@ -12,6 +12,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use glam::DVec3;
 
 use alhazen::gpu::GpuSolver;
+use alhazen::kernel::Precision;
 use alhazen::render::{Progress, RenderOptions, render};
 use alhazen::{Backend, Light, Scene, Setup, Solver, Sphere};
 
@@ -151,6 +152,9 @@ struct RenderFlags {
     /// Override the scene's backend.
     #[arg(long, value_enum)]
     backend: Option<BackendArg>,
+    /// Override the scene's GPU precision: f32, or f64 end to end (needs SHADER_F64).
+    #[arg(long)]
+    precision: Option<Precision>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -182,6 +186,9 @@ struct SolveArgs {
     /// reference.
     #[arg(long, value_parser = parse_solver)]
     solver: Option<Solver>,
+    /// GPU precision: f32 (default), or f64 end to end (f64 receivers in, float64 normals out; needs SHADER_F64).
+    #[arg(long, default_value = "f32")]
+    precision: Precision,
 }
 
 fn parse_solver(s: &str) -> Result<Solver, String> {
@@ -278,12 +285,17 @@ fn run_solve(args: &SolveArgs, verbose: bool, started: Instant) -> anyhow::Resul
     }
     let mut options = alhazen::batch::FileOptions {
         compress: args.compress,
+        precision: args.precision,
         ..Default::default()
     };
     if let Some(bar) = Bar::on_terminal("receivers")? {
         options.progress = bar;
     }
-    let mut gpu = open_gpu(backend, verbose)?;
+    let gpu = open_gpu(backend, verbose)?;
+    let (mut gpu, warning) = alhazen::solve::gpu_for_precision(gpu, backend, args.precision)?;
+    if let Some(w) = warning {
+        eprintln!("warning: {w}");
+    }
     let solved = alhazen::batch::solve_file(
         &args.points,
         &args.out,
@@ -392,9 +404,16 @@ fn run_render(scene: Option<&PathBuf>, args: &RenderFlags, verbose: bool) -> any
             .set_grid_resolution(resolution)
             .context("--resolution")?;
     }
+    if let Some(precision) = args.precision {
+        scene.precision = precision;
+    }
     let backend_arg = args.backend.map(Backend::from);
     let backend = backend_arg.unwrap_or(scene.backend);
-    let mut gpu = open_gpu(backend, verbose)?;
+    let gpu = open_gpu(backend, verbose)?;
+    let (mut gpu, warning) = alhazen::solve::gpu_for_precision(gpu, backend, scene.precision)?;
+    if let Some(w) = warning {
+        eprintln!("warning: {w}");
+    }
     let out = &args.out;
     let mut options = RenderOptions::new(out);
     options.npz = args.npz;

@@ -45,7 +45,7 @@ use crate::scene::{LitSetup, ReceiverSpec, Scene};
 use crate::shader::bindings::{Role, reflect};
 use crate::shader::sources::REFLECTION_WGSL;
 use crate::shader::validate::validate_wgsl;
-use crate::shader::variant::{Output, ReceiverKind, Variant};
+use crate::shader::variant::{Output, Precision, ReceiverKind, Variant};
 use crate::solve::reference_at_kernel_inputs;
 
 /// The self-test's grid: `[width, height]`.
@@ -229,6 +229,9 @@ fn params_layout(variant: &str, module: &naga::Module) -> Result<Value> {
         let (scalar, count) = match &module.types[m.ty].inner {
             naga::TypeInner::Scalar(s) => (*s, 1),
             naga::TypeInner::Vector { size, scalar } => (*scalar, *size as u32),
+            // The f32 kernels' stand-in for the f64 kernel's parameters:
+            // padding that the page leaves zero.
+            naga::TypeInner::Array { .. } => continue,
             _ => return Err(err("a `Params` member is neither a scalar nor a vector")),
         };
         let kind = match (scalar.kind, scalar.width) {
@@ -320,7 +323,7 @@ fn page_json(scene: &Scene) -> Result<Value> {
 fn irradiance_scale(band: &Band, lit: &LitSetup) -> Result<(f64, f64)> {
     let light = lit.setup.local_light()?;
     let positions = band.positions();
-    let samples: Vec<f64> = reference_at_kernel_inputs(band, &light)
+    let samples: Vec<f64> = reference_at_kernel_inputs(band, &light, Precision::F32)
         .iter()
         .zip(&positions)
         .map(|(r, s)| optics(s.as_dvec3(), &light, r, &lit.setup.sphere, lit.intensity).irradiance)

@@ -369,10 +369,11 @@ fn check_against_reference(
     lit: &LitSetup,
 ) -> (f64, usize, usize) {
     let light: LocalLight = lit.setup.local_light().unwrap();
-    let reference: Vec<(DVec3, Status)> = reference_at_kernel_inputs(band, &light)
-        .iter()
-        .map(|r| (r.normal, r.status))
-        .collect();
+    let reference: Vec<(DVec3, Status)> =
+        reference_at_kernel_inputs(band, &light, alhazen::shader::variant::Precision::F32)
+            .iter()
+            .map(|r| (r.normal, r.status))
+            .collect();
     let test: Vec<(DVec3, Status)> = result
         .normal
         .iter()

@@ -278,7 +278,9 @@ fn environment_grid_generated_in_the_shader_matches_its_cpu_twin() {
         params,
         total: points.len() as u64,
         receivers: None,
+        wide_receivers: None,
         table: Some(&table),
+        wide_table: None,
     };
     // Small tiles, so that rows are split over several dispatches.
     let saved = gpu.tile_receivers;

@@ -142,17 +142,18 @@ class Solver:
             The light is at infinity in the direction ``light``.
         precision
             ``"f32"`` (default) or ``"f64"``. On the GPU, ``"f32"`` runs the
-            f32 kernel (normals float32). ``"f64"`` on the GPU raises
-            ``NotImplementedError`` until the f64 end-to-end GPU path
-            lands. The CPU always runs the f64 reference, whatever the
-            precision, and returns float64 normals.
+            f32 kernel (normals float32) and ``"f64"`` the f64 end-to-end
+            kernel (f64 receivers, light and normals, as ``alhazen solve
+            --precision f64``; it needs the adapter's SHADER_F64). The CPU
+            always runs the f64 reference, whatever the precision, and
+            returns float64 normals.
 
         Returns
         -------
         normal : ndarray, shape (n, 3)
             The unit normal N at the reflection point, in world orientation
             (the point is ``centre + r * N``); NaN where there is no
-            reflection. float32 from the GPU, float64 from the CPU.
+            reflection. float32 from the GPU in f32, float64 otherwise.
         status : ndarray of uint8, shape (n,)
             0 lit, 1 shadowed, 2 inside the sphere.
 
@@ -163,10 +164,8 @@ class Solver:
             other than (n, 3), a dtype other than float32/float64, a row
             that is not finite (named), a receiver beyond 1e30 radii, a
             light inside the sphere, r <= 0, an unknown precision.
-        NotImplementedError
-            ``precision="f64"`` on the GPU.
         RuntimeError
-            A GPU failure.
+            A GPU failure, or ``precision="f64"`` on a GPU without SHADER_F64.
 
         The GIL is released while the GPU or the CPU works. The points are
         converted and solved in chunks of ``alhazen._alhazen.CHUNK_ROWS``

@@ -27,12 +27,13 @@ use alhazen::gpu::GpuSolver;
 use alhazen::io::Normals;
 use alhazen::io::npy::{check_shape, dtype_error, finite_row};
 use alhazen::render::RenderOptions;
+use alhazen::shader::variant::Precision;
 use alhazen::solve::PointSolve;
 use alhazen::{Backend, Light, Scene, Setup, Solver, Sphere};
 use glam::DVec3;
 use numpy::ndarray::{ArrayView2, ArrayViewMut1, ArrayViewMut2, s};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyNotImplementedError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
 /// Rows converted and solved at a time: 2²⁰ receivers, 24 MiB of f64
@@ -255,20 +256,24 @@ impl PySolver {
         directional: bool,
         precision: &str,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyArray1<u8>>)> {
-        match (precision, self.backend) {
-            ("f32", _) | ("f64", Backend::Cpu) => {}
-            ("f64", _) => {
-                return Err(PyNotImplementedError::new_err(
-                    "precision=\"f64\" on the GPU is not available yet: the f64 end-to-end \
-                     GPU path (f64 receivers, light and normals; issue 12) has not landed. \
-                     Use backend=\"cpu\" for the f64 reference, or precision=\"f32\"",
-                ));
-            }
-            (other, _) => {
+        let precision: Precision = match precision {
+            "f32" => Precision::F32,
+            "f64" => Precision::F64,
+            other => {
                 return Err(PyValueError::new_err(format!(
                     "precision must be \"f32\" or \"f64\", not {other:?}"
                 )));
             }
+        };
+        if precision == Precision::F64
+            && let Some(gpu) = &self.gpu
+            && !alhazen::solve::has_f64(gpu)
+        {
+            return Err(PyRuntimeError::new_err(format!(
+                "the GPU adapter lacks SHADER_F64, which precision=\"f64\" on the GPU needs ({}); \
+                 use backend=\"cpu\" for the f64 reference",
+                gpu.context.describe()
+            )));
         }
         let sphere = Sphere::new(DVec3::from_array(centre), radius).map_err(py_err)?;
         let light = DVec3::from_array(light);
@@ -284,7 +289,7 @@ impl PySolver {
         let shape: Vec<u64> = array.shape().iter().map(|&d| d as u64).collect();
         let n = check_shape(Path::new(POINTS), &shape).map_err(py_err)? as usize;
         let status = PyArray1::<u8>::zeros(py, n, false);
-        let gpu_normals = self.backend == Backend::Gpu;
+        let gpu_normals = self.backend == Backend::Gpu && precision == Precision::F32;
         let normal = if gpu_normals {
             PyArray2::<f32>::zeros(py, [n, 3], false).into_any()
         } else {
@@ -310,7 +315,7 @@ impl PySolver {
                 NormalsOut::F64(f64_rw.as_array_mut())
             };
             detached(py, move || {
-                let solve = PointSolve::new(&setup, backend, gpu, Solver::default())?;
+                let solve = PointSolve::new_in(&setup, backend, gpu, Solver::default(), precision)?;
                 solve_into(solve, rows, out, status_view)
             })
         };

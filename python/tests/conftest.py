@@ -76,12 +76,12 @@ def run_cli(cli: Path, *args: str) -> subprocess.CompletedProcess[str]:
 
 
 def cli_solve(cli: Path, tmp: Path, points: np.ndarray, light, *, sphere=None,
-              directional=False, backend="gpu") -> tuple[np.ndarray, np.ndarray]:
+              directional=False, backend="gpu", precision="f32") -> tuple[np.ndarray, np.ndarray]:
     """`alhazen solve` on `points` saved as .npy; the .npz read back."""
     src, out = tmp / "points.npy", tmp / "out.npz"
     np.save(src, points)
     args = ["solve", "--light", ",".join(map(repr, map(float, light))), "--points", str(src),
-            "--out", str(out), "--backend", backend]
+            "--out", str(out), "--backend", backend, "--precision", precision]
     if sphere is not None:
         (c, r) = sphere
         args += ["--sphere", ",".join(map(repr, map(float, [*c, r])))]

@@ -108,11 +108,6 @@ def test_malformed_arguments():
         alhazen.solve(GOOD, (0, 0, 3), ((0, 0, 0), 1.0))  # sphere is keyword-only
 
 
-def test_gpu_f64_is_not_available_yet(gpu_solver):
-    with pytest.raises(NotImplementedError, match="not available yet"):
-        gpu_solver.solve(GOOD, (0, 0, 3), precision="f64")
-    with pytest.raises(NotImplementedError, match='backend="cpu"'):
-        alhazen.solve(GOOD, (0, 0, 3), precision="f64")
 
 
 def test_no_gpu_raises_runtime_error_with_the_hint(monkeypatch):

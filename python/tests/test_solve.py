@@ -55,6 +55,22 @@ def test_cpu_f64_is_the_reference(cli, tmp_path, cpu_solver):
         assert same_bits(normal, n_cli) and same_bits(status, s_cli)
 
 
+def test_gpu_f64_is_the_cli_f64_end_to_end(cli, tmp_path, gpu_solver):
+    # An Earth-sized sphere, where f32 receivers would be off by metres.
+    sphere = ((0.0, 0.0, 0.0), 6.371e6)
+    rng = np.random.default_rng(11)
+    d = rng.standard_normal((2000, 3))
+    points = d / np.linalg.norm(d, axis=1, keepdims=True) * (6.371e6 + rng.uniform(1, 1e5, (2000, 1)))
+    light = (0.0, 1.0e7, 2.4e7)
+    normal, status = gpu_solver.solve(points, light, sphere=sphere, precision="f64")
+    assert normal.dtype == np.float64 and status.dtype == np.uint8
+    n_cli, s_cli = cli_solve(cli, tmp_path, points, light, sphere=sphere, precision="f64")
+    assert same_bits(normal, n_cli) and same_bits(status, s_cli)
+    lit = status == 0
+    assert lit.sum() > 100
+    assert np.abs(np.linalg.norm(normal[lit], axis=1) - 1).max() <= 4 * np.finfo(np.float64).eps
+
+
 def reflection_residuals(points, normal, status, light, sphere, directional):
     """Independent check of the reflection law at the lit receivers, in
     numpy: |cos θin − cos θout| (the angles of incidence and reflection) and

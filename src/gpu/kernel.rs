@@ -19,7 +19,7 @@
 //!
 //! | binding | name            | element            | stride | content |
 //! |---------|-----------------|--------------------|--------|---------|
-//! | 0       | params          | [`KernelParams`]   | 160    | uniform |
+//! | 0       | params          | [`KernelParams`]   | 448    | uniform |
 //! | 1       | receivers       | `vec4<f32>`        | 16     | sphere-local S in xyz, w ignored (points mode) |
 //! | 1       | grid_table      | `vec2<f32>`        | 8      | (cos, sin) of each column's longitude, then of each row's latitude (environment grid) |
 //! | 2       | out_normal      | `vec4<f32>`        | 16     | N in xyz (NaN unless lit), w = 0 |
@@ -29,21 +29,29 @@
 //! | 6       | out_incidence   | `f32`              | 4      | cos θ of the angle of incidence (NaN unless lit) |
 //! | 7       | out_irradiance  | `f32`              | 4      | reflected irradiance at S, normal to the ray (0 unless lit) |
 //!
+//! With [`Precision::F64`] (f64 end to end) every `f32` above is `f64`
+//! and every stride doubles (the mask stays `u32`): `receivers` and
+//! `out_normal` are `vec4<f64>` of 32 bytes and `grid_table` `vec2<f64>` of
+//! 16, see [`pack_receivers_f64`], [`env_grid_table_f64`] and
+//! [`Variant::stride`].
+//!
 //! Only the bindings of the variant's outputs exist in its layout.
 //! [`Kernel::record`] refuses a binding too small for the dispatch.
 
 use std::borrow::Cow;
 
-use bytemuck::{Pod, Zeroable};
 use glam::DVec3;
 use wgpu::util::DeviceExt;
 
 use crate::error::{Error, Result};
-use crate::math::reference::prepared_f32;
-use crate::problem::{LocalLight, Sphere};
+use crate::gpu::params::local_f32x4;
+pub use crate::gpu::params::{
+    EnvGrid, KernelParams, PlaneGrid, env_grid_table, env_grid_table_f64,
+};
+use crate::problem::LocalPoint;
 use crate::shader::bindings::{Binding, Role, input_name, reflect};
 use crate::shader::validate::validate_wgsl;
-use crate::shader::variant::{LightKind, Output, ReceiverKind, Solver, Variant};
+use crate::shader::variant::{LightKind, Output, Precision, ReceiverKind, Solver, Variant};
 
 /// Invocations per workgroup: `WORKGROUP_SIZE` in `shaders/kernel.wgsl` (a
 /// test checks that they agree).
@@ -51,82 +59,6 @@ pub const WORKGROUP_SIZE: u32 = 64;
 
 /// Workgroups per dispatch dimension that every adapter supports.
 pub const MAX_WORKGROUPS_PER_DIMENSION: u32 = 65535;
-
-/// Uniform parameters of one dispatch: the host's twin of `struct Params` in
-/// `shaders/kernel.wgsl` (the size is asserted here and checked against the
-/// module's when a kernel is built).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct KernelParams {
-    /// Sphere-local light, homogeneous: w = 1 point, w = 0 directional.
-    /// Set it, and the three prepared fields after it, with
-    /// [`KernelParams::set_light`] (or [`KernelParams::points`]): the kernel
-    /// reads the prepared fields, not this one, for the solve.
-    pub light: [f32; 4],
-    /// The prepared light's scaled direction, w = 0 (see
-    /// [`crate::math::twin::PreparedLight`]). Set with [`KernelParams::set_light`].
-    pub light_dir: [f32; 4],
-    /// The prepared light's unit direction, w = 0.
-    pub light_u: [f32; 4],
-    /// The prepared light's distance terms: 1/d, 1 − 1/d, tan(α/2), 1 − tan(α/2).
-    pub light_terms: [f32; 4],
-    /// Grid origin (plane: first cell's corner; env: map centre), sphere-local.
-    pub origin: [f32; 4],
-    /// Plane: step between columns. Env: map x axis × map radius.
-    pub axis_u: [f32; 4],
-    /// Plane: step between rows. Env: map y axis × map radius.
-    pub axis_v: [f32; 4],
-    /// Env: map z (up) axis × map radius.
-    pub axis_w: [f32; 4],
-    /// World sphere centre (xyz) and radius (w).
-    pub sphere: [f32; 4],
-    /// Receivers in this dispatch.
-    pub count: u32,
-    /// Grids: the grid row of the dispatch's first receiver (grid dispatches
-    /// cover whole rows: `count` is a multiple of `width`). Points: unused.
-    pub first: u32,
-    /// Grid columns.
-    pub width: u32,
-    /// Point light intensity, or directional beam irradiance.
-    pub intensity: f32,
-}
-
-const _: () = assert!(std::mem::size_of::<KernelParams>() == 160);
-
-impl KernelParams {
-    /// Parameters for a points dispatch; grids set their fields on top.
-    pub fn points(light: &LocalLight, sphere: &Sphere, intensity: f32, count: u32) -> Self {
-        let mut params = KernelParams {
-            sphere: sphere_f32(sphere),
-            count,
-            intensity,
-            ..Zeroable::zeroed()
-        };
-        params.set_light(light);
-        params
-    }
-
-    /// Sets the light and its terms, prepared on the host in f64 from the
-    /// f32-rounded light ([`prepared_f32`]) and rounded to f32.
-    pub fn set_light(&mut self, light: &LocalLight) {
-        let p = prepared_f32(light);
-        let t = p.terms;
-        self.light = light.to_f32();
-        self.light_dir = [p.dir.x, p.dir.y, p.dir.z, 0.0];
-        self.light_u = [p.u.x, p.u.y, p.u.z, 0.0];
-        self.light_terms = [
-            t.inv,
-            t.one_minus_inv,
-            t.tan_half_cap,
-            t.one_minus_tan_half_cap,
-        ];
-    }
-}
-
-fn sphere_f32(sphere: &Sphere) -> [f32; 4] {
-    let c = sphere.centre.as_vec3();
-    [c.x, c.y, c.z, sphere.radius as f32]
-}
 
 /// Buffers of one dispatch. Each binding must hold at least `count` elements
 /// from its offset; outputs the variant lacks must be `None`.
@@ -220,8 +152,9 @@ impl Kernel {
     /// # Ok::<(), alhazen::Error>(())
     /// ```
     pub fn new(device: &wgpu::Device, variant: &Variant) -> Result<Kernel> {
-        if variant.solver == Solver::F64 && !device.features().contains(wgpu::Features::SHADER_F64)
-        {
+        variant.check()?;
+        let wants_f64 = variant.solver == Solver::F64 || variant.precision == Precision::F64;
+        if wants_f64 && !device.features().contains(wgpu::Features::SHADER_F64) {
             return Err(Error::MissingFeature(
                 "SHADER_F64 (for the f64 kernel)".into(),
             ));
@@ -301,6 +234,27 @@ impl Kernel {
     }
 
     /// Records one dispatch over `params.count` receivers into `encoder`.
+    ///
+    /// ```no_run
+    /// use alhazen::gpu::kernel::{self, KernelBindings};
+    /// use alhazen::{GpuContext, Kernel, KernelParams, Light, Output, ReceiverKind, Setup, Sphere, Variant, WorldPoint};
+    /// use glam::DVec3;
+    /// let gpu = GpuContext::new()?;
+    /// let sphere = Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0)?;
+    /// let setup = Setup::new(sphere, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
+    /// let kernel = Kernel::new(&gpu.device, &Variant::new(ReceiverKind::Points, &[Output::Mask])?)?;
+    /// let input = kernel::receivers_buffer(
+    ///     &gpu.device,
+    ///     &kernel::pack_receivers(&[sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)))]),
+    /// );
+    /// let mask = kernel::output_buffer(&gpu.device, Output::Mask, 1);
+    /// let bindings = KernelBindings::points(&input).with_output(Output::Mask, mask.as_entire_buffer_binding());
+    /// let params = KernelParams::points(&setup.local_light()?, &sphere, 1.0, 1);
+    /// let mut encoder = gpu.device.create_command_encoder(&Default::default());
+    /// kernel.record(&gpu.device, &mut encoder, &params, &bindings)?;
+    /// gpu.queue.submit([encoder.finish()]);
+    /// # Ok::<(), alhazen::Error>(())
+    /// ```
     ///
     /// Creates one 160-byte uniform buffer for `params` (mapped at creation,
     /// so no queue write is needed) and one bind group. `count` may be up to
@@ -486,15 +440,44 @@ pub fn grid_workgroups(params: &KernelParams) -> Result<(u32, u32)> {
 }
 
 /// Sphere-local receivers rounded to f32 and padded to `vec4<f32>`, the
-/// layout of the `receivers` binding in points mode.
-pub fn pack_receivers(local: &[DVec3]) -> Vec<[f32; 4]> {
+/// layout of the `receivers` binding in points mode. It takes only
+/// [`LocalPoint`]s: world points go through
+/// [`Sphere::local`](crate::Sphere::local) first.
+///
+/// ```
+/// use alhazen::gpu::kernel::pack_receivers;
+/// use alhazen::{Sphere, WorldPoint};
+/// use glam::DVec3;
+/// let sphere = Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0).unwrap();
+/// let packed = pack_receivers(&[sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)))]);
+/// assert_eq!(packed, [[2.0, 0.0, 2.0, 0.0]]);
+/// ```
+pub fn pack_receivers(local: &[LocalPoint]) -> Vec<[f32; 4]> {
+    pack_local(local.iter().map(|p| p.get()))
+}
+
+/// Sphere-local receivers in f64, padded to `vec4<f64>`: the `receivers`
+/// binding of an f64 end-to-end points kernel ([`Precision::F64`]).
+///
+/// ```
+/// use alhazen::gpu::kernel::pack_receivers_f64;
+/// use alhazen::{Sphere, WorldPoint};
+/// use glam::DVec3;
+/// let earth = Sphere::new(DVec3::ZERO, 6.371e6).unwrap();
+/// let s = earth.local(WorldPoint(DVec3::new(0.0, 0.0, 6.371e6 + 10.0)));
+/// assert_eq!(pack_receivers_f64(&[s])[0][2], 1.0 + 10.0 / 6.371e6);
+/// ```
+pub fn pack_receivers_f64(local: &[LocalPoint]) -> Vec<[f64; 4]> {
     local
         .iter()
-        .map(|p| {
-            let v = p.as_vec3();
-            [v.x, v.y, v.z, 0.0]
-        })
+        .map(|p| p.get().extend(0.0).to_array())
         .collect()
+}
+
+/// [`pack_receivers`] of coordinates known to be sphere-local (the crate's
+/// own bands).
+pub(crate) fn pack_local(local: impl Iterator<Item = DVec3>) -> Vec<[f32; 4]> {
+    local.map(|p| local_f32x4(p, 0.0)).collect()
 }
 
 /// A storage buffer of receivers for the `receivers` binding, in the layout of
@@ -513,7 +496,38 @@ pub fn receivers_buffer(device: &wgpu::Device, receivers: &[[f32; 4]]) -> wgpu::
     })
 }
 
-/// A storage buffer for `count` receivers of `output`. Usage:
+/// A storage buffer of f64 receivers ([`pack_receivers_f64`]) for an f64
+/// end-to-end points kernel. Usage: `STORAGE | COPY_DST`.
+pub fn receivers_buffer_f64(device: &wgpu::Device, receivers: &[[f64; 4]]) -> wgpu::Buffer {
+    let contents: &[u8] = if receivers.is_empty() {
+        &[0; 32]
+    } else {
+        bytemuck::cast_slice(receivers)
+    };
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("alhazen receivers f64"),
+        contents,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+    })
+}
+
+/// A storage buffer for `count` receivers of `output` in `variant`'s
+/// precision ([`Variant::stride`]). Usage: `STORAGE | COPY_SRC`.
+pub fn variant_output_buffer(
+    device: &wgpu::Device,
+    variant: &Variant,
+    output: Output,
+    count: u32,
+) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(&format!("alhazen {} output", output.name())),
+        size: count.max(1) as u64 * variant.stride(output),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    })
+}
+
+/// A storage buffer for `count` f32 receivers of `output`. Usage:
 /// `STORAGE | COPY_SRC`, so that it can be read back or copied on.
 pub fn output_buffer(device: &wgpu::Device, output: Output, count: u32) -> wgpu::Buffer {
     device.create_buffer(&wgpu::BufferDescriptor {

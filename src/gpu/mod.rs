@@ -3,7 +3,10 @@
 
 pub mod device;
 pub mod kernel;
+pub mod params;
 pub mod runner;
 
 pub use device::GpuContext;
-pub use runner::{GpuSolver, Job, MAX_TILE_RECEIVERS, OutputData, RunStats, Tile, download};
+pub use runner::{
+    GpuSolver, Job, MAX_TILE_RECEIVERS, OutputData, RunStats, Tile, WideOutputData, download,
+};

@@ -45,7 +45,7 @@ use crate::gpu::GpuSolver;
 use crate::grid::{Band, Grid};
 use crate::io::{PointsReader, Staging, write_atomic};
 use crate::scene::{ReceiverSpec, Scene};
-use crate::shader::variant::ReceiverKind;
+use crate::shader::variant::{Precision, ReceiverKind};
 use crate::solve::{Backend, BandSolver, CpuBands, GpuBands, local_points};
 
 pub use options::{NoProgress, Progress, RenderOptions, Rendered};
@@ -79,7 +79,7 @@ pub fn render(
     scene.validate()?;
     let backend = options.backend.unwrap_or(scene.backend);
     let mut plan = Plan::new(scene, backend, gpu.is_some(), &options.out_dir, options.npz)?;
-    check_inputs(scene)?;
+    check_inputs(scene, plan.precision)?;
     // Nothing is written before every input is known to be good, and
     // nothing replaces an earlier output before every file is complete.
     let staging = Staging::create(&options.out_dir)?;
@@ -109,7 +109,9 @@ fn render_staged(
     start: Instant,
 ) -> Result<Rendered> {
     let solver: Box<dyn BandSolver + '_> = match (plan.backend, gpu) {
-        (Backend::Gpu, Some(gpu)) => Box::new(GpuBands::new(gpu, scene.solver)),
+        (Backend::Gpu, Some(gpu)) => {
+            Box::new(GpuBands::new(gpu, scene.solver).with_precision(scene.precision))
+        }
         _ => Box::new(CpuBands::default()),
     };
     let adapter = solver.adapter();
@@ -174,10 +176,10 @@ fn render_staged(
 }
 
 /// Reads every points file of `scene` through and checks every row (finite,
-/// and within the f32 kernel's range), so that a bad file fails the render
-/// before anything is written. Errors name the field, e.g.
+/// and, for the f32 kernel, within its range), so that a bad file fails the
+/// render before anything is written. Errors name the field, e.g.
 /// `receivers[2].path`, and the file.
-fn check_inputs(scene: &Scene) -> Result<()> {
+fn check_inputs(scene: &Scene, precision: Precision) -> Result<()> {
     for (index, spec) in scene.receivers.iter().enumerate() {
         let ReceiverSpec::Points(p) = spec else {
             continue;
@@ -192,12 +194,14 @@ fn check_inputs(scene: &Scene) -> Result<()> {
             .read_chunk(&mut chunk, crate::batch::CHUNK_ROWS)
             .map_err(|e| scene.err(field.as_str(), e.to_string()))?
         {
-            local_points(&scene.sphere, &chunk).map_err(|(row, e)| {
-                scene.err(
-                    field.as_str(),
-                    format!("{}: row {} {e}", path.display(), first + row),
-                )
-            })?;
+            if precision == Precision::F32 {
+                local_points(&scene.sphere, &chunk).map_err(|(row, e)| {
+                    scene.err(
+                        field.as_str(),
+                        format!("{}: row {} {e}", path.display(), first + row),
+                    )
+                })?;
+            }
             first += chunk.len();
         }
     }
@@ -224,13 +228,17 @@ impl Renderer<'_, '_> {
         };
         let path = self.scene.resolve(&p.path);
         let points = crate::io::read_points(&path)?;
-        let local = local_points(&sphere, &points).map_err(|(row, e)| {
-            self.scene
-                .err(format!("receivers[{index}].path"), format!("row {row} {e}"))
-        })?;
-        // Both backends solve the receivers as the f32 kernel sees them, so
-        // that their maps and arrays compare.
-        let local = local.iter().map(|p| p.as_vec3().as_dvec3()).collect();
+        let local = if self.plan.precision == Precision::F64 {
+            points.iter().map(|&p| sphere.to_local(p)).collect()
+        } else {
+            let local = local_points(&sphere, &points).map_err(|(row, e)| {
+                self.scene
+                    .err(format!("receivers[{index}].path"), format!("row {row} {e}"))
+            })?;
+            // Both backends solve the receivers as the f32 kernel sees
+            // them, so that their maps and arrays compare.
+            local.iter().map(|p| p.as_vec3().as_dvec3()).collect()
+        };
         self.options
             .progress
             .add_total(points.len() as u64 * self.plan.lights_len() as u64);

@@ -84,7 +84,7 @@ struct PlaneFrame {
 }
 
 // #region exact-arithmetic
-// The f64 file replaces this region with plain f64 arithmetic (see
+// The f64 file replaces this region with the twin's fma algorithms (see
 // src/shader/precision.rs); keep every bit trick inside it.
 
 // A quiet NaN, for "no reflection". The bits go through a `var` so that
@@ -264,10 +264,20 @@ fn sigma_frame(s: vec3<f32>, light: PreparedLight) -> SigmaFrame {
 
 // The plane of S and the light, with the half angle of sigma. When S is
 // parallel to the light the plane is arbitrary and v is 0.
+//
+// v = u x w is re-orthogonalised against u and normalised by its own
+// length, not by |w|: near sigma = 0 or pi, w is mostly rounding (and on a
+// driver that folds `cross_accurate` back into plain products, all of it),
+// so it is not perpendicular to u, and u x w/|w| is then far from unit
+// length. Scaled by a power of two first, so that |v|^2 cannot underflow.
 fn plane_frame(sigma: SigmaFrame, light: PreparedLight) -> PlaneFrame {
-    var v = vec3<f32>(0.0);
-    if sigma.w2 > 0.0 {
-        v = cross(light.u, sigma.w * inverseSqrt(sigma.w2));
+    var v = cross(light.u, sigma.w);
+    v = v - dot(v, light.u) * light.u;
+    let vs = v * pow2_scale(v).x;
+    let v2 = dot(vs, vs);
+    v = vec3<f32>(0.0);
+    if v2 > 0.0 {
+        v = vs * inverseSqrt(v2);
     }
     let h2 = dot(sigma.h, sigma.h);
     // h is 0 only for S exactly behind the light: sigma = pi.
@@ -425,11 +435,17 @@ fn reflection_point(s: vec3<f32>, light: vec4<f32>) -> Reflection {
 // out_irradiance (any subset), needs_solve and needs_world (set by the host
 // from the outputs), and one solver: solver_robust (default), solver_fixed,
 // solver_closed_form, solver_f64, or store_only (the timing floor: writes
-// the same outputs, solves nothing).
+// the same outputs, solves nothing), and precision_f64: f64 end to end
+// (f64 receivers, light, grid and grid table in, f64 outputs; every receiver kind,
+// the robust solve of reflection_f64.wgsl; needs SHADER_F64).
 //
 // The bindings below are the one copy of the binding numbers: the host reads
 // the bind-group layout of each variant from its naga module by these names
 // (src/shader/bindings.rs).
+
+// The scalar of receivers and outputs: f32, or f64 end to end.
+alias real = f32;
+
 
 // The host's twin is `KernelParams` in src/gpu/kernel.rs (same fields, same
 // layout, size asserted there).
@@ -461,13 +477,15 @@ struct Params {
     width: u32,
     // Light intensity (point) or beam irradiance (directional).
     intensity: f32,
+    // The same 288 bytes, unused by the f32 kernels.
+    wide: array<vec4<u32>, 18>,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> grid_table: array<vec2<f32>>;
-@group(0) @binding(2) var<storage, read_write> out_normal: array<vec4<f32>>;
+@group(0) @binding(1) var<storage, read> grid_table: array<vec2<real>>;
+@group(0) @binding(2) var<storage, read_write> out_normal: array<vec4<real>>;
 @group(0) @binding(3) var<storage, read_write> out_mask: array<u32>;
-@group(0) @binding(7) var<storage, read_write> out_irradiance: array<f32>;
+@group(0) @binding(7) var<storage, read_write> out_irradiance: array<real>;
 
 const WORKGROUP_SIZE: u32 = 64u;
 
@@ -476,15 +494,35 @@ const WORKGROUP_SIZE: u32 = 64u;
 // the compiler drops the other light's code.
 override LIGHT_W: f32;
 
+// The scalar helpers and grid parameters of each precision.
+fn length_real(v: vec3<f32>) -> f32 {
+    return length_scaled(v);
+}
+fn nan_real() -> f32 {
+    return nan_f32();
+}
+fn grid_plane(col: u32, row: u32) -> vec3<f32> {
+    let fc = f32(col) + 0.5;
+    let fr = f32(row) + 0.5;
+    return params.origin.xyz + fc * params.axis_u.xyz + fr * params.axis_v.xyz;
+}
+fn grid_origin() -> vec3<f32> {
+    return params.origin.xyz;
+}
+fn grid_axes() -> mat3x3<f32> {
+    return mat3x3<f32>(params.axis_u.xyz, params.axis_v.xyz, params.axis_w.xyz);
+}
+
 // Sphere-local position of receiver `i` of this dispatch, at grid column
 // `col` and grid row `row` (grids only).
 // Its f32 twin is `receiver_position` in src/grid.rs (same operations).
-fn receiver_position(i: u32, col: u32, row: u32) -> vec3<f32> {
+fn receiver_position(i: u32, col: u32, row: u32) -> vec3<real> {
     // Per-column (cos, sin) of longitude, then per-row (cos, sin) of latitude.
     let lon = grid_table[col];
     let lat = grid_table[params.width + row];
-    let horizontal = lon.x * params.axis_u.xyz + lon.y * params.axis_v.xyz;
-    return params.origin.xyz + lat.x * horizontal + lat.y * params.axis_w.xyz;
+    let axes = grid_axes();
+    let horizontal = lon.x * axes[0] + lon.y * axes[1];
+    return grid_origin() + lat.x * horizontal + lat.y * axes[2];
 }
 
 @compute @workgroup_size(64)
@@ -508,39 +546,52 @@ fn main(
         params.light_u.xyz,
         BodyTerms(terms.x, terms.y, terms.z, terms.w, false),
     );
+    let light_u = params.light_u.xyz;
+    let sphere_centre = params.sphere.xyz;
+    let sphere_radius = params.sphere.w;
+    let intensity = params.intensity;
     let r = reflection_point_prepared(s, prepared);
     let status = r.status;
     let n = r.normal;
     out_mask[i] = status;
-    out_normal[i] = vec4<f32>(n, 0.0);
+    out_normal[i] = vec4<real>(n, 0.0);
     // Its f64 twin is `optics` in src/math/optics.rs.
-    let nan = nan_f32();
+    let nan = nan_real();
     let lit = status == STATUS_LIT;
-    let sphere_radius = params.sphere.w;
     // Lengths in sphere-local units (radii).
     let to_receiver = s - n;
-    let d2 = length_scaled(to_receiver);
-    var d1: f32;
-    var cos_incidence: f32;
+    let d2 = length_real(to_receiver);
+    var d1: real;
+    var cos_raw: real;
     if LIGHT_W == 0.0 {
-        let u = normalize(light.xyz);
-        // Distance from the plane through the centre normal to the beam.
-        d1 = -dot(n, u);
-        cos_incidence = dot(n, u);
+        cos_raw = dot(n, light_u);
+        // A light at infinity: the first leg runs from the wavefront that
+        // touches the sphere (the plane normal to the beam through C + R u)
+        // to P, 1 - cos(theta) radii, >= 0 and 0 at the sub-light point.
+        d1 = 1.0 - clamp(cos_raw, 0.0, 1.0);
     } else {
         let to_light = light.xyz - n;
-        d1 = length_scaled(to_light);
-        cos_incidence = dot(n, to_light) / d1;
+        d1 = length_real(to_light);
+        cos_raw = dot(n, to_light) / d1;
     }
+    // cos(theta) in [0, 1]: exactly 0 at grazing, and never the negative
+    // value rounding can give a lit point within an ulp of grazing.
+    let cos_incidence = clamp(cos_raw, 0.0, 1.0);
     // Coddington: 1/rho_t = 1/d1 + 2/cos, 1/rho_s = 1/d1 + 2 cos (radius 1);
     // E = E0 / ((1 + d2/rho_t) (1 + d2/rho_s)), E0 the irradiance arriving at
-    // the sphere, normal to the ray.
-    var e0 = params.intensity;
-    var inv_d1 = 0.0;
+    // the sphere, normal to the ray. The tangential factor is multiplied by
+    // cos so that nothing divides by cos: E = E0 cos / (cos (1 + d2/d1) +
+    // 2 d2) / (1 + d2 (1/d1 + 2 cos)). Both denominators are > 0 for a lit
+    // receiver (d2 > 0), so E >= 0 always, and E = 0 exactly at grazing
+    // (cos = 0: the reflected beam is spread over an infinite angle).
+    // Its f64 twin is `spreading` in src/math/optics.rs.
+    var e0 = intensity;
+    var inv_d1: real = 0.0;
     if LIGHT_W != 0.0 {
         inv_d1 = 1.0 / d1;
-        e0 = params.intensity * inv_d1 * inv_d1 / (sphere_radius * sphere_radius);
+        e0 = intensity * inv_d1 * inv_d1 / (sphere_radius * sphere_radius);
     }
-    let spread = (1.0 + d2 * (inv_d1 + 2.0 / cos_incidence)) * (1.0 + d2 * (inv_d1 + 2.0 * cos_incidence));
-    out_irradiance[i] = select(0.0, e0 / spread, lit);
+    let tangential = cos_incidence * (1.0 + d2 * inv_d1) + 2.0 * d2;
+    let sagittal = 1.0 + d2 * (inv_d1 + 2.0 * cos_incidence);
+    out_irradiance[i] = select(0.0, e0 * cos_incidence / tangential / sagittal, lit);
 }
