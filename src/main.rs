@@ -337,11 +337,24 @@ fn run_report(args: &ReportArgs, verbose: bool) -> anyhow::Result<()> {
             (points, scene.light)
         })
         .collect();
-    let report = alhazen::eval::report::run_report(&mut gpu, &options, &stress, |line| {
-        if verbose || std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-            eprintln!("{line}");
-        }
-    })?;
+    let bar = Bar::on_terminal("steps")?;
+    let steps: &dyn Progress = match &bar {
+        Some(b) => &**b,
+        None => &alhazen::progress::NoProgress,
+    };
+    let report = alhazen::eval::report::run_report(
+        &mut gpu,
+        &options,
+        &stress,
+        |line| match &bar {
+            // Each row above the bar as it is measured.
+            Some(b) => b.0.println(line),
+            None if verbose => eprintln!("{line}"),
+            None => {}
+        },
+        steps,
+    )?;
+    steps.finish();
     report
         .write(&args.out)
         .with_context(|| format!("writing the report to {}", args.out.display()))?;
@@ -358,7 +371,14 @@ const LISTED_FAILURES: usize = 10;
 
 fn run_stress(args: &StressArgs, verbose: bool) -> anyhow::Result<()> {
     let mut gpu = open_gpu(args.backend.into(), verbose)?;
-    let report = alhazen::eval::stress::run(gpu.as_mut())?;
+    let bar = Bar::on_terminal("receivers' ground truth")?;
+    let report = match &bar {
+        Some(b) => alhazen::eval::stress::run_with(gpu.as_mut(), &**b)?,
+        None => alhazen::eval::stress::run(gpu.as_mut())?,
+    };
+    if let Some(b) = &bar {
+        b.finish();
+    }
     println!(
         "alhazen stress, {}, {}",
         report.date,

@@ -188,8 +188,8 @@ impl Sphere {
         }
         if !(self.radius.is_finite() && self.radius > 0.0) {
             return Err(Error::InvalidInput(format!(
-                "sphere radius {:e} must be finite and > 0",
-                self.radius
+                "sphere radius {} must be finite and > 0",
+                short_f64(self.radius)
             )));
         }
         Ok(())

@@ -1,5 +1,5 @@
-//! Where long runs (a render, a points file) report how far they are. The
-//! library only counts; the CLI draws a bar.
+//! Where long runs (a render, a points file, the report, the stress suite)
+//! report how far they are. The library only counts; the CLI draws a bar.
 
 /// Told of the work in all and of each part done.
 ///

@@ -315,7 +315,8 @@ impl PySolver {
                 NormalsOut::F64(f64_rw.as_array_mut())
             };
             detached(py, move || {
-                let solve = PointSolve::new_in(&setup, backend, gpu, Solver::default(), precision)?;
+                let solve = PointSolve::new_in(&setup, backend, gpu, Solver::default(), precision)?
+                    .reading(Path::new(POINTS));
                 solve_into(solve, rows, out, status_view)
             })
         };

@@ -77,7 +77,7 @@ def test_bad_radius(cli, tmp_path, radius):
 
 def test_non_finite_light_and_sphere():
     for kw, message in [
-        ({"sphere": ((0, np.nan, 0), 1.0)}, "invalid input: sphere centre [0, NaN, 0] is not finite"),
+        ({"sphere": ((0, np.nan, 0), 1.0)}, "invalid input: sphere centre (0, NaN, 0) is not finite"),
         ({"sphere": ((0, 0, 0), np.inf)}, "invalid input: sphere radius inf must be finite and > 0"),
     ]:
         with pytest.raises(ValueError, match=None) as e:

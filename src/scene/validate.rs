@@ -7,6 +7,7 @@ use super::format::{MAX_GRID_SIDE, MAX_LIGHTS, MAX_NAME_LEN, MAX_SCENE_WORK, Sce
 use super::receivers::{EnvironmentSpec, PlaneSpec, ReceiverSpec};
 use crate::error::Result;
 use crate::problem::local_f32;
+use crate::problem::{short, short_f64};
 
 impl Scene {
     /// Checks every value, naming the first offending field.
@@ -19,13 +20,13 @@ impl Scene {
         if !self.sphere.centre.is_finite() {
             return Err(self.err(
                 "sphere.centre",
-                format!("{:?} is not finite", self.sphere.centre.to_array()),
+                format!("{} is not finite", short(self.sphere.centre)),
             ));
         }
         if !(self.sphere.radius.is_finite() && self.sphere.radius > 0.0) {
             return Err(self.err(
                 "sphere.radius",
-                format!("{:?} must be finite and > 0", self.sphere.radius),
+                format!("{} must be finite and > 0", short_f64(self.sphere.radius)),
             ));
         }
         self.validate_lights()?;
@@ -59,7 +60,7 @@ impl Scene {
             if !(l.intensity.is_finite() && l.intensity > 0.0) {
                 return Err(self.err(
                     format!("lights[{i}].intensity"),
-                    format!("{:?} must be finite and > 0", l.intensity),
+                    format!("{} must be finite and > 0", short_f64(l.intensity)),
                 ));
             }
         }
@@ -178,7 +179,7 @@ impl Scene {
         if !(e.radius.is_finite() && e.radius > 0.0) {
             return Err(self.err(
                 field("radius"),
-                format!("{:?} must be finite and > 0", e.radius),
+                format!("{} must be finite and > 0", short_f64(e.radius)),
             ));
         }
         self.finite(field("up"), e.up)?;
@@ -192,9 +193,9 @@ impl Scene {
             return Err(self.err(
                 field("forward"),
                 format!(
-                    "{:?} is zero or parallel to up {:?}",
-                    e.forward.to_array(),
-                    e.up.to_array()
+                    "{} is zero or parallel to up {}",
+                    short(e.forward),
+                    short(e.up)
                 ),
             ));
         }

@@ -63,17 +63,13 @@ pub(super) fn error_rows(
     variants: &[GpuVariant],
     stress: &[(Vec<Vec3>, LocalLight)],
     light: &LocalLight,
-    progress: &mut dyn FnMut(&str),
+    steps: &dyn crate::progress::Progress,
 ) -> Result<Vec<ErrorRow>> {
     let mut errors = Vec::new();
     let grid = Workload::default_scene(options.error_size, options.error_size)?.points;
     let local: Vec<DVec3> = grid.iter().map(|p| p.as_dvec3()).collect();
     let workload = format!("default scene grid {}²", options.error_size);
     for (name, cmp) in compare_all(gpu, variants, &local, light)? {
-        progress(&format!(
-            "{name:<26} {workload}: max {:.2e} rad",
-            cmp.error.max
-        ));
         errors.push(ErrorRow {
             name,
             workload: workload.clone(),
@@ -81,6 +77,7 @@ pub(super) fn error_rows(
             status_mismatches: cmp.status_mismatches,
         });
     }
+    steps.advance(1);
     // Pool the stress workloads into one row per solver.
     let mut pooled: Vec<(String, Vec<f64>, usize)> = Vec::new();
     for (pts, l) in stress {
@@ -95,6 +92,7 @@ pub(super) fn error_rows(
                 None => pooled.push((name, lit.collect(), cmp.status_mismatches)),
             }
         }
+        steps.advance(1);
     }
     for (name, values, mismatches) in pooled {
         errors.push(ErrorRow {

@@ -35,12 +35,15 @@ pub use workload::Workload;
 
 /// Runs the report: timing rows for every variant and size, error rows for
 /// every variant on the error workload and on `stress` (sphere-local f32
-/// receivers with their lights, if given). `progress` gets one line per row.
+/// receivers with their lights, if given). `progress` gets one line per
+/// row; `steps` is told of the steps in all (a timing row each, the error
+/// grid and each stress workload) and of each one done.
 pub fn run_report(
     gpu: &mut GpuSolver,
     options: &ReportOptions,
     stress: &[(Vec<Vec3>, LocalLight)],
     mut progress: impl FnMut(&str),
+    steps: &dyn crate::progress::Progress,
 ) -> Result<Report> {
     let light = Workload::default_scene(2, 1)?.setup.local_light()?;
     let has_f64 = gpu
@@ -56,6 +59,16 @@ pub fn run_report(
         .into_iter()
         .filter(|(_, s, _, p)| has_f64 || (*s != Solver::F64 && *p != Precision::F64))
         .collect();
+    let timing_rows: usize = options
+        .sizes
+        .iter()
+        .map(|&size| 2 * variants.len() + timing::cpu_row_count(options, size))
+        .sum();
+    steps.add_total((timing_rows + 1 + stress.len()) as u64);
+    let mut progress = |line: &str| {
+        progress(line);
+        steps.advance(1);
+    };
     let mut timing = Vec::new();
     for &size in &options.sizes {
         timing.extend(timing::gpu_rows(
@@ -67,7 +80,7 @@ pub fn run_report(
         )?);
         timing.extend(timing::cpu_rows(options, size, &light, &mut progress)?);
     }
-    let errors = errors::error_rows(gpu, options, &variants, stress, &light, &mut progress)?;
+    let errors = errors::error_rows(gpu, options, &variants, stress, &light, steps)?;
     let targets = targets::targets(&timing);
     Ok(Report {
         date: crate::eval::clock::utc_now(),

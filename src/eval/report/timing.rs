@@ -166,6 +166,17 @@ fn interleaved_wall_times<T>(runs: usize, fs: &[&dyn Fn() -> T]) -> Vec<Vec<Dura
     times
 }
 
+/// The CPU rows at grid side `size`: the single-thread row is left out
+/// above `options.max_serial_receivers`.
+pub(super) fn cpu_row_count(options: &ReportOptions, size: u32) -> usize {
+    let count = size as usize * size as usize;
+    if count > options.max_serial_receivers {
+        3
+    } else {
+        4
+    }
+}
+
 /// The CPU solvers at one grid size: the fast CPU backend (the f64 twin of
 /// the kernel, which is also the reference and what `--backend cpu` runs)
 /// on one thread and on all cores, Eberly's quartic, and the `roots`

@@ -108,6 +108,16 @@ fn gpu_run(
 /// Measures `scenes` with the suite's rules: the truth and κ on all cores,
 /// the f64 reference, and the GPU kernel when `gpu` is given.
 pub fn run_scenes(scenes: &[Scene], gpu: Option<&mut GpuSolver>) -> Result<StressReport> {
+    run_scenes_with(scenes, gpu, &crate::progress::NoProgress)
+}
+
+/// [`run_scenes`], telling `progress` of each receiver whose ground truth
+/// and conditioning are done (the long stage; the solvers follow).
+pub fn run_scenes_with(
+    scenes: &[Scene],
+    gpu: Option<&mut GpuSolver>,
+    progress: &dyn crate::progress::Progress,
+) -> Result<StressReport> {
     let mut times = StageTimes::default();
     let flat: Vec<(usize, DVec3)> = scenes
         .iter()
@@ -116,9 +126,14 @@ pub fn run_scenes(scenes: &[Scene], gpu: Option<&mut GpuSolver>) -> Result<Stres
         .collect();
 
     let start = Instant::now();
+    progress.add_total(flat.len() as u64);
     let conditioned: Vec<Conditioned> = flat
         .par_iter()
-        .map(|&(i, s)| condition(s, &scenes[i].light))
+        .map(|&(i, s)| {
+            let c = condition(s, &scenes[i].light);
+            progress.advance(1);
+            c
+        })
         .collect::<Result<_>>()?;
     times.truth = start.elapsed();
 
@@ -225,6 +240,14 @@ impl StressReport {
 /// Builds and measures the whole suite ([`suite`], then [`run_scenes`]).
 pub fn run(gpu: Option<&mut GpuSolver>) -> Result<StressReport> {
     run_scenes(&suite()?, gpu)
+}
+
+/// [`run`], telling `progress` how far it is (see [`run_scenes_with`]).
+pub fn run_with(
+    gpu: Option<&mut GpuSolver>,
+    progress: &dyn crate::progress::Progress,
+) -> Result<StressReport> {
+    run_scenes_with(&suite()?, gpu, progress)
 }
 
 #[cfg(test)]
