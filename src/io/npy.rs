@@ -13,7 +13,7 @@ use crate::io::atomic::write_atomic;
 /// Reads an (n, 3) float32/float64 `.npy` file of world points, all of it
 /// ([`crate::io::PointsReader`] reads one chunk at a time).
 pub fn read_points(path: &Path) -> Result<Vec<DVec3>> {
-    let mut reader = crate::io::PointsReader::open(path)?;
+    let mut reader = crate::io::points::PointsReader::open(path)?;
     let mut points = Vec::new();
     let mut chunk = Vec::new();
     while reader.read_chunk(&mut chunk, 1 << 20)? {

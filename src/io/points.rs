@@ -310,7 +310,7 @@ mod tests {
             for f32 in [false, true] {
                 let path = dir.path().join(format!("p-{fortran}-{f32}.npy"));
                 write(&path, &points, fortran, f32);
-                let whole = crate::io::read_points(&path).unwrap();
+                let whole = crate::io::npy::read_points(&path).unwrap();
                 assert_eq!(whole, expected);
                 for chunk_rows in [1, 3, 10, 64] {
                     assert_eq!(
