@@ -3,30 +3,33 @@
 //! stress suite.
 
 use glam::{DVec3, Vec3};
+use rayon::prelude::*;
 
 use super::types::{ErrorRow, GpuVariant, ReportOptions};
 use super::workload::Workload;
 use crate::error::Result;
+use crate::eval::stress::{Candidate, condition};
 use crate::gpu::GpuSolver;
 use crate::math::baseline::roots_baseline;
 use crate::math::compare::{Comparison, ErrorStats};
 use crate::math::eberly;
 use crate::math::reference::{self, Reflection};
 use crate::problem::{LocalLight, Status};
-use crate::shader::variant::{Output, Solver};
+use crate::shader::variant::{Output, Precision, Solver};
 use crate::solve::{GpuBands, solve_local};
 
 fn pairs(results: &[Reflection]) -> Vec<(DVec3, Status)> {
     results.iter().map(|r| (r.normal, r.status)).collect()
 }
 
-/// Every compared solver on one workload, against the reference.
+/// Every compared solver on one workload, against the reference, with the
+/// stress suite's tolerance it is judged by.
 fn compare_all(
     gpu: &mut GpuSolver,
     variants: &[GpuVariant],
     local: &[DVec3],
     light: &LocalLight,
-) -> Result<Vec<(String, Comparison)>> {
+) -> Result<Vec<(String, Comparison, Candidate)>> {
     let reference = pairs(&reference::reflection_points(local, light));
     let mut rows = Vec::new();
     for (name, solver, outputs, precision) in variants {
@@ -38,21 +41,41 @@ fn compare_all(
         }
         let mut bands = GpuBands::new(gpu, *solver).with_precision(*precision);
         let result = solve_local(&mut bands, local, light)?;
-        rows.push((name.clone(), Comparison::new(&result, &reference)));
+        let candidate = match precision {
+            Precision::F64 => Candidate::GpuF64,
+            Precision::F32 => Candidate::Gpu,
+        };
+        rows.push((
+            name.clone(),
+            Comparison::new(&result, &reference),
+            candidate,
+        ));
     }
     let quartic = pairs(&eberly::reflection_points(local, light));
     rows.push((
         "cpu f64 eberly quartic rayon".into(),
         Comparison::new(&quartic, &reference),
+        Candidate::Reference,
     ));
     if !light.is_directional() {
         let baseline = pairs(&roots_baseline(local, light));
         rows.push((
             "cpu roots baseline rayon".into(),
             Comparison::new(&baseline, &reference),
+            Candidate::Reference,
         ));
     }
     Ok(rows)
+}
+
+/// One solver's errors over the stress workloads.
+struct Pooled {
+    name: String,
+    /// Errors at the receivers both call lit, radians.
+    errors: Vec<f64>,
+    /// The largest error ÷ its tolerance at the receiver's κ.
+    worst_over_tolerance: f64,
+    mismatches: usize,
 }
 
 /// The error rows: one per solver on the default scene's grid at
@@ -69,37 +92,60 @@ pub(super) fn error_rows(
     let grid = Workload::default_scene(options.error_size, options.error_size)?.points;
     let local: Vec<DVec3> = grid.iter().map(|p| p.as_dvec3()).collect();
     let workload = format!("default scene grid {}²", options.error_size);
-    for (name, cmp) in compare_all(gpu, variants, &local, light)? {
+    for (name, cmp, _) in compare_all(gpu, variants, &local, light)? {
         errors.push(ErrorRow {
             name,
             workload: workload.clone(),
             error: cmp.error,
+            worst_over_tolerance: None,
             status_mismatches: cmp.status_mismatches,
         });
     }
     steps.advance(1);
-    // Pool the stress workloads into one row per solver.
-    let mut pooled: Vec<(String, Vec<f64>, usize)> = Vec::new();
+    // Pool the stress workloads into one row per solver, each error also
+    // over the tolerance the stress suite allows at that receiver's κ.
+    let mut pooled: Vec<Pooled> = Vec::new();
     for (pts, l) in stress {
         let local: Vec<DVec3> = pts.iter().map(|p| p.as_dvec3()).collect();
-        for (name, cmp) in compare_all(gpu, variants, &local, l)? {
-            let lit = cmp.per_receiver.iter().copied().filter(|e| !e.is_nan());
-            match pooled.iter_mut().find(|(n, _, _)| *n == name) {
-                Some(entry) => {
-                    entry.1.extend(lit);
-                    entry.2 += cmp.status_mismatches;
+        let kappas: Vec<f64> = local
+            .par_iter()
+            .map(|&s| condition(s, l).map(|c| c.kappa))
+            .collect::<Result<_>>()?;
+        for (name, cmp, candidate) in compare_all(gpu, variants, &local, l)? {
+            let entry = match pooled.iter_mut().position(|p| p.name == name) {
+                Some(i) => &mut pooled[i],
+                None => {
+                    pooled.push(Pooled {
+                        name,
+                        errors: Vec::new(),
+                        worst_over_tolerance: 0.0,
+                        mismatches: 0,
+                    });
+                    let last = pooled.len() - 1;
+                    &mut pooled[last]
                 }
-                None => pooled.push((name, lit.collect(), cmp.status_mismatches)),
+            };
+            for (&e, &k) in cmp.per_receiver.iter().zip(&kappas) {
+                if e.is_nan() {
+                    continue;
+                }
+                entry.errors.push(e);
+                if k.is_finite() {
+                    let ratio = e / candidate.tolerance(k);
+                    entry.worst_over_tolerance = entry.worst_over_tolerance.max(ratio);
+                }
             }
+            entry.mismatches += cmp.status_mismatches;
         }
         steps.advance(1);
     }
-    for (name, values, mismatches) in pooled {
+    for p in pooled {
         errors.push(ErrorRow {
-            name,
+            name: p.name,
             workload: "stress suite".into(),
-            error: ErrorStats::from_values(&values),
-            status_mismatches: mismatches,
+            error: ErrorStats::from_values(&p.errors),
+            worst_over_tolerance: Some(p.worst_over_tolerance),
+            status_mismatches: p.mismatches,
         });
     }
     Ok(errors)

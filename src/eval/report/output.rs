@@ -42,11 +42,22 @@ impl Report {
                 fmt_opt(r.throughput_vs_floor, 2),
             ));
         }
-        md.push_str("\n| variant | workload | max error (rad) | p99 | median | status mismatches |\n|---|---|---|---|---|---|\n");
+        md.push_str("\n| variant | workload | max error (rad) | worst error/tolerance | p99 | median | status mismatches |\n|---|---|---|---|---|---|---|\n");
         for e in &self.errors {
             md.push_str(&format!(
-                "| {} | {} | {:.2e} | {:.2e} | {:.2e} | {} |\n",
-                e.name, e.workload, e.error.max, e.error.p99, e.error.median, e.status_mismatches
+                "| {} | {} | {:.2e} | {} | {:.2e} | {:.2e} | {} |\n",
+                e.name,
+                e.workload,
+                e.error.max,
+                e.worst_over_tolerance
+                    .map_or("–".to_string(), |r| if r < 1e3 {
+                        format!("{r:.3}")
+                    } else {
+                        format!("{r:.2e}")
+                    }),
+                e.error.p99,
+                e.error.median,
+                e.status_mismatches
             ));
         }
         md.push_str("\n| target | measured | required | met |\n|---|---|---|---|\n");

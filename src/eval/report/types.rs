@@ -108,6 +108,12 @@ pub struct ErrorRow {
     pub workload: String,
     /// Angular error statistics over receivers both call lit, radians.
     pub error: ErrorStats,
+    /// The stress suite only: the largest error ÷ the tolerance the stress
+    /// suite allows at that receiver's conditioning κ (its
+    /// `Candidate::tolerance`); under 1 is within tolerance everywhere. The
+    /// max error alone is set by a few boundary or σ ≈ π receivers, where
+    /// the inputs do not determine the answer.
+    pub worst_over_tolerance: Option<f64>,
     /// Receivers whose status differs from the reference.
     pub status_mismatches: usize,
 }
