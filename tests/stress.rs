@@ -369,3 +369,56 @@ fn cli_prints_the_table_writes_the_chart_and_passes() {
         serde_json::from_slice(&std::fs::read(dir.join(stress::JSON_FILE)).unwrap()).unwrap();
     assert_eq!(json["passed"], true);
 }
+
+/// The report's worst error/tolerance column on the stress suite: the
+/// default kernel stays within its tolerance, one Newton step does not, and
+/// the grid rows, which have no conditioning, leave the column empty.
+#[test]
+fn report_error_rows_judge_the_stress_suite_by_its_tolerances() {
+    let Some(mut gpu) = common::gpu("report_error_rows_judge_the_stress_suite_by_its_tolerances")
+    else {
+        return;
+    };
+    // Every tenth scene of the suite keeps the test short in a debug build.
+    let stress: Vec<_> = stress::suite()
+        .unwrap()
+        .into_iter()
+        .step_by(10)
+        .map(|s| (s.receivers.iter().map(|p| p.as_vec3()).collect(), s.light))
+        .collect();
+    let options = alhazen::eval::report::ReportOptions {
+        sizes: vec![8],
+        error_size: 16,
+        ..alhazen::eval::report::ReportOptions::quick()
+    };
+    let report = alhazen::eval::report::run_report(
+        &mut gpu,
+        &options,
+        &stress,
+        |_| {},
+        &alhazen::progress::NoProgress,
+    )
+    .unwrap();
+    let ratio = |name: &str| {
+        report
+            .errors
+            .iter()
+            .find(|e| e.name == name && e.workload == "stress suite")
+            .and_then(|e| e.worst_over_tolerance)
+            .unwrap_or_else(|| panic!("no stress-suite ratio for {name}"))
+    };
+    let robust = ratio("gpu robust (default)");
+    assert!(robust > 0.0 && robust < 1.0, "gpu robust: {robust}");
+    let one_step = ratio("gpu newton-1");
+    assert!(
+        one_step > 1.0,
+        "newton-1 should fail its tolerance: {one_step}"
+    );
+    assert!(
+        report
+            .errors
+            .iter()
+            .filter(|e| e.workload != "stress suite")
+            .all(|e| e.worst_over_tolerance.is_none())
+    );
+}
