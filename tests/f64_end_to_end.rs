@@ -267,3 +267,32 @@ fn without_shader_f64_gpu_is_an_error_and_auto_falls_back() {
     let (gpu, warning) = gpu_for_precision(Some(open()), Backend::Gpu, Precision::F32).unwrap();
     assert!(gpu.is_some() && warning.is_none());
 }
+
+/// `CpuBands::at(Precision::F64)` solves a grid band at its f64 positions,
+/// as the f64 kernel does; `CpuBands::default()` (f32) at the f32 kernel's
+/// rounded ones, which on an Earth-sized sphere are metres away.
+#[test]
+fn the_cpu_solves_f64_grids_at_their_f64_positions() {
+    let earth = Sphere::new(DVec3::ZERO, 6.371e6).unwrap();
+    let corner = DVec3::new(-32.0, -16.0, 6.371e6 + 10.0);
+    let grid = Grid::plane(corner, DVec3::X * 64.0, DVec3::Y * 32.0, [64, 32], &earth);
+    let band_light = satellite(earth);
+    let band = grid.band(0..32);
+    let direct = CpuBands::at(Precision::F64)
+        .solve_band(&band, &band_light, ALL)
+        .unwrap();
+    let as_points = CpuBands::default()
+        .solve_band(&Band::points(band.positions_f64(), 0), &band_light, ALL)
+        .unwrap();
+    assert_eq!(direct, as_points, "the f64 grid is its f64 positions");
+    let at_f32 = CpuBands::default()
+        .solve_band(&band, &band_light, ALL)
+        .unwrap();
+    let moved = (0..band.len())
+        .map(|i| (direct.point[i] - at_f32.point[i]).length())
+        .fold(0.0, f64::max);
+    assert!(
+        moved > 1e-2,
+        "the f32 positions should be off by centimetres or more: {moved:e} m"
+    );
+}

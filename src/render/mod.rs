@@ -112,7 +112,7 @@ fn render_staged(
         (Backend::Gpu, Some(gpu)) => {
             Box::new(GpuBands::new(gpu, scene.solver).with_precision(scene.precision))
         }
-        _ => Box::new(CpuBands::default()),
+        _ => Box::new(CpuBands::at(scene.precision)),
     };
     let adapter = solver.adapter();
     let mut renderer = Renderer {

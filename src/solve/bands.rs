@@ -142,6 +142,27 @@ impl BandSolver for GpuBands<'_> {
 pub struct CpuBands {
     /// Wall time spent solving.
     pub time: Duration,
+    /// Which grid positions it solves at: the f32 kernel's
+    /// ([`Band::exact_positions`], so that its maps compare with the f32
+    /// GPU's) or the f64 kernel's ([`Band::positions_f64`]). Points are
+    /// solved as given either way.
+    pub precision: Precision,
+}
+
+impl CpuBands {
+    /// The CPU solving at the receivers of the `precision` kernel.
+    ///
+    /// ```
+    /// use alhazen::shader::variant::Precision;
+    /// let cpu = alhazen::solve::CpuBands::at(Precision::F64);
+    /// assert_eq!(cpu.precision, Precision::F64);
+    /// ```
+    pub fn at(precision: Precision) -> CpuBands {
+        CpuBands {
+            precision,
+            ..Default::default()
+        }
+    }
 }
 
 impl BandSolver for CpuBands {
@@ -152,7 +173,10 @@ impl BandSolver for CpuBands {
         wanted: Wanted,
     ) -> Result<BandResults> {
         let start = Instant::now();
-        let local = band.exact_positions();
+        let local = match self.precision {
+            Precision::F32 => band.exact_positions(),
+            Precision::F64 => band.positions_f64(),
+        };
         let refl = reference::reflection_points(&local, &light.light);
         let mut r = BandResults {
             status: refl.iter().map(|x| x.status).collect(),

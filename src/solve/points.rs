@@ -132,7 +132,7 @@ impl<'a> PointSolve<'a> {
                     backend: "GPU".into(),
                 });
             }
-            (Backend::Cpu | Backend::Auto, _) => Box::new(CpuBands::default()),
+            (Backend::Cpu | Backend::Auto, _) => Box::new(CpuBands::at(precision)),
         };
         Ok(PointSolve {
             setup: *setup,
