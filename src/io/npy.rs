@@ -9,6 +9,9 @@ use npyz::WriterBuilder;
 
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
+// The receivers' checks live beside the chunked reader; they keep their
+// paths here too (the Python package and earlier callers use them).
+pub use crate::io::points::{check_shape, dtype_error, finite_row};
 
 /// Reads an (n, 3) float32/float64 `.npy` file of world points, all of it
 /// ([`crate::io::PointsReader`] reads one chunk at a time).
@@ -84,64 +87,6 @@ pub fn parse_points(path: &Path, bytes: &[u8]) -> Result<Vec<DVec3>> {
         points.push(finite_row(path, row, v)?);
     }
     Ok(points)
-}
-
-/// Checks the shape of an array of receivers, (n, 3), and returns n.
-/// `source` names the array in the error: a file, or an argument such as
-/// `points` in the Python package.
-///
-/// ```
-/// use std::path::Path;
-/// use alhazen::io::npy::check_shape;
-/// assert_eq!(check_shape(Path::new("points"), &[4, 3]).unwrap(), 4);
-/// let e = check_shape(Path::new("points"), &[4, 2]).unwrap_err();
-/// assert_eq!(e.to_string(), "points: expected an array of shape (n, 3), found [4, 2]");
-/// ```
-pub fn check_shape(source: &Path, shape: &[u64]) -> Result<u64> {
-    match shape {
-        &[n, 3] => Ok(n),
-        _ => Err(Error::bad_file(
-            source,
-            format!("expected an array of shape (n, 3), found {shape:?}"),
-        )),
-    }
-}
-
-/// The error for receivers of element type `type_str` (a numpy type
-/// string such as `<i8`), which is neither float32 nor float64.
-///
-/// ```
-/// use std::path::Path;
-/// let e = alhazen::io::npy::dtype_error(Path::new("points"), "<i8");
-/// assert_eq!(e.to_string(), "points: expected float32 or float64, found dtype '<i8'");
-/// ```
-pub fn dtype_error(source: &Path, type_str: &str) -> Error {
-    Error::bad_file(
-        source,
-        format!("expected float32 or float64, found dtype '{type_str}'"),
-    )
-}
-
-/// Receiver `row` of `source` as a point, or [`Error::NonFiniteReceiver`]
-/// naming the row if a coordinate is NaN or infinite.
-///
-/// ```
-/// use std::path::Path;
-/// use alhazen::io::npy::finite_row;
-/// assert!(finite_row(Path::new("points"), 0, [1.0, 2.0, 3.0]).is_ok());
-/// let e = finite_row(Path::new("points"), 7, [1.0, f64::NAN, 3.0]).unwrap_err();
-/// assert_eq!(e.to_string(), "points: row 7 is not finite: [1.0, NaN, 3.0]");
-/// ```
-pub fn finite_row(source: &Path, row: usize, values: [f64; 3]) -> Result<DVec3> {
-    if values.iter().all(|x| x.is_finite()) {
-        Ok(DVec3::from_array(values))
-    } else {
-        Err(Error::NonFiniteReceiver {
-            path: source.to_path_buf(),
-            row,
-            values,
-        })
-    }
 }
 
 /// Writes an (n, 3) `.npy` of f64 points, atomically (tests, tools).

@@ -89,24 +89,17 @@ fn open_header(path: &Path) -> Result<(npyz::NpyFile<BufReader<File>>, u64, Poin
         .stream_position()
         .map_err(|e| Error::bad_file(path, io_message(&e)))?;
     let npy = npyz::NpyFile::with_header(header, reader);
-    let shape = npy.shape().to_vec();
-    if shape.len() != 2 || shape[1] != 3 {
-        return Err(Error::bad_file(
-            path,
-            format!("expected an array of shape (n, 3), found {shape:?}"),
-        ));
-    }
-    let n = shape[0];
+    let n = check_shape(path, npy.shape())?;
     let (dtype, item) = match npy.dtype() {
         npyz::DType::Plain(ts) if ts.type_char() == npyz::TypeChar::Float => {
             match ts.size_field() {
                 4 => (PointsDType::F32, 4),
                 8 => (PointsDType::F64, 8),
-                _ => return Err(not_float(path, &ts.to_string())),
+                _ => return Err(dtype_error(path, &ts.to_string())),
             }
         }
-        npyz::DType::Plain(ts) => return Err(not_float(path, &ts.to_string())),
-        other => return Err(not_float(path, &format!("{other:?}"))),
+        npyz::DType::Plain(ts) => return Err(dtype_error(path, &ts.to_string())),
+        other => return Err(dtype_error(path, &format!("{other:?}"))),
     };
     // Check the declared size against the file before reading anything.
     let declared = n
@@ -121,13 +114,6 @@ fn open_header(path: &Path) -> Result<(npyz::NpyFile<BufReader<File>>, u64, Poin
         ));
     }
     Ok((npy, n, dtype))
-}
-
-fn not_float(path: &Path, found: &str) -> Error {
-    Error::bad_file(
-        path,
-        format!("expected float32 or float64, found dtype '{found}'"),
-    )
 }
 
 fn cursor(npy: npyz::NpyFile<BufReader<File>>, dtype: PointsDType) -> std::io::Result<Cursor> {
@@ -222,14 +208,7 @@ impl PointsReader {
                     *x = value(c)?;
                 }
             }
-            if !v.iter().all(|x| x.is_finite()) {
-                return Err(Error::NonFiniteReceiver {
-                    path: path.clone(),
-                    row: self.row as usize,
-                    values: v,
-                });
-            }
-            chunk.push(DVec3::from_array(v));
+            chunk.push(finite_row(path, self.row as usize, v)?);
             self.row += 1;
         }
         Ok(true)
@@ -241,6 +220,64 @@ impl PointsReader {
         let mut chunk = Vec::new();
         while self.read_chunk(&mut chunk, chunk_rows)? {}
         Ok(self.len)
+    }
+}
+
+/// Checks the shape of an array of receivers, (n, 3), and returns n.
+/// `source` names the array in the error: a file, or an argument such as
+/// `points` in the Python package.
+///
+/// ```
+/// use std::path::Path;
+/// use alhazen::io::npy::check_shape;
+/// assert_eq!(check_shape(Path::new("points"), &[4, 3]).unwrap(), 4);
+/// let e = check_shape(Path::new("points"), &[4, 2]).unwrap_err();
+/// assert_eq!(e.to_string(), "points: expected an array of shape (n, 3), found [4, 2]");
+/// ```
+pub fn check_shape(source: &Path, shape: &[u64]) -> Result<u64> {
+    match shape {
+        &[n, 3] => Ok(n),
+        _ => Err(Error::bad_file(
+            source,
+            format!("expected an array of shape (n, 3), found {shape:?}"),
+        )),
+    }
+}
+
+/// The error for receivers of element type `type_str` (a numpy type
+/// string such as `<i8`), which is neither float32 nor float64.
+///
+/// ```
+/// use std::path::Path;
+/// let e = alhazen::io::npy::dtype_error(Path::new("points"), "<i8");
+/// assert_eq!(e.to_string(), "points: expected float32 or float64, found dtype '<i8'");
+/// ```
+pub fn dtype_error(source: &Path, type_str: &str) -> Error {
+    Error::bad_file(
+        source,
+        format!("expected float32 or float64, found dtype '{type_str}'"),
+    )
+}
+
+/// Receiver `row` of `source` as a point, or [`Error::NonFiniteReceiver`]
+/// naming the row if a coordinate is NaN or infinite.
+///
+/// ```
+/// use std::path::Path;
+/// use alhazen::io::npy::finite_row;
+/// assert!(finite_row(Path::new("points"), 0, [1.0, 2.0, 3.0]).is_ok());
+/// let e = finite_row(Path::new("points"), 7, [1.0, f64::NAN, 3.0]).unwrap_err();
+/// assert_eq!(e.to_string(), "points: row 7 is not finite: [1.0, NaN, 3.0]");
+/// ```
+pub fn finite_row(source: &Path, row: usize, values: [f64; 3]) -> Result<DVec3> {
+    if values.iter().all(|x| x.is_finite()) {
+        Ok(DVec3::from_array(values))
+    } else {
+        Err(Error::NonFiniteReceiver {
+            path: source.to_path_buf(),
+            row,
+            values,
+        })
     }
 }
 
