@@ -181,13 +181,7 @@ pub fn solve_file(
             let solver = s.spawn(move || -> Result<()> {
                 for chunk in read_rx {
                     let solved = solve.solve_chunk(&chunk?)?;
-                    for s in solved
-                        .status
-                        .iter()
-                        .filter_map(|&s| Status::from_code(s.into()))
-                    {
-                        counts.add(s);
-                    }
+                    counts.add_codes(&solved.status);
                     progress.advance(solved.status.len() as u64);
                     if write_tx.send(solved).is_err() {
                         break;

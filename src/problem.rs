@@ -101,6 +101,20 @@ impl StatusCounts {
         }
     }
 
+    /// Counts receivers by their status codes (as the kernel and the
+    /// `.npz` write them); a code that is no [`Status`] is not counted.
+    ///
+    /// ```
+    /// let mut counts = alhazen::StatusCounts::default();
+    /// counts.add_codes(&[0, 0, 2]);
+    /// assert_eq!((counts.lit, counts.inside), (2, 1));
+    /// ```
+    pub fn add_codes(&mut self, codes: &[u8]) {
+        for s in codes.iter().filter_map(|&c| Status::from_code(c.into())) {
+            self.add(s);
+        }
+    }
+
     /// All receivers counted.
     pub fn total(&self) -> u64 {
         self.lit + self.shadowed + self.inside

@@ -8,7 +8,7 @@ use crate::error::{Error, Result};
 use crate::gpu::GpuSolver;
 use crate::grid::Band;
 use crate::io::Normals;
-use crate::problem::{Setup, Status, StatusCounts};
+use crate::problem::{Setup, StatusCounts};
 use crate::shader::variant::{Precision, Solver};
 use crate::solve::bands::{CpuBands, GpuBands};
 use crate::solve::local::local_points;
@@ -32,10 +32,9 @@ pub struct Solved {
 impl Solved {
     /// Receivers per status.
     pub fn counts(&self) -> StatusCounts {
-        self.status
-            .iter()
-            .filter_map(|&s| Status::from_code(s.into()))
-            .collect()
+        let mut counts = StatusCounts::default();
+        counts.add_codes(&self.status);
+        counts
     }
 }
 
