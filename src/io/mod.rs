@@ -24,4 +24,4 @@ pub use npz::{
     write_solve_npz_streamed,
 };
 pub use points::{PointsDType, PointsReader};
-pub use staging::{LiveGuard, Staging, remove_live_files_and_exit, stopping};
+pub use staging::{Staging, remove_live_files_and_exit, stopping};

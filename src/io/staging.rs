@@ -44,15 +44,9 @@ pub(crate) fn commit_unless_stopping<T>(
 
 /// Lists `path` for [`remove_live_files_and_exit`] while the guard lives.
 #[derive(Debug)]
-pub struct LiveGuard(PathBuf);
+pub(crate) struct LiveGuard(PathBuf);
 
 impl LiveGuard {
-    /// Lists `path` until the guard is dropped.
-    pub fn new(path: &Path) -> LiveGuard {
-        lock_live().insert(path.to_path_buf());
-        LiveGuard(path.to_path_buf())
-    }
-
     /// Creates a file or directory with `create` and lists it (its path
     /// given by `path_of`), both under the list's lock, so that a signal
     /// handler never misses one that exists. Refused once a handler has run.

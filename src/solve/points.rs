@@ -44,7 +44,7 @@ impl Solved {
 pub struct SolvedChunk {
     /// Normals: f32 from the GPU, f64 from the CPU.
     pub normals: Normals,
-    /// Status codes (see [`Status`]).
+    /// Status codes (see [`Status`](crate::problem::Status)).
     pub status: Vec<u8>,
 }
 
