@@ -1,6 +1,6 @@
-//! CPU paths: the f64 reference (the kernel's twin) on one thread and on all
-//! cores, Eberly's quartic and the `roots` baseline, on the report scene's
-//! environment grid.
+//! CPU paths: the fast CPU backend (the kernel's f64 twin, in lanes) on one
+//! thread and on all cores, Eberly's quartic and the `roots` baseline, on
+//! the report scene's environment grid.
 
 use alhazen::eval::report::Workload;
 use alhazen::math::baseline::roots_baseline;
@@ -16,10 +16,10 @@ fn cpu(c: &mut Criterion) {
     let local: Vec<DVec3> = points.iter().map(|p| p.as_dvec3()).collect();
     let mut group = c.benchmark_group("cpu 128x64 environment grid");
     group.throughput(Throughput::Elements(local.len() as u64));
-    group.bench_function("f64 reference, 1 thread", |b| {
+    group.bench_function("f64 fast, 1 thread", |b| {
         b.iter(|| reference::reflection_points_serial(&local, &light))
     });
-    group.bench_function("f64 reference, rayon", |b| {
+    group.bench_function("f64 fast, rayon", |b| {
         b.iter(|| reference::reflection_points(&local, &light))
     });
     group.bench_function("eberly quartic, rayon", |b| {

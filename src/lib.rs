@@ -21,8 +21,9 @@
 //!   can give, the one place below [`gpu`] that mentions wgpu).
 //! * [`problem`]: the value types ([`Status`], [`Sphere`], [`Light`],
 //!   [`LocalLight`], [`Setup`]) and the world-to-local map.
-//! * [`math`]: CPU maths, no GPU: the kernel's twin in f32 and f64
-//!   ([`math::twin`], with [`mod@reference`] its f64 batch form), Eberly's quartic
+//! * [`math`]: CPU maths, no GPU: the kernel's twin in f32, f64 and lanes of
+//!   f64 ([`math::twin`], [`math::lanes`], with [`mod@reference`] its f64
+//!   batch form, the fast CPU backend), Eberly's quartic
 //!   ([`math::eberly`]), the double-double ground truth ([`math::truth`]), the
 //!   world outputs ([`math::optics`]), comparison ([`math::compare`]), the
 //!   `roots` baseline and the crate's one random generator.

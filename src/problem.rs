@@ -48,6 +48,26 @@ impl Status {
         }
     }
 
+    /// The status of a receiver that is `inside` the sphere (or on it) or,
+    /// when not, `shadowed` from the light: inside takes precedence, as in
+    /// the kernel.
+    ///
+    /// ```
+    /// use alhazen::Status;
+    /// assert_eq!(Status::of(true, true), Status::Inside);
+    /// assert_eq!(Status::of(false, true), Status::Shadowed);
+    /// assert_eq!(Status::of(false, false), Status::Lit);
+    /// ```
+    pub fn of(inside: bool, shadowed: bool) -> Status {
+        if inside {
+            Status::Inside
+        } else if shadowed {
+            Status::Shadowed
+        } else {
+            Status::Lit
+        }
+    }
+
     /// The code written by the kernel and to `.npz` files.
     pub fn code(self) -> u8 {
         self as u8

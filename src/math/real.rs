@@ -1,14 +1,63 @@
-//! The scalar and vector types the twin is written in: [`Real`] is `f32`
-//! or `f64`, with the WGSL builtins the twin needs; [`V3`] and [`V4`] are
-//! its `vec3` and `vec4`.
+//! The scalar and vector types the twin is written in: [`Real`] is `f32`,
+//! `f64` or lanes of f64 ([`crate::math::lanes::F64Lanes`]), with the WGSL
+//! builtins the twin needs; [`V3`] and [`V4`] are its `vec3` and `vec4`.
+//!
+//! The twin is written as a GPU runs a workgroup: a comparison gives a
+//! [`Mask`] (one `bool` per lane; a plain `bool` for `f32` and `f64`), a
+//! per-receiver choice is a [`select`] and a branch is taken only when it
+//! is uniform ([`Mask::any`], [`Mask::all`]). So the same source runs one
+//! receiver in `f32` or `f64` and several at once in [`F64Lanes`], where
+//! the compiler can vectorise it.
+//!
+//! [`F64Lanes`]: crate::math::lanes::F64Lanes
+//!
+//! ```
+//! use alhazen::math::real::{Real, select};
+//! // WGSL `select(f, t, cond)`: t where cond holds, else f.
+//! assert_eq!(select(1.0f64, 2.0, 3.0f64.gt(0.0)), 2.0);
+//! ```
 
 use std::fmt::Debug;
-use std::ops::{Add, Div, Mul, Neg, Sub};
+use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
-/// The arithmetic the twin is written in: `f32` or `f64`.
+use crate::problem::Status;
+
+/// The result of comparing [`Real`]s: a `bool` for one receiver, one per
+/// lane for several.
+pub trait Mask:
+    Copy
+    + Debug
+    + PartialEq
+    + Send
+    + Sync
+    + 'static
+    + BitAnd<Output = Self>
+    + BitOr<Output = Self>
+    + Not<Output = Self>
+{
+    /// `b` in every lane.
+    fn splat(b: bool) -> Self;
+    /// True in every lane: the branch it guards is uniform.
+    fn all(self) -> bool;
+    /// True in some lane.
+    fn any(self) -> bool;
+}
+
+impl Mask for bool {
+    fn splat(b: bool) -> bool {
+        b
+    }
+    fn all(self) -> bool {
+        self
+    }
+    fn any(self) -> bool {
+        self
+    }
+}
+
+/// The arithmetic the twin is written in: `f32`, `f64` or lanes of `f64`.
 pub trait Real:
     Copy
-    + PartialOrd
     + Debug
     + Send
     + Sync
@@ -19,6 +68,10 @@ pub trait Real:
     + Div<Output = Self>
     + Neg<Output = Self>
 {
+    /// What a comparison gives.
+    type Mask: Mask;
+    /// A receiver's [`Status`], or one per lane.
+    type Status: Copy + Debug + PartialEq + Send + Sync;
     /// 0.
     const ZERO: Self;
     /// 1.
@@ -29,13 +82,27 @@ pub trait Real:
     /// `MAX_NEWTON_STEPS` of the WGSL of this precision.
     const MAX_NEWTON_STEPS: usize;
     /// A WGSL literal in this precision (rounded as WGSL rounds an abstract
-    /// float literal to f32 or f64).
+    /// float literal to f32 or f64), in every lane.
     fn lit(x: f64) -> Self;
-    /// Widened (or kept) to f64.
-    fn to_f64(self) -> f64;
+    /// `self < o`, per lane.
+    fn lt(self, o: Self) -> Self::Mask;
+    /// `self <= o`, per lane.
+    fn le(self, o: Self) -> Self::Mask;
+    /// `self > o`, per lane.
+    fn gt(self, o: Self) -> Self::Mask;
+    /// `self >= o`, per lane.
+    fn ge(self, o: Self) -> Self::Mask;
+    /// `self == o`, per lane.
+    fn eq(self, o: Self) -> Self::Mask;
+    /// WGSL `select(f, t, cond)`, per lane.
+    fn select(f: Self, t: Self, cond: Self::Mask) -> Self;
+    /// The status of each lane: inside where `inside`, else shadowed where
+    /// `shadowed`, else lit.
+    fn status(inside: Self::Mask, shadowed: Self::Mask) -> Self::Status;
     /// WGSL `sqrt`.
     fn sqrt(self) -> Self;
     /// WGSL `inverseSqrt`.
+    #[inline(always)]
     fn inverse_sqrt(self) -> Self {
         Self::ONE / self.sqrt()
     }
@@ -58,27 +125,59 @@ pub trait Real:
 /// The methods that are the same builtin in both precisions.
 macro_rules! real_builtins {
     ($t:ty) => {
+        #[inline(always)]
         fn lit(x: f64) -> $t {
             x as $t
         }
-        fn to_f64(self) -> f64 {
-            self as f64
+        #[inline(always)]
+        fn lt(self, o: $t) -> bool {
+            self < o
         }
+        #[inline(always)]
+        fn le(self, o: $t) -> bool {
+            self <= o
+        }
+        #[inline(always)]
+        fn gt(self, o: $t) -> bool {
+            self > o
+        }
+        #[inline(always)]
+        fn ge(self, o: $t) -> bool {
+            self >= o
+        }
+        #[inline(always)]
+        fn eq(self, o: $t) -> bool {
+            self == o
+        }
+        #[inline(always)]
+        fn select(f: $t, t: $t, cond: bool) -> $t {
+            if cond { t } else { f }
+        }
+        #[inline(always)]
+        fn status(inside: bool, shadowed: bool) -> Status {
+            Status::of(inside, shadowed)
+        }
+        #[inline(always)]
         fn sqrt(self) -> $t {
             <$t>::sqrt(self)
         }
+        #[inline(always)]
         fn abs(self) -> $t {
             <$t>::abs(self)
         }
+        #[inline(always)]
         fn max(self, other: $t) -> $t {
             <$t>::max(self, other)
         }
+        #[inline(always)]
         fn min(self, other: $t) -> $t {
             <$t>::min(self, other)
         }
+        #[inline(always)]
         fn mul_add(self, a: $t, b: $t) -> $t {
             <$t>::mul_add(self, a, b)
         }
+        #[inline(always)]
         fn nan() -> $t {
             <$t>::NAN
         }
@@ -86,11 +185,14 @@ macro_rules! real_builtins {
 }
 
 impl Real for f32 {
+    type Mask = bool;
+    type Status = Status;
     const ZERO: f32 = 0.0;
     const ONE: f32 = 1.0;
     const NEWTON_TOLERANCE: f32 = 1.2e-7;
     const MAX_NEWTON_STEPS: usize = 8;
     real_builtins!(f32);
+    #[inline(always)]
     fn pow2_scale_of(m: f32) -> (f32, f32) {
         // m in [2^(b-127), 2^(b-126)) for biased exponent b: k = 2^(126-b)
         // has biased exponent 253 - b and 1/k has b + 1.
@@ -103,11 +205,14 @@ impl Real for f32 {
 }
 
 impl Real for f64 {
+    type Mask = bool;
+    type Status = Status;
     const ZERO: f64 = 0.0;
     const ONE: f64 = 1.0;
     const NEWTON_TOLERANCE: f64 = 4.4e-16;
     const MAX_NEWTON_STEPS: usize = 16;
     real_builtins!(f64);
+    #[inline(always)]
     fn pow2_scale_of(m: f64) -> (f64, f64) {
         // m in [2^(b-1023), 2^(b-1022)): k = 2^(1022-b) has biased exponent
         // 2045 - b and 1/k has b + 1.
@@ -120,8 +225,15 @@ impl Real for f64 {
 }
 
 /// WGSL `clamp(x, lo, hi)`: `min(max(x, lo), hi)`.
+#[inline(always)]
 pub fn clamp<T: Real>(x: T, lo: T, hi: T) -> T {
     x.max(lo).min(hi)
+}
+
+/// WGSL `select(f, t, cond)`: `t` in the lanes where `cond` holds, else `f`.
+#[inline(always)]
+pub fn select<T: Real>(f: T, t: T, cond: T::Mask) -> T {
+    T::select(f, t, cond)
 }
 
 /// A `vec3` of the twin's precision.
@@ -137,6 +249,7 @@ pub struct V3<T> {
 
 impl<T: Real> V3<T> {
     /// The vector (x, y, z).
+    #[inline(always)]
     pub const fn new(x: T, y: T, z: T) -> V3<T> {
         V3 { x, y, z }
     }
@@ -145,16 +258,29 @@ impl<T: Real> V3<T> {
     pub const ZERO: V3<T> = V3::new(T::ZERO, T::ZERO, T::ZERO);
 
     /// Every component `v`.
+    #[inline(always)]
     pub fn splat(v: T) -> V3<T> {
         V3::new(v, v, v)
     }
 
     /// WGSL `dot`, summed left to right.
+    #[inline(always)]
     pub fn dot(self, o: V3<T>) -> T {
         self.x * o.x + self.y * o.y + self.z * o.z
     }
 
+    /// WGSL `select(f, t, cond)` of each component.
+    #[inline(always)]
+    pub fn select(f: V3<T>, t: V3<T>, cond: T::Mask) -> V3<T> {
+        V3::new(
+            select(f.x, t.x, cond),
+            select(f.y, t.y, cond),
+            select(f.z, t.z, cond),
+        )
+    }
+
     /// WGSL `cross`.
+    #[inline(always)]
     pub fn cross(self, o: V3<T>) -> V3<T> {
         V3::new(
             self.y * o.z - self.z * o.y,
@@ -166,6 +292,7 @@ impl<T: Real> V3<T> {
     /// WGSL `normalize`, as v · (1 / length(v)): the f64 host preparation of
     /// the crate's kernel has always normalised this way (the WGSL spec
     /// writes v / length(v); the two differ by at most an ulp).
+    #[inline(always)]
     pub fn normalize(self) -> V3<T> {
         self * (T::ONE / self.dot(self).sqrt())
     }
@@ -173,6 +300,7 @@ impl<T: Real> V3<T> {
 
 impl<T: Real> Add for V3<T> {
     type Output = V3<T>;
+    #[inline(always)]
     fn add(self, o: V3<T>) -> V3<T> {
         V3::new(self.x + o.x, self.y + o.y, self.z + o.z)
     }
@@ -180,6 +308,7 @@ impl<T: Real> Add for V3<T> {
 
 impl<T: Real> Sub for V3<T> {
     type Output = V3<T>;
+    #[inline(always)]
     fn sub(self, o: V3<T>) -> V3<T> {
         V3::new(self.x - o.x, self.y - o.y, self.z - o.z)
     }
@@ -187,30 +316,35 @@ impl<T: Real> Sub for V3<T> {
 
 impl<T: Real> Mul<T> for V3<T> {
     type Output = V3<T>;
+    #[inline(always)]
     fn mul(self, k: T) -> V3<T> {
         V3::new(self.x * k, self.y * k, self.z * k)
     }
 }
 
 impl From<glam::DVec3> for V3<f64> {
+    #[inline(always)]
     fn from(v: glam::DVec3) -> V3<f64> {
         V3::new(v.x, v.y, v.z)
     }
 }
 
 impl From<V3<f64>> for glam::DVec3 {
+    #[inline(always)]
     fn from(v: V3<f64>) -> glam::DVec3 {
         glam::DVec3::new(v.x, v.y, v.z)
     }
 }
 
 impl From<glam::Vec3> for V3<f32> {
+    #[inline(always)]
     fn from(v: glam::Vec3) -> V3<f32> {
         V3::new(v.x, v.y, v.z)
     }
 }
 
 impl From<V3<f32>> for glam::Vec3 {
+    #[inline(always)]
     fn from(v: V3<f32>) -> glam::Vec3 {
         glam::Vec3::new(v.x, v.y, v.z)
     }

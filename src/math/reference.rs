@@ -3,6 +3,13 @@
 //! result in the crate is compared with it; the stress suite measures it in
 //! turn against the double-double ground truth ([`crate::math::truth`]).
 //!
+//! Many receivers ([`reflection_points`], what `--backend cpu` runs) are
+//! solved [`LANES`] at a time in [`F64Lanes`] on all cores. On x86-64 a CPU
+//! with AVX2 and FMA runs a copy compiled for them (chosen at run time), in
+//! which the exact squares' `mul_add` is one instruction rather than a call
+//! to libm's `fma`; other CPUs run the portable copy. Every copy gives the
+//! bits of [`reflection_point`] for each receiver.
+//!
 //! ```
 //! use alhazen::reference::reflection_point;
 //! use alhazen::{LocalLight, Status};
@@ -15,8 +22,19 @@
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
+use crate::math::lanes::F64Lanes;
 use crate::math::twin::{self, BodyTerms, PreparedLight, V3, V4};
 use crate::problem::{LocalLight, Status};
+
+/// Receivers that the batch solves ([`reflection_points`],
+/// [`reflection_points_serial`]) take at once, in [`F64Lanes`]: two AVX2
+/// registers per value. With 4 lanes LLVM left part of the code scalar.
+pub const LANES: usize = 8;
+
+/// Lane groups per task of [`reflection_points`], at least.
+const GROUPS_PER_TASK: usize = 256;
+
+type Lanes = F64Lanes<LANES>;
 
 /// Result of [`reflection_point`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,22 +84,79 @@ pub fn receiver_status(s: DVec3, light: &LocalLight) -> Status {
     twin::receiver_status_prepared(V3::from(s), &prepared(light))
 }
 
-/// [`reflection_point`] for many receivers, on all cores (rayon).
+/// [`reflection_point`] for many receivers, on all cores (rayon), in
+/// [`LANES`] lanes at a time: the crate's fast CPU backend. Each result is
+/// bit for bit that of [`reflection_point`].
+///
+/// ```
+/// use alhazen::reference::{reflection_point, reflection_points};
+/// use alhazen::LocalLight;
+/// use glam::{DVec3, DVec4};
+/// let light = LocalLight(DVec4::new(0.0, 0.0, 3.0, 1.0));
+/// let receivers: Vec<DVec3> = (0..9).map(|i| DVec3::new(i as f64 - 4.0, 0.0, 2.0)).collect();
+/// let batch = reflection_points(&receivers, &light);
+/// for (s, r) in receivers.iter().zip(&batch) {
+///     assert_eq!(format!("{r:?}"), format!("{:?}", reflection_point(*s, &light)));
+/// }
+/// ```
 pub fn reflection_points(receivers: &[DVec3], light: &LocalLight) -> Vec<Reflection> {
-    let light = prepared(light);
-    receivers
-        .par_iter()
-        .map(|&s| reflection_of(s, &light))
-        .collect()
+    let light = prepared(light).splat::<Lanes>();
+    let mut out: Vec<Reflection> = receivers
+        .par_chunks(LANES)
+        .with_min_len(GROUPS_PER_TASK)
+        .map(|group| solve_group(group, &light))
+        .collect::<Vec<[Reflection; LANES]>>()
+        .into_flattened();
+    out.truncate(receivers.len());
+    out
 }
 
-/// [`reflection_point`] for many receivers, on the calling thread only.
+/// [`reflection_points`] on the calling thread only.
 pub fn reflection_points_serial(receivers: &[DVec3], light: &LocalLight) -> Vec<Reflection> {
-    let light = prepared(light);
-    receivers
-        .iter()
-        .map(|&s| reflection_of(s, &light))
-        .collect()
+    let light = prepared(light).splat::<Lanes>();
+    let mut out: Vec<Reflection> = receivers
+        .chunks(LANES)
+        .map(|group| solve_group(group, &light))
+        .collect::<Vec<[Reflection; LANES]>>()
+        .into_flattened();
+    out.truncate(receivers.len());
+    out
+}
+
+/// Solves a group of at most [`LANES`] receivers, with the vector
+/// instructions that this CPU has; a short group repeats its last receiver
+/// in the spare lanes.
+fn solve_group(group: &[DVec3], light: &PreparedLight<Lanes>) -> [Reflection; LANES] {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        // SAFETY: this CPU has both features that the function is compiled for.
+        return unsafe { solve_group_avx2_fma(group, light) };
+    }
+    solve_lanes(group, light)
+}
+
+/// [`solve_lanes`] compiled for AVX2 with fused multiply-adds: 4 lanes of
+/// f64 to a register, and `mul_add` one instruction instead of a call.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn solve_group_avx2_fma(group: &[DVec3], light: &PreparedLight<Lanes>) -> [Reflection; LANES] {
+    solve_lanes(group, light)
+}
+
+/// The twin on one group of receivers.
+#[inline(always)]
+fn solve_lanes(group: &[DVec3], light: &PreparedLight<Lanes>) -> [Reflection; LANES] {
+    let lane = |i: usize| group[i.min(group.len() - 1)];
+    let s = V3::new(
+        Lanes::from_fn(|i| lane(i).x),
+        Lanes::from_fn(|i| lane(i).y),
+        Lanes::from_fn(|i| lane(i).z),
+    );
+    let r = twin::reflection_point_prepared(s, light);
+    std::array::from_fn(|i| Reflection {
+        normal: DVec3::new(r.normal.x.0[i], r.normal.y.0[i], r.normal.z.0[i]),
+        status: r.status[i],
+    })
 }
 
 /// The light as the crate's f32 kernel receives it: rounded to f32, then
@@ -110,4 +185,31 @@ pub fn prepared_f32(light: &LocalLight) -> PreparedLight<f32> {
 pub fn reflection_point_f32(s: Vec3, light: &LocalLight) -> (Vec3, Status) {
     let r = twin::reflection_point_prepared(V3::from(s), &prepared_f32(light));
     (r.normal.into(), r.status)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::rng::SplitMix64;
+
+    /// The code this CPU runs ([`solve_group`], AVX2 where it has it) and
+    /// the portable code ([`solve_lanes`] as compiled for the crate's
+    /// target) give the same bits.
+    #[test]
+    fn every_compiled_form_of_the_lanes_gives_the_same_bits() {
+        let mut rng = SplitMix64(3);
+        let bits =
+            |r: &[Reflection; LANES]| r.map(|r| (r.normal.to_array().map(f64::to_bits), r.status));
+        for i in 0..200 {
+            let l = rng.direction() * rng.log_range(1.001, 1e6);
+            let light = prepared(&LocalLight((l, (i % 2) as f64).into())).splat::<Lanes>();
+            let group: Vec<DVec3> = (0..1 + i % LANES)
+                .map(|_| rng.direction() * rng.log_range(0.9, 1e3))
+                .collect();
+            assert_eq!(
+                bits(&solve_group(&group, &light)),
+                bits(&solve_lanes(&group, &light))
+            );
+        }
+    }
 }

@@ -1,9 +1,24 @@
 //! The CPU twin of `shaders/reflection.wgsl`: the same functions, with the
 //! same names, the same stages and the same operations in the same order,
 //! written once and evaluated in either precision ([`Real`] is `f32` or
-//! `f64`). `twin::<f32>` mirrors the crate's f32 kernel; `twin::<f64>` is the
+//! `f64`) or in lanes of f64 ([`crate::math::lanes::F64Lanes`]).
+//! `twin::<f32>` mirrors the crate's f32 kernel; `twin::<f64>` is the
 //! crate's CPU reference ([`crate::reference`]) and mirrors
-//! `shaders/reflection_f64.wgsl`, the f64 kernel.
+//! `shaders/reflection_f64.wgsl`, the f64 kernel; `twin::<F64Lanes<8>>` is
+//! the same f64 twin on eight receivers at once, the fast CPU backend
+//! ([`crate::reference::reflection_points`]).
+//!
+//! # Branches
+//!
+//! Where the WGSL chooses per receiver (an `if` that sets a value), the
+//! twin computes both values and keeps one with [`select`], lane by lane;
+//! it branches only where every lane goes the same way ([`Mask::any`] and
+//! [`Mask::all`] guard the work that no lane needs, such as the exact
+//! squares of a far receiver). So a lane holds exactly the values that the
+//! WGSL's branch gives, and the lanes and one receiver give the same bits
+//! (`tests/lanes.rs`). Newton runs until every lane has converged, each
+//! lane keeping its τ from the step where it did; lanes that are not lit
+//! solve a trivial problem instead (see [`reflection_point_prepared`]).
 //!
 //! # Which WGSL functions have a twin here
 //!
@@ -46,21 +61,20 @@
 
 pub use crate::math::real::{Real, V3, V4};
 
-use crate::math::real::clamp;
-use crate::problem::Status;
+use crate::math::real::{Mask, clamp, select};
 
 /// Result of [`reflection_point`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Reflection<T> {
+pub struct Reflection<T: Real> {
     /// Unit outward normal N at the reflection point; NaN unless lit.
     pub normal: V3<T>,
-    /// What the receiver sees.
-    pub status: Status,
+    /// What the receiver sees ([`crate::Status`], one per lane for lanes).
+    pub status: T::Status,
 }
 
 /// Distance terms of one body (light or receiver) at distance d from the centre.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BodyTerms<T> {
+pub struct BodyTerms<T: Real> {
     /// 1/d; 0 for a light at infinity.
     pub inv: T,
     /// 1 − 1/d, accurate also when d is close to 1.
@@ -71,7 +85,25 @@ pub struct BodyTerms<T> {
     /// 1 − tan(α/2), accurate also for distant bodies.
     pub one_minus_tan_half_cap: T,
     /// |v|² − 1 ≤ 0: the body is inside the sphere or on it.
-    pub inside: bool,
+    pub inside: T::Mask,
+}
+
+impl<T: Real> BodyTerms<T> {
+    /// WGSL `select(f, t, cond)` of every term.
+    #[inline(always)]
+    pub fn select(f: BodyTerms<T>, t: BodyTerms<T>, cond: T::Mask) -> BodyTerms<T> {
+        BodyTerms {
+            inv: select(f.inv, t.inv, cond),
+            one_minus_inv: select(f.one_minus_inv, t.one_minus_inv, cond),
+            tan_half_cap: select(f.tan_half_cap, t.tan_half_cap, cond),
+            one_minus_tan_half_cap: select(
+                f.one_minus_tan_half_cap,
+                t.one_minus_tan_half_cap,
+                cond,
+            ),
+            inside: (f.inside & !cond) | (t.inside & cond),
+        }
+    }
 }
 
 /// The plane of S and L with everything the 1-D solve needs.
@@ -87,6 +119,7 @@ pub struct PlaneFrame<T> {
 
 /// `a*b - c*d` accurate to a few ulp of the result however much the
 /// products cancel (Kahan's algorithm with a fused multiply-add).
+#[inline(always)]
 pub fn difference_of_products<T: Real>(a: T, b: T, c: T, d: T) -> T {
     let cd = c * d;
     let err = (-c).mul_add(d, cd);
@@ -95,6 +128,7 @@ pub fn difference_of_products<T: Real>(a: T, b: T, c: T, d: T) -> T {
 }
 
 /// `a × b`, each component by [`difference_of_products`].
+#[inline(always)]
 pub fn cross_accurate<T: Real>(a: V3<T>, b: V3<T>) -> V3<T> {
     V3::new(
         difference_of_products(a.y, b.z, a.z, b.y),
@@ -105,6 +139,7 @@ pub fn cross_accurate<T: Real>(a: V3<T>, b: V3<T>) -> V3<T> {
 
 /// `|v|² − 1` without the cancellation of forming `|v|²` first: exact
 /// squares (by fma) in a compensated sum.
+#[inline(always)]
 pub fn norm2_minus_one<T: Real>(v: V3<T>) -> T {
     let mut sum = -T::ONE;
     let mut comp = T::ZERO;
@@ -122,11 +157,13 @@ pub fn norm2_minus_one<T: Real>(v: V3<T>) -> T {
 
 /// Power of two k that brings the largest component of v into [0.5, 1),
 /// and 1/k.
+#[inline(always)]
 pub fn pow2_scale<T: Real>(v: V3<T>) -> (T, T) {
     T::pow2_scale_of(v.x.abs().max(v.y.abs().max(v.z.abs())))
 }
 
 /// |v| without overflow or underflow, for any finite v.
+#[inline(always)]
 pub fn length_scaled<T: Real>(v: V3<T>) -> T {
     let k = pow2_scale(v);
     let vs = v * k.0;
@@ -134,7 +171,8 @@ pub fn length_scaled<T: Real>(v: V3<T>) -> T {
 }
 
 /// The terms of a body from 1/d and 1 − 1/d.
-pub fn body_terms_from_inv<T: Real>(inv: T, one_minus_inv: T, inside: bool) -> BodyTerms<T> {
+#[inline(always)]
+pub fn body_terms_from_inv<T: Real>(inv: T, one_minus_inv: T, inside: T::Mask) -> BodyTerms<T> {
     let two = T::lit(2.0);
     let r = T::ONE / (T::ONE + inv);
     let t = (one_minus_inv.max(T::ZERO) * r).sqrt();
@@ -149,38 +187,72 @@ pub fn body_terms_from_inv<T: Real>(inv: T, one_minus_inv: T, inside: bool) -> B
 }
 
 /// Distance terms of a point at v (a receiver, or a point light).
+#[inline(always)]
 pub fn body_terms<T: Real>(v: V3<T>) -> BodyTerms<T> {
     let k = pow2_scale(v);
     let vs = v * k.0;
     let vs2 = vs.dot(vs);
     let inv_scaled = vs2.inverse_sqrt();
     let inv = inv_scaled * k.0;
-    if inv > T::lit(0.5) {
-        // |v| < 2: take |v| − 1 from the accurate |v|² − 1.
+    let mut one_minus_inv = T::ONE - inv;
+    let mut inside = T::Mask::splat(false);
+    // |v| < 2: take |v| − 1 from the accurate |v|² − 1.
+    let near = inv.gt(T::lit(0.5));
+    if near.any() {
         let d = vs2 * inv_scaled * k.1;
         let d2m1 = norm2_minus_one(v);
-        return body_terms_from_inv(inv, d2m1 * inv / (d + T::ONE), d2m1 <= T::ZERO);
+        one_minus_inv = select(one_minus_inv, d2m1 * inv / (d + T::ONE), near);
+        inside = near & d2m1.le(T::ZERO);
     }
-    body_terms_from_inv(inv, T::ONE - inv, false)
+    body_terms_from_inv(inv, one_minus_inv, inside)
 }
 
 /// Distance terms of a homogeneous light.
 pub fn light_terms<T: Real>(light: V4<T>) -> BodyTerms<T> {
-    if light.w == T::ZERO {
-        return body_terms_from_inv(T::ZERO, T::ONE, false);
+    let at_infinity = light.w.eq(T::ZERO);
+    let far = body_terms_from_inv(T::ZERO, T::ONE, T::Mask::splat(false));
+    if at_infinity.all() {
+        return far;
     }
-    body_terms(light.xyz)
+    BodyTerms::select(body_terms(light.xyz), far, at_infinity)
 }
 
 /// Everything that depends on the light alone, computed once.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PreparedLight<T> {
+pub struct PreparedLight<T: Real> {
     /// The light's xyz times a power of two, largest component in [0.5, 1).
     pub dir: V3<T>,
     /// Unit vector towards the light.
     pub u: V3<T>,
     /// Distance terms; 1/d = 0 for a directional light.
     pub terms: BodyTerms<T>,
+}
+
+impl PreparedLight<f64> {
+    /// The same light in every lane of `U` (rounded to `U`'s precision), as
+    /// a uniform reaches every invocation of a kernel.
+    ///
+    /// ```
+    /// use alhazen::math::lanes::F64Lanes;
+    /// use alhazen::math::twin::{V4, prepare_light};
+    /// let light = prepare_light(V4::new(0.0, 0.0, 3.0, 1.0));
+    /// assert_eq!(light.splat::<F64Lanes<4>>().u.z, F64Lanes([1.0; 4]));
+    /// ```
+    pub fn splat<U: Real>(&self) -> PreparedLight<U> {
+        let v3 = |v: V3<f64>| V3::new(U::lit(v.x), U::lit(v.y), U::lit(v.z));
+        let t = self.terms;
+        PreparedLight {
+            dir: v3(self.dir),
+            u: v3(self.u),
+            terms: BodyTerms {
+                inv: U::lit(t.inv),
+                one_minus_inv: U::lit(t.one_minus_inv),
+                tan_half_cap: U::lit(t.tan_half_cap),
+                one_minus_tan_half_cap: U::lit(t.one_minus_tan_half_cap),
+                inside: U::Mask::splat(t.inside),
+            },
+        }
+    }
 }
 
 /// A homogeneous light prepared for [`reflection_point_prepared`].
@@ -205,22 +277,22 @@ pub struct SigmaFrame<T> {
 }
 
 /// See the WGSL `sigma_frame`.
+#[inline(always)]
 pub fn sigma_frame<T: Real>(s: V3<T>, light: &PreparedLight<T>) -> SigmaFrame<T> {
     let ss = s * pow2_scale(s).0;
     let ls = light.dir;
     let norms2 = ss.dot(ss) * ls.dot(ls);
     let mut w = ss.cross(ls);
     let mut w2 = w.dot(w);
-    if w2 < T::lit(0.01) * norms2 {
-        w = cross_accurate(ss, ls);
-        w2 = w.dot(w);
+    let near_axis = w2.lt(T::lit(0.01) * norms2);
+    if near_axis.any() {
+        let accurate = cross_accurate(ss, ls);
+        w = V3::select(w, accurate, near_axis);
+        w2 = select(w2, accurate.dot(accurate), near_axis);
     }
     let norms = norms2.sqrt();
     let c = ss.dot(ls);
-    let mut hx = norms + c;
-    if c < T::ZERO {
-        hx = w2 / (norms - c);
-    }
+    let hx = select(norms + c, w2 / (norms - c), c.lt(T::ZERO));
     SigmaFrame {
         w,
         w2,
@@ -229,6 +301,7 @@ pub fn sigma_frame<T: Real>(s: V3<T>, light: &PreparedLight<T>) -> SigmaFrame<T>
 }
 
 /// The plane of S and the light, with the half angle of σ.
+#[inline(always)]
 pub fn plane_frame<T: Real>(sigma: &SigmaFrame<T>, light: &PreparedLight<T>) -> PlaneFrame<T> {
     // Re-orthogonalised against u and normalised by its own length (see the
     // WGSL for why), after a power-of-two scaling.
@@ -236,33 +309,29 @@ pub fn plane_frame<T: Real>(sigma: &SigmaFrame<T>, light: &PreparedLight<T>) -> 
     v = v - light.u * v.dot(light.u);
     let vs = v * pow2_scale(v).0;
     let v2 = vs.dot(vs);
-    v = V3::ZERO;
-    if v2 > T::ZERO {
-        v = vs * v2.inverse_sqrt();
-    }
+    v = V3::select(V3::ZERO, vs * v2.inverse_sqrt(), v2.gt(T::ZERO));
     let (hx, hy) = sigma.h;
     let h2 = hx * hx + hy * hy;
-    let mut half_sigma = (T::ZERO, T::ONE);
-    if h2 > T::ZERO {
-        let k = h2.inverse_sqrt();
-        half_sigma = (hx * k, hy * k);
-    }
+    let k = h2.inverse_sqrt();
+    let some = h2.gt(T::ZERO);
     PlaneFrame {
         u: light.u,
         v,
-        half_sigma,
+        half_sigma: (select(T::ZERO, hx * k, some), select(T::ONE, hy * k, some)),
     }
 }
 
-/// True when S sees no point of the sphere that the light also sees.
-pub fn is_shadowed<T: Real>(h: (T, T), light: &BodyTerms<T>, receiver: &BodyTerms<T>) -> bool {
+/// True where S sees no point of the sphere that the light also sees.
+#[inline(always)]
+pub fn is_shadowed<T: Real>(h: (T, T), light: &BodyTerms<T>, receiver: &BodyTerms<T>) -> T::Mask {
     let one_minus_tt =
         light.one_minus_tan_half_cap + light.tan_half_cap * receiver.one_minus_tan_half_cap;
     let tan_sum = light.tan_half_cap + receiver.tan_half_cap;
-    h.1 * one_minus_tt >= h.0 * tan_sum
+    (h.1 * one_minus_tt).ge(h.0 * tan_sum)
 }
 
 /// The division-free reflection residual and its derivative in τ = tan(φ/2).
+#[inline(always)]
 pub fn reflection_residual<T: Real>(
     tau: T,
     h: (T, T),
@@ -284,22 +353,21 @@ pub fn reflection_residual<T: Real>(
 }
 
 /// The arc that both the light and S see, as a τ bracket (lo, hi).
+#[inline(always)]
 pub fn visible_bracket<T: Real>(
     h: (T, T),
     light: &BodyTerms<T>,
     receiver: &BodyTerms<T>,
 ) -> (T, T) {
     let (hx, hy) = h;
-    let mut hi = light.tan_half_cap;
-    if hy < light.tan_half_cap * hx {
-        hi = hy / hx;
-    }
+    let hi = select(light.tan_half_cap, hy / hx, hy.lt(light.tan_half_cap * hx));
     let ts = receiver.tan_half_cap;
     let lo = T::ZERO.max((hy - hx * ts) / (hx + hy * ts));
     (lo, hi)
 }
 
 /// The flat-mirror split of the angle, clamped to the bracket.
+#[inline(always)]
 pub fn initial_guess<T: Real>(
     h: (T, T),
     light: &BodyTerms<T>,
@@ -312,81 +380,97 @@ pub fn initial_guess<T: Real>(
 }
 
 /// Root τ of the residual for a lit receiver: bracketed Newton from
-/// [`initial_guess`], at most [`Real::MAX_NEWTON_STEPS`] steps.
+/// [`initial_guess`], at most [`Real::MAX_NEWTON_STEPS`] steps. Each lane
+/// stops where it converges (it keeps its τ while the others go on), and
+/// the loop ends when every lane has.
+#[inline(always)]
 pub fn solve_in_plane<T: Real>(h: (T, T), light: &BodyTerms<T>, receiver: &BodyTerms<T>) -> T {
     let bracket = visible_bracket(h, light, receiver);
     let (mut lo, mut hi) = bracket;
     let mut tau = initial_guess(h, light, receiver, bracket);
     let mut previous = T::ZERO;
+    let mut done = T::Mask::splat(false);
     for _ in 0..T::MAX_NEWTON_STEPS {
         let r = reflection_residual(tau, h, light, receiver);
-        if r.0 == T::ZERO {
+        done = done | r.0.eq(T::ZERO);
+        if done.all() {
             break;
         }
-        if r.0 > T::ZERO {
-            lo = tau;
-        } else {
-            hi = tau;
-        }
+        let above = r.0.gt(T::ZERO);
+        lo = select(lo, tau, above);
+        hi = select(tau, hi, above);
         let mut next = tau - r.0 / r.1;
-        let newton = next >= lo && next <= hi;
-        if !newton {
-            next = T::lit(0.5) * (lo + hi);
-        }
-        let step = next - tau;
-        tau = next;
+        let newton = next.ge(lo) & next.le(hi);
+        next = select(T::lit(0.5) * (lo + hi), next, newton);
+        let step = select(next - tau, T::ZERO, done);
+        tau = select(next, tau, done);
         let tolerance = T::NEWTON_TOLERANCE * tau;
-        if step.abs() <= tolerance || step.abs() * step * step <= tolerance * previous * previous {
+        done = done
+            | step.abs().le(tolerance)
+            | (step.abs() * step * step).le(tolerance * previous * previous);
+        if done.all() {
             break;
         }
-        previous = if newton { step } else { T::ZERO };
+        previous = select(T::ZERO, step, newton);
     }
     tau
 }
 
 /// N = cos φ u + sin φ v from τ = tan(φ/2), without trigonometry.
+#[inline(always)]
 pub fn normal_from_tau<T: Real>(frame: &PlaneFrame<T>, tau: T) -> V3<T> {
     let k2 = T::ONE / (T::ONE + tau * tau);
     frame.u * ((T::ONE - tau) * (T::ONE + tau) * k2) + frame.v * (T::lit(2.0) * tau * k2)
 }
 
 /// Status of a receiver without solving for N.
-pub fn receiver_status_prepared<T: Real>(s: V3<T>, light: &PreparedLight<T>) -> Status {
+pub fn receiver_status_prepared<T: Real>(s: V3<T>, light: &PreparedLight<T>) -> T::Status {
     let receiver = body_terms(s);
-    if receiver.inside {
-        return Status::Inside;
+    if receiver.inside.all() {
+        return T::status(receiver.inside, receiver.inside);
     }
-    if is_shadowed(sigma_frame(s, light).h, &light.terms, &receiver) {
-        return Status::Shadowed;
-    }
-    Status::Lit
+    let shadowed = is_shadowed(sigma_frame(s, light).h, &light.terms, &receiver);
+    T::status(receiver.inside, shadowed)
 }
 
 /// [`receiver_status_prepared`] for a homogeneous light.
-pub fn receiver_status<T: Real>(s: V3<T>, light: V4<T>) -> Status {
+pub fn receiver_status<T: Real>(s: V3<T>, light: V4<T>) -> T::Status {
     receiver_status_prepared(s, &prepare_light(light))
 }
 
 /// Point of reflection on the unit sphere for a receiver at sphere-local
 /// `s` and a prepared light: N, or why there is none.
+///
+/// The lanes that are not lit solve σ = 0 instead (h = (1, 0)), whose
+/// bracket is the single point τ = 0, so that they end Newton at its first
+/// step; their N is then NaN.
+#[inline(always)]
 pub fn reflection_point_prepared<T: Real>(s: V3<T>, light: &PreparedLight<T>) -> Reflection<T> {
-    let none = |status| Reflection {
-        normal: V3::splat(T::nan()),
-        status,
-    };
+    let nan = V3::splat(T::nan());
     let receiver = body_terms(s);
-    if receiver.inside {
-        return none(Status::Inside);
+    if receiver.inside.all() {
+        return Reflection {
+            normal: nan,
+            status: T::status(receiver.inside, receiver.inside),
+        };
     }
     let sigma = sigma_frame(s, light);
-    if is_shadowed(sigma.h, &light.terms, &receiver) {
-        return none(Status::Shadowed);
+    let shadowed = is_shadowed(sigma.h, &light.terms, &receiver);
+    let status = T::status(receiver.inside, shadowed);
+    let lit = !(receiver.inside | shadowed);
+    if !lit.any() {
+        return Reflection {
+            normal: nan,
+            status,
+        };
     }
     let frame = plane_frame(&sigma, light);
-    let tau = solve_in_plane(frame.half_sigma, &light.terms, &receiver);
+    let (hx, hy) = frame.half_sigma;
+    let h = (select(T::ONE, hx, lit), select(T::ZERO, hy, lit));
+    let tau = solve_in_plane(h, &light.terms, &receiver);
     Reflection {
-        normal: normal_from_tau(&frame, tau),
-        status: Status::Lit,
+        normal: V3::select(nan, normal_from_tau(&frame, tau), lit),
+        status,
     }
 }
 
@@ -394,4 +478,38 @@ pub fn reflection_point_prepared<T: Real>(s: V3<T>, light: &PreparedLight<T>) ->
 /// sphere-local.
 pub fn reflection_point<T: Real>(s: V3<T>, light: V4<T>) -> Reflection<T> {
     reflection_point_prepared(s, &prepare_light(light))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::Status;
+
+    /// What [`reflection_point_prepared`] relies on for the lanes that are
+    /// not lit: with h = (1, 0) the bracket is τ = 0 alone and Newton ends
+    /// at its first step with τ = 0, whatever the receiver's terms (even
+    /// NaN ones, as at the centre).
+    #[test]
+    fn sigma_zero_ends_newton_at_tau_zero_whatever_the_terms() {
+        let light = light_terms(V4::new(0.0f64, 0.0, 3.0, 1.0));
+        for s in [V3::ZERO, V3::new(0.5, 0.0, 0.0), V3::new(0.0, -7.0, 1.0)] {
+            let receiver = body_terms(s);
+            assert_eq!(solve_in_plane((1.0, 0.0), &light, &receiver), 0.0, "{s:?}");
+        }
+        let nan = body_terms_from_inv(f64::NAN, f64::NAN, false);
+        assert_eq!(solve_in_plane((1.0, 0.0), &light, &nan), 0.0);
+    }
+
+    #[test]
+    fn inside_takes_precedence_over_shadowed() {
+        let light = prepare_light(V4::new(0.0f64, 0.0, 3.0, 1.0));
+        assert_eq!(
+            receiver_status_prepared(V3::new(0.0, 0.0, -0.5), &light),
+            Status::Inside
+        );
+        assert_eq!(
+            receiver_status_prepared(V3::new(0.0, 0.0, -2.0), &light),
+            Status::Shadowed
+        );
+    }
 }

@@ -10,7 +10,9 @@
 // with the same operations in the same order except in the exact-arithmetic
 // region, where `difference_of_products`, `cross_accurate` and
 // `norm2_minus_one` are exact by a fused multiply-add instead of 12-bit
-// splits. Its header lists every pair. It is written once for f32 and f64.
+// splits. Its header lists every pair. It is written once for f32, f64 and
+// lanes of f64 (the fast CPU backend): where a function here branches per
+// receiver, the twin computes both values and keeps one with `select`.
 //
 // Everything is in sphere-local coordinates: the sphere is the unit sphere at
 // the origin. The host maps world coordinates with (X - C) / R in f64.

@@ -67,31 +67,39 @@ pub(super) fn targets(timing: &[TimingRow]) -> Vec<Target> {
     out
 }
 
-/// f64 end to end on the GPU against the fast CPU backend (the f64
-/// reference) on the same receivers as points, and the fast CPU backend
-/// against the `roots` baseline.
+/// f64 end to end on the GPU against the CPU in f64 on the same receivers
+/// as points, and the fast CPU backend against the `roots` baseline.
+///
+/// The GPU targets (≥ 5× by kernel time, ≥ 2× by wall time) were set
+/// against "the current f64 CPU reference (rayon)" of the time, about
+/// 390 ns per receiver: Eberly's quartic, still timed as its own row. The
+/// fast CPU backend that has replaced it as the reference is about ten
+/// times faster; the same ratios against it are reported too, as a
+/// stricter reading.
 fn f64_targets<'a>(
     size: u32,
     find: &dyn Fn(&str, &str) -> Option<&'a TimingRow>,
     push: &mut dyn FnMut(String, f64, f64),
 ) {
-    if let (Some(g), Some(cpu)) = (
-        find("gpu f64 end to end", "points"),
-        find("cpu f64 fast rayon", "points"),
-    ) {
-        let kernel = g.kernel.map_or(g.wall.median_ms, |k| k.median_ms);
-        push(
-            format!("{size}²: cpu f64 fast rayon wall / gpu f64 end to end kernel time"),
-            cpu.wall.median_ms / kernel,
-            5.0,
-        );
-        push(
-            format!(
-                "{size}²: cpu f64 fast rayon wall / gpu f64 end to end wall time (upload + readback)"
-            ),
-            cpu.wall.median_ms / g.wall.median_ms,
-            2.0,
-        );
+    for cpu_name in ["cpu f64 eberly quartic rayon", "cpu f64 fast rayon"] {
+        if let (Some(g), Some(cpu)) = (
+            find("gpu f64 end to end", "points"),
+            find(cpu_name, "points"),
+        ) {
+            let kernel = g.kernel.map_or(g.wall.median_ms, |k| k.median_ms);
+            push(
+                format!("{size}²: {cpu_name} wall / gpu f64 end to end kernel time"),
+                cpu.wall.median_ms / kernel,
+                5.0,
+            );
+            push(
+                format!(
+                    "{size}²: {cpu_name} wall / gpu f64 end to end wall time (upload + readback)"
+                ),
+                cpu.wall.median_ms / g.wall.median_ms,
+                2.0,
+            );
+        }
     }
     // The fast CPU backend at most the `roots` baseline's time per receiver.
     if let (Some(fast), Some(roots)) = (
