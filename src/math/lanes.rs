@@ -31,12 +31,18 @@ pub struct LaneMask<const N: usize>([u64; N]);
 
 impl<const N: usize> LaneMask<N> {
     /// Lane `i` is `f(i)`.
+    ///
+    /// ```
+    /// use alhazen::math::lanes::LaneMask;
+    /// let odd = LaneMask::<4>::from_fn(|i| i % 2 == 1);
+    /// assert!(!odd.lane(0) && odd.lane(1));
+    /// ```
     #[inline(always)]
     pub fn from_fn(mut f: impl FnMut(usize) -> bool) -> LaneMask<N> {
         LaneMask(array::from_fn(|i| if f(i) { u64::MAX } else { 0 }))
     }
 
-    /// Lane `i`.
+    /// Lane `i` (see [`LaneMask::from_fn`]).
     #[inline(always)]
     pub fn lane(self, i: usize) -> bool {
         self.0[i] != 0
@@ -45,6 +51,11 @@ impl<const N: usize> LaneMask<N> {
 
 impl<const N: usize> F64Lanes<N> {
     /// Lane `i` is `f(i)`.
+    ///
+    /// ```
+    /// use alhazen::math::lanes::F64Lanes;
+    /// assert_eq!(F64Lanes::<3>::from_fn(|i| i as f64), F64Lanes([0.0, 1.0, 2.0]));
+    /// ```
     #[inline(always)]
     pub fn from_fn(f: impl FnMut(usize) -> f64) -> F64Lanes<N> {
         F64Lanes(array::from_fn(f))

@@ -24,6 +24,12 @@ use crate::problem::Status;
 
 /// The result of comparing [`Real`]s: a `bool` for one receiver, one per
 /// lane for several.
+///
+/// ```
+/// use alhazen::math::real::Mask;
+/// assert!(<bool as Mask>::splat(true).all());
+/// assert!(!false.any());
+/// ```
 pub trait Mask:
     Copy
     + Debug

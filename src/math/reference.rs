@@ -8,7 +8,9 @@
 //! with AVX2 and FMA runs a copy compiled for them (chosen at run time), in
 //! which the exact squares' `mul_add` is one instruction rather than a call
 //! to libm's `fma`; other CPUs run the portable copy. Every copy gives the
-//! bits of [`reflection_point`] for each receiver.
+//! bits of [`reflection_point`] for each receiver: each lane does the same
+//! f64 operations as the scalar twin, which `tests/lanes.rs` and this
+//! module's tests check on both copies.
 //!
 //! ```
 //! use alhazen::reference::reflection_point;
@@ -23,7 +25,7 @@ use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
 use crate::math::lanes::F64Lanes;
-use crate::math::twin::{self, BodyTerms, PreparedLight, V3, V4};
+use crate::math::twin::{self, PreparedLight, V3, V4};
 use crate::problem::{LocalLight, Status};
 
 /// Receivers that the batch solves ([`reflection_points`],
@@ -96,7 +98,9 @@ pub fn receiver_status(s: DVec3, light: &LocalLight) -> Status {
 /// let receivers: Vec<DVec3> = (0..9).map(|i| DVec3::new(i as f64 - 4.0, 0.0, 2.0)).collect();
 /// let batch = reflection_points(&receivers, &light);
 /// for (s, r) in receivers.iter().zip(&batch) {
-///     assert_eq!(format!("{r:?}"), format!("{:?}", reflection_point(*s, &light)));
+///     let one = reflection_point(*s, &light);
+///     assert_eq!(r.status, one.status);
+///     assert_eq!(r.normal.to_array().map(f64::to_bits), one.normal.to_array().map(f64::to_bits));
 /// }
 /// ```
 pub fn reflection_points(receivers: &[DVec3], light: &LocalLight) -> Vec<Reflection> {
@@ -146,6 +150,7 @@ fn solve_group_avx2_fma(group: &[DVec3], light: &PreparedLight<Lanes>) -> [Refle
 /// The twin on one group of receivers.
 #[inline(always)]
 fn solve_lanes(group: &[DVec3], light: &PreparedLight<Lanes>) -> [Reflection; LANES] {
+    debug_assert!(!group.is_empty() && group.len() <= LANES);
     let lane = |i: usize| group[i.min(group.len() - 1)];
     let s = V3::new(
         Lanes::from_fn(|i| lane(i).x),
@@ -163,20 +168,7 @@ fn solve_lanes(group: &[DVec3], light: &PreparedLight<Lanes>) -> [Reflection; LA
 /// prepared on the host in f64 ([`prepared`]) and rounded to f32 again, so
 /// that a light just above the surface costs no accuracy.
 pub fn prepared_f32(light: &LocalLight) -> PreparedLight<f32> {
-    let p = prepared(&light.rounded_to_f32());
-    let v3 = |v: V3<f64>| V3::new(v.x as f32, v.y as f32, v.z as f32);
-    let t = p.terms;
-    PreparedLight {
-        dir: v3(p.dir),
-        u: v3(p.u),
-        terms: BodyTerms {
-            inv: t.inv as f32,
-            one_minus_inv: t.one_minus_inv as f32,
-            tan_half_cap: t.tan_half_cap as f32,
-            one_minus_tan_half_cap: t.one_minus_tan_half_cap as f32,
-            inside: false,
-        },
-    }
+    prepared(&light.rounded_to_f32()).splat::<f32>()
 }
 
 /// The f32 twin of the crate's kernel for one receiver: what the GPU
@@ -192,24 +184,43 @@ mod tests {
     use super::*;
     use crate::math::rng::SplitMix64;
 
-    /// The code this CPU runs ([`solve_group`], AVX2 where it has it) and
-    /// the portable code ([`solve_lanes`] as compiled for the crate's
-    /// target) give the same bits.
+    fn bits(r: &Reflection) -> ([u64; 3], Status) {
+        (r.normal.to_array().map(f64::to_bits), r.status)
+    }
+
+    /// Both compiled forms of the lanes, the portable one ([`solve_lanes`]
+    /// as compiled for the crate's target) and the one this CPU runs
+    /// ([`solve_group`], AVX2 where it has it), give the scalar twin's bits
+    /// on groups that mix lit, shadowed and inside receivers, σ ≈ π, the
+    /// surface and the centre, of every length.
     #[test]
-    fn every_compiled_form_of_the_lanes_gives_the_same_bits() {
+    fn both_compiled_forms_of_the_lanes_give_the_scalar_twins_bits() {
         let mut rng = SplitMix64(3);
-        let bits =
-            |r: &[Reflection; LANES]| r.map(|r| (r.normal.to_array().map(f64::to_bits), r.status));
-        for i in 0..200 {
+        let mut statuses = [0; 3];
+        for i in 0..400 {
             let l = rng.direction() * rng.log_range(1.001, 1e6);
-            let light = prepared(&LocalLight((l, (i % 2) as f64).into())).splat::<Lanes>();
+            let light = LocalLight((l, (i % 2) as f64).into());
+            let lanes = prepared(&light).splat::<Lanes>();
             let group: Vec<DVec3> = (0..1 + i % LANES)
-                .map(|_| rng.direction() * rng.log_range(0.9, 1e3))
+                .map(|k| match (i + k) % 5 {
+                    0 => {
+                        (l.any_orthonormal_vector() * 10f64.powi(-(k as i32) - 3) - l.normalize())
+                            * 3.0
+                    }
+                    1 if k == 0 => DVec3::ZERO,
+                    1 => rng.direction(),
+                    _ => rng.direction() * rng.log_range(0.9, 1e3),
+                })
                 .collect();
-            assert_eq!(
-                bits(&solve_group(&group, &light)),
-                bits(&solve_lanes(&group, &light))
-            );
+            let portable = solve_lanes(&group, &lanes);
+            let dispatched = solve_group(&group, &lanes);
+            for (k, s) in group.iter().enumerate() {
+                let one = reflection_point(*s, &light);
+                statuses[one.status.code() as usize] += 1;
+                assert_eq!(bits(&portable[k]), bits(&one), "portable, {s:?}");
+                assert_eq!(bits(&dispatched[k]), bits(&one), "dispatched, {s:?}");
+            }
         }
+        assert!(statuses.iter().all(|&n| n > 50), "{statuses:?}");
     }
 }

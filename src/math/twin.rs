@@ -14,11 +14,13 @@
 //! twin computes both values and keeps one with [`select`], lane by lane;
 //! it branches only where every lane goes the same way ([`Mask::any`] and
 //! [`Mask::all`] guard the work that no lane needs, such as the exact
-//! squares of a far receiver). So a lane holds exactly the values that the
-//! WGSL's branch gives, and the lanes and one receiver give the same bits
-//! (`tests/lanes.rs`). Newton runs until every lane has converged, each
-//! lane keeping its τ from the step where it did; lanes that are not lit
-//! solve a trivial problem instead (see [`reflection_point_prepared`]).
+//! squares of a far receiver). So a lane does the f64 operations of the
+//! branch that the scalar twin takes for that receiver, and the lanes and
+//! one receiver give the same bits (checked by `tests/lanes.rs` and the
+//! tests of [`crate::reference`]). Newton runs until every lane has
+//! converged or [`Real::MAX_NEWTON_STEPS`] are done, each lane keeping its
+//! τ from the step where it converged; lanes that are not lit solve a
+//! trivial problem instead (see [`reflection_point_prepared`]).
 //!
 //! # Which WGSL functions have a twin here
 //!
@@ -90,6 +92,12 @@ pub struct BodyTerms<T: Real> {
 
 impl<T: Real> BodyTerms<T> {
     /// WGSL `select(f, t, cond)` of every term.
+    ///
+    /// ```
+    /// use alhazen::math::twin::{body_terms, BodyTerms, V3};
+    /// let (near, far) = (body_terms(V3::new(0.0f64, 0.0, 1.5)), body_terms(V3::new(0.0, 0.0, 9.0)));
+    /// assert_eq!(BodyTerms::select(near, far, true), far);
+    /// ```
     #[inline(always)]
     pub fn select(f: BodyTerms<T>, t: BodyTerms<T>, cond: T::Mask) -> BodyTerms<T> {
         BodyTerms {
@@ -498,6 +506,57 @@ mod tests {
         }
         let nan = body_terms_from_inv(f64::NAN, f64::NAN, false);
         assert_eq!(solve_in_plane((1.0, 0.0), &light, &nan), 0.0);
+    }
+
+    /// A light per lane, point and directional mixed, is prepared as each
+    /// would be alone (the light's select in `light_terms`).
+    #[test]
+    fn lights_prepared_in_lanes_are_those_prepared_alone() {
+        use crate::math::lanes::F64Lanes;
+        let lights = [
+            [0.0, 0.0, 3.0, 1.0],
+            [1.0, 2.0, 0.5, 0.0],
+            [0.3, 0.1, 1.000_000_1, 1.0],
+            [5e7, 1.0, 0.0, 1.0],
+        ];
+        let lane = |c: usize| F64Lanes::<4>::from_fn(|i| lights[i][c]);
+        let p = prepare_light(V4 {
+            xyz: V3::new(lane(0), lane(1), lane(2)),
+            w: lane(3),
+        });
+        for (i, l) in lights.iter().enumerate() {
+            let one = prepare_light(V4::new(l[0], l[1], l[2], l[3]));
+            let t = &p.terms;
+            let got = [
+                p.dir.x,
+                p.dir.y,
+                p.dir.z,
+                p.u.x,
+                p.u.y,
+                p.u.z,
+                t.inv,
+                t.one_minus_inv,
+                t.tan_half_cap,
+                t.one_minus_tan_half_cap,
+            ]
+            .map(|x| x.0[i].to_bits());
+            let o = &one.terms;
+            let want = [
+                one.dir.x,
+                one.dir.y,
+                one.dir.z,
+                one.u.x,
+                one.u.y,
+                one.u.z,
+                o.inv,
+                o.one_minus_inv,
+                o.tan_half_cap,
+                o.one_minus_tan_half_cap,
+            ]
+            .map(f64::to_bits);
+            assert_eq!(got, want, "light {i}");
+            assert_eq!(t.inside.lane(i), o.inside);
+        }
     }
 
     #[test]

@@ -101,6 +101,17 @@ fn f64_targets<'a>(
             );
         }
     }
+    // The fast CPU backend ≥ 4× faster than the reference of the time.
+    if let (Some(fast), Some(quartic)) = (
+        find("cpu f64 fast rayon", "points"),
+        find("cpu f64 eberly quartic rayon", "points"),
+    ) {
+        push(
+            format!("{size}²: cpu f64 eberly quartic rayon / cpu f64 fast rayon, ns per receiver"),
+            quartic.ns_per_receiver / fast.ns_per_receiver,
+            4.0,
+        );
+    }
     // The fast CPU backend at most the `roots` baseline's time per receiver.
     if let (Some(fast), Some(roots)) = (
         find("cpu f64 fast rayon", "points"),

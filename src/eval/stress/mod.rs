@@ -138,10 +138,7 @@ pub fn run_scenes_with(
     times.truth = start.elapsed();
 
     let start = Instant::now();
-    let references: Vec<reference::Reflection> = flat
-        .par_iter()
-        .map(|&(i, s)| reference::reflection_point(s, &scenes[i].light))
-        .collect();
+    let references = cpu_run(scenes);
     times.reference = start.elapsed();
 
     let start = Instant::now();
@@ -191,6 +188,16 @@ pub fn run_scenes_with(
         points,
         times,
     })
+}
+
+/// The fast CPU backend itself on every scene: each scene's receivers in
+/// lanes, as `--backend cpu` solves them, scene after scene.
+fn cpu_run(scenes: &[Scene]) -> Vec<reference::Reflection> {
+    scenes
+        .par_iter()
+        .map(|sc| reference::reflection_points_serial(&sc.receivers, &sc.light))
+        .collect::<Vec<_>>()
+        .concat()
 }
 
 /// What `alhazen stress` writes besides the table.
