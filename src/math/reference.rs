@@ -105,25 +105,29 @@ pub fn receiver_status(s: DVec3, light: &LocalLight) -> Status {
 /// ```
 pub fn reflection_points(receivers: &[DVec3], light: &LocalLight) -> Vec<Reflection> {
     let light = prepared(light).splat::<Lanes>();
-    let mut out: Vec<Reflection> = receivers
+    let groups = receivers
         .par_chunks(LANES)
         .with_min_len(GROUPS_PER_TASK)
         .map(|group| solve_group(group, &light))
-        .collect::<Vec<[Reflection; LANES]>>()
-        .into_flattened();
-    out.truncate(receivers.len());
-    out
+        .collect();
+    ungrouped(groups, receivers.len())
 }
 
 /// [`reflection_points`] on the calling thread only.
 pub fn reflection_points_serial(receivers: &[DVec3], light: &LocalLight) -> Vec<Reflection> {
     let light = prepared(light).splat::<Lanes>();
-    let mut out: Vec<Reflection> = receivers
+    let groups = receivers
         .chunks(LANES)
         .map(|group| solve_group(group, &light))
-        .collect::<Vec<[Reflection; LANES]>>()
-        .into_flattened();
-    out.truncate(receivers.len());
+        .collect();
+    ungrouped(groups, receivers.len())
+}
+
+/// The results of `n` receivers from their groups, in place: the spare
+/// lanes of the last group dropped.
+fn ungrouped(groups: Vec<[Reflection; LANES]>, n: usize) -> Vec<Reflection> {
+    let mut out = groups.into_flattened();
+    out.truncate(n);
     out
 }
 
