@@ -2,8 +2,9 @@
 //! dispatch, readback), for the default solver and the store-only floor.
 //! `alhazen report` gives the timestamp-query kernel times.
 
+use alhazen::GpuSolver;
 use alhazen::eval::report::Workload;
-use alhazen::gpu::{GpuSolver, Job};
+use alhazen::gpu::Job;
 use alhazen::{Output, ReceiverKind, Solver, Variant};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 

@@ -16,7 +16,8 @@ use bytemuck::{Pod, Zeroable};
 use glam::{DVec3, Vec3};
 use wgpu::util::DeviceExt;
 
-use alhazen::gpu::kernel::{KernelBindings, PlaneGrid};
+use alhazen::KernelBindings;
+use alhazen::gpu::PlaneGrid;
 use alhazen::{
     Kernel, KernelParams, Light, Output, ReceiverKind, Setup, Sphere, Variant, WorldPoint,
 };
@@ -139,7 +140,7 @@ fn main() -> Result<()> {
 
     // The engine owns its device; alhazen only borrows it.
     let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
-    descriptor.backends = alhazen::gpu::device::requested_backends()?;
+    descriptor.backends = alhazen::gpu::requested_backends()?;
     let instance = wgpu::Instance::new(descriptor);
     let adapter = pollster::block_on(instance.request_adapter(&Default::default()))
         .context("no GPU adapter (install lavapipe: apt-get install mesa-vulkan-drivers)")?;

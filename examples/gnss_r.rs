@@ -7,12 +7,14 @@
 //! Run: `cargo run --release --example gnss_r`. It exits non-zero if the
 //! f64 GPU or the CPU result is more than 1 mm from the truth.
 
-use alhazen::gpu::{GpuSolver, Job, OutputData};
-use alhazen::kernel::{Precision, pack_receivers, pack_receivers_f64};
+use alhazen::GpuSolver;
+use alhazen::Precision;
+use alhazen::gpu::{Job, OutputData};
+use alhazen::gpu::{pack_receivers, pack_receivers_f64};
 use alhazen::math::optics::optics;
 use alhazen::{
     KernelParams, Light, LightKind, LocalLight, Output, ReceiverKind, Setup, Sphere, Variant,
-    WorldPoint, reference, truth,
+    WorldPoint, math::reference, math::truth,
 };
 use glam::DVec3;
 

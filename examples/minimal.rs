@@ -1,15 +1,15 @@
 //! The kernel in an engine, in 20 lines: your device, your buffers, your
 //! encoder. The sphere is not the unit sphere at the origin, so the world
 //! receiver must be made sphere-local ([`Sphere::local`]) before it is packed;
-//! the example checks its answer against `alhazen::solve::solve()` and exits
-//! non-zero when they disagree.
-use alhazen::gpu::{download, kernel, kernel::KernelBindings};
-use alhazen::io::Normals;
+//! the example checks its answer against `alhazen::solve()` and exits
+//! non-zero when they disagree. It needs only the lean library
+//! (`default-features = false`).
+use alhazen::glam::{DVec3, Vec3};
+use alhazen::gpu::{download, output_buffer, pack_receivers, receivers_buffer};
 use alhazen::{
-    Backend, GpuContext, Kernel, KernelParams, Light, Output, ReceiverKind, Setup, Sphere, Variant,
-    WorldPoint,
+    Backend, GpuContext, Kernel, KernelBindings, KernelParams, Light, Normals, Output,
+    ReceiverKind, Setup, Sphere, Variant, WorldPoint,
 };
-use glam::DVec3;
 
 fn main() -> anyhow::Result<()> {
     let gpu = GpuContext::new()?; // or the device your engine already has
@@ -20,9 +20,9 @@ fn main() -> anyhow::Result<()> {
         &gpu.device,
         &Variant::new(ReceiverKind::Points, &[Output::Normal])?,
     )?;
-    let receivers = kernel::pack_receivers(&[sphere.local(receiver)]);
-    let input = kernel::receivers_buffer(&gpu.device, &receivers);
-    let normals = kernel::output_buffer(&gpu.device, Output::Normal, 1);
+    let receivers = pack_receivers(&[sphere.local(receiver)]);
+    let input = receivers_buffer(&gpu.device, &receivers);
+    let normals = output_buffer(&gpu.device, Output::Normal, 1);
     let bindings = KernelBindings::points(&input)
         .with_output(Output::Normal, normals.as_entire_buffer_binding());
     let params = KernelParams::points(&setup.local_light()?, &sphere, 1.0, 1);
@@ -30,14 +30,14 @@ fn main() -> anyhow::Result<()> {
     kernel.record(&gpu.device, &mut encoder, &params, &bindings)?;
     gpu.queue.submit([encoder.finish()]); // your submit: the kernel never submits
     let n: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&download(&gpu, &normals)?);
-    let n = glam::Vec3::from_slice(&n[0][..3]).as_dvec3();
+    let n = Vec3::from_slice(&n[0][..3]).as_dvec3();
     println!("reflection point normal N = {n:?}");
 
     // The check: the same receiver through the library's own solve (CPU f64).
     let solved = alhazen::solve(&setup, &[receiver.0], Backend::Cpu, None)?;
     let reference = match &solved.normals {
         Normals::F64(n) => DVec3::from_array(n[0]),
-        Normals::F32(n) => glam::Vec3::from_array(n[0]).as_dvec3(),
+        Normals::F32(n) => Vec3::from_array(n[0]).as_dvec3(),
     };
     let angle = n.angle_between(reference);
     println!("solve() gives N = {reference:?}; angle between them {angle:.2e} rad");

@@ -11,7 +11,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use alhazen::gpu::GpuSolver;
+use alhazen::GpuSolver;
 use alhazen::{Backend, Light, Setup, Sphere};
 use glam::DVec3;
 

@@ -10,13 +10,14 @@ use std::time::{Duration, Instant};
 
 use glam::DVec3;
 
+use crate::Backend;
 use crate::error::Result;
 use crate::gpu::GpuSolver;
-use crate::io::{PointsReader, refuse_overwrite, write_solve_npz_streamed};
+use crate::io::{DType, LiveFiles, PointsReader, refuse_overwrite, write_solve_npz_streamed};
 use crate::problem::{Setup, Status, StatusCounts};
 use crate::progress::{NoProgress, Progress};
 use crate::shader::variant::{Precision, Solver};
-use crate::solve::{Backend, PointSolve, SolvedChunk};
+use crate::solve::{PointSolve, SolvedChunk};
 
 /// Receivers per chunk by default: 1 Mi rows, about 24 MiB of f64 points
 /// and 12 MiB of f32 normals in flight per stage.
@@ -39,6 +40,9 @@ pub struct FileOptions {
     pub progress: Arc<dyn Progress>,
     /// The GPU kernel's precision ([`Precision::F64`]: f64 end to end).
     pub precision: Precision,
+    /// Where the output's temporary file is listed while it is written,
+    /// for a signal handler ([`LiveFiles::remove_all`]).
+    pub live: Arc<LiveFiles>,
 }
 
 impl Default for FileOptions {
@@ -48,6 +52,7 @@ impl Default for FileOptions {
             compress: false,
             progress: Arc::new(NoProgress),
             precision: Precision::F32,
+            live: Arc::default(),
         }
     }
 }
@@ -127,11 +132,11 @@ impl FileSolved {
 /// else; on any error, `out` is left as it was.
 ///
 /// ```
-/// use alhazen::{Backend, Light, Setup, Solver, Sphere, batch};
+/// use alhazen::{Backend, batch, Light, Setup, Solver, Sphere};
 /// use glam::DVec3;
 /// let dir = tempfile::tempdir().unwrap();
 /// let (points, out) = (dir.path().join("p.npy"), dir.path().join("r.npz"));
-/// alhazen::io::write_points_npy(&points, &[DVec3::new(14.0, 0.0, 4.0)])?;
+/// alhazen::io::write_points_npy(&points, &Default::default(), &[DVec3::new(14.0, 0.0, 4.0)])?;
 /// let setup = Setup::new(Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0)?, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
 /// let solved = batch::solve_file(&points, &out, &setup, Backend::Cpu, None, Solver::default(), &Default::default())?;
 /// assert_eq!(solved.counts.lit, 1);
@@ -153,54 +158,64 @@ pub fn solve_file(
     let rows = reader.len();
     let mut solve =
         PointSolve::new_in(setup, backend, gpu, solver, options.precision)?.reading(points);
-    let dtype = solve.normal_dtype();
+    let dtype = match solve.normal_precision() {
+        Precision::F32 => DType::F32,
+        Precision::F64 => DType::F64,
+    };
     let chunk_rows = options.chunk_rows.max(1);
     let progress = &*options.progress;
     progress.add_total(rows);
     let mut counts = StatusCounts::default();
-    write_solve_npz_streamed(out, rows, dtype, options.compress, |arrays| {
-        std::thread::scope(|s| -> Result<()> {
-            let (read_tx, read_rx) = sync_channel::<Result<Vec<DVec3>>>(1);
-            let (write_tx, write_rx) = sync_channel::<SolvedChunk>(1);
-            s.spawn(move || {
-                loop {
-                    let mut chunk = Vec::new();
-                    let next = match reader.read_chunk(&mut chunk, chunk_rows) {
-                        Ok(true) => Ok(chunk),
-                        Ok(false) => break,
-                        Err(e) => Err(e),
-                    };
-                    let failed = next.is_err();
-                    if read_tx.send(next).is_err() || failed {
-                        break;
+    write_solve_npz_streamed(
+        out,
+        &options.live,
+        rows,
+        dtype,
+        options.compress,
+        |arrays| {
+            std::thread::scope(|s| -> Result<()> {
+                let (read_tx, read_rx) = sync_channel::<Result<Vec<DVec3>>>(1);
+                let (write_tx, write_rx) = sync_channel::<SolvedChunk>(1);
+                s.spawn(move || {
+                    loop {
+                        let mut chunk = Vec::new();
+                        let next = match reader.read_chunk(&mut chunk, chunk_rows) {
+                            Ok(true) => Ok(chunk),
+                            Ok(false) => break,
+                            Err(e) => Err(e),
+                        };
+                        let failed = next.is_err();
+                        if read_tx.send(next).is_err() || failed {
+                            break;
+                        }
                     }
-                }
-            });
-            let solve = &mut solve;
-            let counts = &mut counts;
-            let solver = s.spawn(move || -> Result<()> {
-                for chunk in read_rx {
-                    let solved = solve.solve_chunk(&chunk?)?;
-                    counts.add_codes(&solved.status);
-                    progress.advance(solved.status.len() as u64);
-                    if write_tx.send(solved).is_err() {
-                        break;
+                });
+                let solve = &mut solve;
+                let counts = &mut counts;
+                let solver = s.spawn(move || -> Result<()> {
+                    for chunk in read_rx {
+                        let solved = solve.solve_chunk(&chunk?)?;
+                        counts.add_codes(&solved.status);
+                        progress.advance(solved.status.len() as u64);
+                        if write_tx.send(solved).is_err() {
+                            break;
+                        }
                     }
-                }
-                Ok(())
-            });
-            // The npz writer is not Send: it writes here, as chunks come.
-            let written = write_rx
-                .iter()
-                .try_for_each(|chunk| arrays.append(&chunk.normals, &chunk.status));
-            drop(write_rx);
-            let solved = solver
-                .join()
-                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-            // A solve error first: a write error after it is its consequence.
-            solved.and(written)
-        })
-    })?;
+                    Ok(())
+                });
+                // The npz writer is not Send: it writes here, as chunks come.
+                let written = write_rx
+                    .iter()
+                    .try_for_each(|chunk| arrays.append(&chunk.normals, &chunk.status));
+                drop(write_rx);
+                let solved = solver
+                    .join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+                // A solve error first: a write error after it is its consequence.
+                solved.and(written)
+            })
+        },
+    )?;
     progress.finish();
     Ok(FileSolved {
         rows,
@@ -228,7 +243,7 @@ mod tests {
             })
             .collect();
         let input = dir.path().join("p.npy");
-        write_points_npy(&input, &points).unwrap();
+        write_points_npy(&input, &Default::default(), &points).unwrap();
         let setup = Setup::new(
             Sphere::new(DVec3::new(1.0, -2.0, 0.5), 1.5).unwrap(),
             Light::Point(DVec3::new(4.0, 3.0, 2.0)),
@@ -237,7 +252,7 @@ mod tests {
         let whole =
             crate::solve::solve_with(&setup, &points, Backend::Cpu, None, Solver::default())
                 .unwrap();
-        let crate::io::Normals::F64(expected) = &whole.normals else {
+        let crate::Normals::F64(expected) = &whole.normals else {
             panic!("the CPU writes f64 normals")
         };
         for chunk_rows in [1, 4, 25, 1000] {
@@ -282,7 +297,7 @@ mod tests {
         let mut points = vec![DVec3::new(0.0, 0.0, 3.0); 10];
         points[8].x = f64::NAN;
         let input = dir.path().join("p.npy");
-        write_points_npy(&input, &points).unwrap();
+        write_points_npy(&input, &Default::default(), &points).unwrap();
         let out = dir.path().join("r.npz");
         std::fs::write(&out, b"earlier").unwrap();
         let setup = Setup::new(Sphere::UNIT, Light::Point(DVec3::new(0.0, 0.0, 5.0))).unwrap();

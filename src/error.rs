@@ -1,12 +1,15 @@
 //! The library's error type: every fallible public function returns [`Error`].
 //!
-//! Variants name what was wrong with the input, so that the CLI can print one
-//! clear line and choose an exit code from [`Error::exit_code`].
+//! Variants name what was wrong with the input, so that a caller can print
+//! one clear line; [`Error::category`] sorts them into the input's fault,
+//! a missing GPU, and the rest, which is what a CLI's exit code or a
+//! binding's exception class is chosen from.
 
 use std::path::PathBuf;
 
 /// Everything that can go wrong in the library.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A scene, sphere, light or receiver value is invalid; the message names the field.
     #[error("invalid input: {0}")]
@@ -71,11 +74,7 @@ pub enum Error {
     OverwritesInput(PathBuf),
 
     /// No GPU adapter of the requested backend could be found.
-    #[error(
-        "no {backend} GPU adapter found. Install a Vulkan driver (on Debian/Ubuntu: \
-         `apt-get install libvulkan1 mesa-vulkan-drivers` for lavapipe), set \
-         ALHAZEN_BACKEND to another wgpu backend, or use `--backend cpu`"
-    )]
+    #[error("no {backend} GPU adapter found")]
     NoAdapter {
         /// The backends that were asked for.
         backend: String,
@@ -143,20 +142,44 @@ impl Error {
         }
     }
 
-    /// Process exit code the CLI uses for this error: 2 for bad input, 3 when
-    /// no usable GPU is available, 1 for anything else.
-    pub fn exit_code(&self) -> i32 {
+    /// Whose fault the error is: the input's, the machine's GPU's, or
+    /// neither.
+    ///
+    /// ```
+    /// use alhazen::{Error, ErrorCategory};
+    /// let bad = Error::InvalidInput("radius -1 is not > 0".into());
+    /// assert_eq!(bad.category(), ErrorCategory::Input);
+    /// let none = Error::NoAdapter { backend: "vulkan".into() };
+    /// assert_eq!(none.category(), ErrorCategory::NoGpu);
+    /// ```
+    pub fn category(&self) -> ErrorCategory {
         match self {
             Error::InvalidInput(_)
             | Error::LightInsideSphere { .. }
             | Error::NonFiniteReceiver { .. }
             | Error::BadFile { .. }
             | Error::Scene { .. }
-            | Error::OverwritesInput(_) => 2,
-            Error::NoAdapter { .. } | Error::RequestDevice(_) | Error::MissingFeature(_) => 3,
-            _ => 1,
+            | Error::OverwritesInput(_) => ErrorCategory::Input,
+            Error::NoAdapter { .. } | Error::RequestDevice(_) | Error::MissingFeature(_) => {
+                ErrorCategory::NoGpu
+            }
+            _ => ErrorCategory::Other,
         }
     }
+}
+
+/// What [`Error::category`] sorts an error into.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum ErrorCategory {
+    /// The input is wrong: a value, a file, a scene field, an output that
+    /// is also an input. Running again with the same input fails again.
+    Input,
+    /// No usable GPU: no adapter, no device, or an adapter without a
+    /// feature the request needs.
+    NoGpu,
+    /// Anything else: an I/O failure, a GPU error during a run, a bug.
+    Other,
 }
 
 /// The innermost I/O error's message: `tempfile` wraps each error of a
@@ -188,6 +211,7 @@ fn io_error_once(e: std::io::Error) -> std::io::Error {
 
 /// An I/O error of reading an input, said once and in words: for the kinds
 /// a user meets, without the "(os error N)" that `std::io::Error` appends.
+#[cfg(feature = "render")]
 pub(crate) fn io_message(e: &std::io::Error) -> String {
     match e.kind() {
         std::io::ErrorKind::UnexpectedEof => "truncated: the data ends early".into(),

@@ -14,9 +14,8 @@ use std::ops::Range;
 
 use glam::{DVec3, Vec3};
 
-use crate::gpu::kernel::{
-    EnvGrid, KernelParams, PlaneGrid, env_grid_table, env_grid_table_f64, pack_local,
-};
+use crate::gpu::kernel::pack_local;
+use crate::gpu::params::{EnvGrid, KernelParams, PlaneGrid, env_grid_table, env_grid_table_f64};
 use crate::problem::{LocalLight, Sphere, WorldPoint};
 use crate::shader::variant::ReceiverKind;
 

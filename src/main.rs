@@ -4,17 +4,23 @@
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::Arc;
+use std::sync::{Arc, LazyLock};
 use std::time::Instant;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
 use glam::DVec3;
 
-use alhazen::gpu::GpuSolver;
-use alhazen::kernel::Precision;
-use alhazen::render::{Progress, RenderOptions, render};
-use alhazen::{Backend, Light, Scene, Setup, Solver, Sphere};
+use alhazen::io::LiveFiles;
+use alhazen::render::{RenderOptions, render};
+use alhazen::scene::Scene;
+use alhazen::{
+    Backend, ErrorCategory, GpuSolver, Light, Precision, Progress, Setup, Solver, Sphere,
+};
+
+/// This process's staging directories and temporary files, for the
+/// SIGINT and SIGTERM handler ([`clean_up_on_signals`]) to remove.
+static LIVE: LazyLock<Arc<LiveFiles>> = LazyLock::new(Arc::default);
 
 /// `--backend`: the CLI's mirror of [`Backend`], so that the library needs no clap.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -286,6 +292,7 @@ fn run_solve(args: &SolveArgs, verbose: bool, started: Instant) -> anyhow::Resul
     let mut options = alhazen::batch::FileOptions {
         compress: args.compress,
         precision: args.precision,
+        live: Arc::clone(&LIVE),
         ..Default::default()
     };
     if let Some(bar) = Bar::on_terminal("receivers")? {
@@ -340,7 +347,7 @@ fn run_report(args: &ReportArgs, verbose: bool) -> anyhow::Result<()> {
     let bar = Bar::on_terminal("steps")?;
     let steps: &dyn Progress = match &bar {
         Some(b) => &**b,
-        None => &alhazen::progress::NoProgress,
+        None => &alhazen::NoProgress,
     };
     let report = alhazen::eval::report::run_report(
         &mut gpu,
@@ -356,7 +363,7 @@ fn run_report(args: &ReportArgs, verbose: bool) -> anyhow::Result<()> {
     )?;
     steps.finish();
     report
-        .write(&args.out)
+        .write(&args.out, &LIVE)
         .with_context(|| format!("writing the report to {}", args.out.display()))?;
     println!("{}", report.to_markdown());
     println!(
@@ -396,7 +403,7 @@ fn run_stress(args: &StressArgs, verbose: bool) -> anyhow::Result<()> {
         t.reference.as_secs_f64(),
         t.gpu.as_secs_f64()
     );
-    for path in report.write_outputs(&args.out)? {
+    for path in report.write_outputs(&args.out, &LIVE)? {
         println!("wrote {}", path.display());
     }
     let failures = report.failures();
@@ -436,6 +443,7 @@ fn run_render(scene: Option<&PathBuf>, args: &RenderFlags, verbose: bool) -> any
     }
     let out = &args.out;
     let mut options = RenderOptions::new(out);
+    options.live = Arc::clone(&LIVE);
     options.npz = args.npz;
     options.backend = backend_arg;
     if let Some(bar) = Bar::on_terminal("receivers")? {
@@ -451,11 +459,33 @@ fn run_render(scene: Option<&PathBuf>, args: &RenderFlags, verbose: bool) -> any
     Ok(())
 }
 
-fn exit_code(error: &anyhow::Error) -> u8 {
+/// The library error behind `error`, if there is one.
+fn library_error(error: &anyhow::Error) -> Option<&alhazen::Error> {
     error
         .chain()
         .find_map(|e| e.downcast_ref::<alhazen::Error>())
-        .map_or(1, |e| e.exit_code() as u8)
+}
+
+/// The exit code: 2 for bad input, 3 when no usable GPU is available, 1
+/// for anything else.
+fn exit_code(error: &anyhow::Error) -> u8 {
+    match library_error(error).map(alhazen::Error::category) {
+        Some(ErrorCategory::Input) => 2,
+        Some(ErrorCategory::NoGpu) => 3,
+        _ => 1,
+    }
+}
+
+/// What to do about `error`, where the CLI knows more than the message.
+fn hint(error: &anyhow::Error) -> Option<&'static str> {
+    match library_error(error)? {
+        alhazen::Error::NoAdapter { .. } => Some(
+            "install a Vulkan driver (on Debian/Ubuntu: `apt-get install libvulkan1 \
+             mesa-vulkan-drivers` for lavapipe), set ALHAZEN_BACKEND to another wgpu \
+             backend, or use `--backend cpu`",
+        ),
+        _ => None,
+    }
 }
 
 /// On SIGINT or SIGTERM: remove this run's staging directories and
@@ -469,7 +499,10 @@ fn clean_up_on_signals() -> anyhow::Result<()> {
         .spawn(move || {
             if let Some(signal) = signals.forever().next() {
                 eprintln!("\ninterrupted: removing this run's unfinished outputs");
-                alhazen::io::remove_live_files_and_exit(128 + signal);
+                // Held until the exit: no other thread creates, lists or
+                // commits an output in between.
+                let _stopped = LIVE.remove_all();
+                std::process::exit(128 + signal);
             }
         })
         .context("starting the signal thread")?;
@@ -515,11 +548,14 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         // A signal handler is removing the outputs and exits with its own
         // code; the error is what its cleanup broke.
-        Err(_) if alhazen::io::stopping() => loop {
+        Err(_) if LIVE.is_stopped() => loop {
             std::thread::park();
         },
         Err(e) => {
             eprintln!("error: {e:#}");
+            if let Some(hint) = hint(&e) {
+                eprintln!("hint: {hint}");
+            }
             ExitCode::from(exit_code(&e))
         }
     }

@@ -152,13 +152,7 @@ impl FromIterator<Status> for StatusCounts {
 /// A point for a message: each coordinate in shortest round-trip form
 /// (at most 17 significant digits), in exponent notation when that is
 /// shorter, so that 1e-200 prints as `1e-200`, not as 200 digits.
-///
-/// ```
-/// use alhazen::problem::short;
-/// use glam::DVec3;
-/// assert_eq!(short(DVec3::new(1e-200, 0.5, -3.0)), "(1e-200, 0.5, -3)");
-/// ```
-pub fn short(p: DVec3) -> String {
+pub(crate) fn short(p: DVec3) -> String {
     format!(
         "({}, {}, {})",
         short_f64(p.x),
@@ -168,7 +162,7 @@ pub fn short(p: DVec3) -> String {
 }
 
 /// One number for a message, as in [`short`].
-pub fn short_f64(x: f64) -> String {
+pub(crate) fn short_f64(x: f64) -> String {
     let plain = format!("{x}");
     let exp = format!("{x:e}");
     if plain.len() <= exp.len() { plain } else { exp }
@@ -266,7 +260,7 @@ impl Sphere {
 /// compile:
 ///
 /// ```compile_fail
-/// use alhazen::gpu::kernel::pack_receivers;
+/// use alhazen::gpu::pack_receivers;
 /// use alhazen::WorldPoint;
 /// use glam::DVec3;
 /// pack_receivers(&[WorldPoint(DVec3::new(14.0, 0.0, 4.0))]); // error: expected LocalPoint
@@ -303,15 +297,7 @@ impl LocalPoint {
 
 /// |v| without the overflow (or underflow) of squaring its components:
 /// 1e300 for (1e300, 0, 0), where `length` gives infinity.
-///
-/// ```
-/// use alhazen::problem::length_without_overflow;
-/// use glam::DVec3;
-/// assert_eq!(length_without_overflow(DVec3::new(1e300, 0.0, 0.0)), 1e300);
-/// assert_eq!(length_without_overflow(DVec3::new(3e-200, 4e-200, 0.0)), 5e-200);
-/// assert_eq!(length_without_overflow(DVec3::ZERO), 0.0);
-/// ```
-pub fn length_without_overflow(v: DVec3) -> f64 {
+pub(crate) fn length_without_overflow(v: DVec3) -> f64 {
     let m = v.abs().max_element();
     if m == 0.0 || !m.is_finite() {
         return m;
@@ -322,11 +308,11 @@ pub fn length_without_overflow(v: DVec3) -> f64 {
 /// The farthest a sphere-local point may be from the centre, in radii, to be
 /// sent to the f32 kernel: far inside f32's range, so that a grid generated
 /// in the shader from such points cannot overflow either.
-pub const MAX_F32_LOCAL_RADII: f64 = 1e30;
+pub(crate) const MAX_F32_LOCAL_RADII: f64 = 1e30;
 
 /// A sphere-local point that the f32 kernel cannot take (see [`local_f32`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BeyondF32 {
+pub(crate) struct BeyondF32 {
     /// Its distance from the centre, in radii.
     pub radii: f64,
 }
@@ -343,14 +329,7 @@ impl std::fmt::Display for BeyondF32 {
 
 /// The one range check of sphere-local receivers for the f32 kernel: the
 /// point rounded to f32, or how far out it is.
-///
-/// ```
-/// use alhazen::problem::local_f32;
-/// use glam::DVec3;
-/// assert!(local_f32(DVec3::new(2.0, 0.0, 2.0)).is_ok());
-/// assert!(local_f32(DVec3::new(1e31, 0.0, 0.0)).is_err());
-/// ```
-pub fn local_f32(local: DVec3) -> std::result::Result<Vec3, BeyondF32> {
+pub(crate) fn local_f32(local: DVec3) -> std::result::Result<Vec3, BeyondF32> {
     let radii = length_without_overflow(local);
     let rounded = local.as_vec3();
     if rounded.is_finite() && radii <= MAX_F32_LOCAL_RADII {
@@ -475,5 +454,34 @@ impl Setup {
                 Ok(LocalLight((d / largest).normalize().extend(0.0)))
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn short_prints_exponents_when_shorter() {
+        use glam::DVec3;
+        assert_eq!(short(DVec3::new(1e-200, 0.5, -3.0)), "(1e-200, 0.5, -3)");
+    }
+
+    #[test]
+    fn length_does_not_overflow() {
+        use glam::DVec3;
+        assert_eq!(length_without_overflow(DVec3::new(1e300, 0.0, 0.0)), 1e300);
+        assert_eq!(
+            length_without_overflow(DVec3::new(3e-200, 4e-200, 0.0)),
+            5e-200
+        );
+        assert_eq!(length_without_overflow(DVec3::ZERO), 0.0);
+    }
+
+    #[test]
+    fn local_f32_refuses_what_f32_cannot_hold() {
+        use glam::DVec3;
+        assert!(local_f32(DVec3::new(2.0, 0.0, 2.0)).is_ok());
+        assert!(local_f32(DVec3::new(1e31, 0.0, 0.0)).is_err());
     }
 }

@@ -5,7 +5,7 @@
 ///
 /// ```
 /// use std::sync::atomic::{AtomicU64, Ordering};
-/// use alhazen::progress::Progress;
+/// use alhazen::Progress;
 /// #[derive(Default)]
 /// struct Count(AtomicU64);
 /// impl Progress for Count {

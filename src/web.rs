@@ -28,7 +28,7 @@
 //! self-test in headless Chromium.
 //!
 //! ```
-//! let page = alhazen::Scene::default_scene().unwrap();
+//! let page = alhazen::scene::Scene::default_scene().unwrap();
 //! let files = alhazen::web::page_files(&page, &page).unwrap();
 //! assert!(files.iter().any(|f| f.path == "generated/kernel_env.wgsl"));
 //! ```
@@ -36,7 +36,7 @@
 use serde_json::{Value, json};
 
 use crate::error::{Error, Result};
-use crate::gpu::kernel::KernelParams;
+use crate::gpu::params::KernelParams;
 use crate::grid::{Band, Grid};
 use crate::math::optics::optics;
 use crate::render::paint::NO_LIGHT;

@@ -69,7 +69,7 @@ fn probes(dir: &Path) {
     let points: Vec<DVec3> = (0..50)
         .map(|i| DVec3::new(3.0 + i as f64 * 0.1, 2.0, 1.0))
         .collect();
-    write_points_npy(&dir.join("probes.npy"), &points).unwrap();
+    write_points_npy(&dir.join("probes.npy"), &Default::default(), &points).unwrap();
 }
 
 /// Every file under `dir`: relative path → (length, hash of the bytes).
@@ -154,7 +154,7 @@ fn a_nan_row_in_the_last_set_writes_nothing() {
     let before = good_render(tmp.path(), &out);
     let mut points = vec![DVec3::new(3.0, 2.0, 1.0); 10];
     points[7].y = f64::NAN;
-    write_points_npy(&tmp.path().join("nan.npy"), &points).unwrap();
+    write_points_npy(&tmp.path().join("nan.npy"), &Default::default(), &points).unwrap();
     let scene = scene(tmp.path(), "nan.npy", 64);
     let run = alhazen()
         .args(["render", scene.to_str().unwrap(), "--out"])
@@ -307,6 +307,7 @@ fn solve_to(dir: &Path, out: &Path) -> std::process::Output {
     let points = dir.join("solve-points.npy");
     write_points_npy(
         &points,
+        &Default::default(),
         &[DVec3::new(0.0, 0.0, 3.0), DVec3::new(0.0, 0.0, -3.0)],
     )
     .unwrap();

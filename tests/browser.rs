@@ -31,9 +31,10 @@ use alhazen::eval::stress;
 use alhazen::grid::{Band, Grid};
 use alhazen::math::compare::Comparison;
 use alhazen::scene::LitSetup;
+use alhazen::scene::Scene;
 use alhazen::solve::{BandLight, BandSolver, GpuBands, Wanted, reference_at_kernel_inputs};
 use alhazen::web::{PROBE_INPUTS, SELFTEST_RESOLUTION, page_files, selftest_grid};
-use alhazen::{LocalLight, Scene, Solver, Status};
+use alhazen::{LocalLight, Solver, Status};
 use glam::DVec3;
 use serde_json::Value;
 
@@ -370,7 +371,7 @@ fn check_against_reference(
 ) -> (f64, usize, usize) {
     let light: LocalLight = lit.setup.local_light().unwrap();
     let reference: Vec<(DVec3, Status)> =
-        reference_at_kernel_inputs(band, &light, alhazen::shader::variant::Precision::F32)
+        reference_at_kernel_inputs(band, &light, alhazen::Precision::F32)
             .iter()
             .map(|r| (r.normal, r.status))
             .collect();
@@ -415,7 +416,7 @@ fn check_against_reference(
         .iter()
         .zip(&test)
         .filter(|(p, t)| {
-            let (n, status) = alhazen::reference::reflection_point_f32(**p, &light);
+            let (n, status) = alhazen::math::reference::reflection_point_f32(**p, &light);
             t.1 == Status::Lit && status == Status::Lit && n.as_dvec3() == t.0
         })
         .count();

@@ -25,7 +25,7 @@ fn run(args: &[&str]) -> (i32, String, String) {
 
 fn points_file(dir: &Path, points: &[DVec3]) -> PathBuf {
     let path = dir.join("points.npy");
-    write_points_npy(&path, points).unwrap();
+    write_points_npy(&path, &Default::default(), points).unwrap();
     path
 }
 
@@ -118,6 +118,7 @@ fn bad_input_gets_a_clear_error_and_exit_code_2() {
     let nan = dir.join("nan.npy");
     write_points_npy(
         &nan,
+        &Default::default(),
         &[DVec3::new(3.0, 0.0, 0.0), DVec3::new(f64::NAN, 0.0, 0.0)],
     )
     .unwrap();

@@ -3,10 +3,10 @@
 
 mod common;
 
-use alhazen::compare::angle_between;
-use alhazen::reference::reflection_point;
-use alhazen::scene::{LocalLight, Status};
+use alhazen::math::compare::angle_between;
+use alhazen::math::reference::reflection_point;
 use alhazen::shader::{REFLECTION_WGSL, validate_wgsl};
+use alhazen::{LocalLight, Status};
 use glam::{DVec3, DVec4};
 use wgpu::util::DeviceExt;
 
@@ -124,7 +124,8 @@ fn reflection_function_composes_into_an_engine_shader() {
 /// anything is recorded.
 #[test]
 fn record_refuses_bindings_that_do_not_fit_the_dispatch() {
-    use alhazen::gpu::kernel::{self, KernelBindings};
+    use alhazen::KernelBindings;
+    use alhazen::gpu;
     use alhazen::{Kernel, KernelParams, Output, ReceiverKind, Sphere, Variant};
     let Some(gpu) = common::gpu("record_refuses_bindings_that_do_not_fit_the_dispatch") else {
         return;
@@ -135,10 +136,10 @@ fn record_refuses_bindings_that_do_not_fit_the_dispatch() {
     assert_eq!(kernel.binding(Output::Normal), Some(2));
     assert_eq!(kernel.binding(Output::Point), None);
     let light = LocalLight(DVec4::new(0.0, 0.0, 3.0, 1.0));
-    let receivers = kernel::receivers_buffer(device, &[[2.0, 0.0, 2.0, 0.0]; 4]);
-    let normal = kernel::output_buffer(device, Output::Normal, 4);
-    let mask = kernel::output_buffer(device, Output::Mask, 3); // one short
-    let point = kernel::output_buffer(device, Output::Point, 4);
+    let receivers = gpu::receivers_buffer(device, &[[2.0, 0.0, 2.0, 0.0]; 4]);
+    let normal = gpu::output_buffer(device, Output::Normal, 4);
+    let mask = gpu::output_buffer(device, Output::Mask, 3); // one short
+    let point = gpu::output_buffer(device, Output::Point, 4);
     let record = |count: u32, bindings: &KernelBindings<'_>| {
         let params = KernelParams::points(&light, &Sphere::UNIT, 1.0, count);
         let mut encoder = device.create_command_encoder(&Default::default());

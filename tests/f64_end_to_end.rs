@@ -5,10 +5,10 @@
 
 mod common;
 
+use alhazen::Precision;
 use alhazen::grid::{Band, Grid};
-use alhazen::kernel::Precision;
 use alhazen::solve::{BandLight, BandResults, BandSolver, CpuBands, GpuBands, Wanted};
-use alhazen::{Light, Output, ReceiverKind, Setup, Solver, Sphere, Status, Variant};
+use alhazen::{ErrorCategory, Light, Output, ReceiverKind, Setup, Solver, Sphere, Status, Variant};
 use common::{Rng, gpu};
 use glam::DVec3;
 
@@ -135,7 +135,7 @@ fn gpu_f64_end_to_end_agrees_with_the_cpu_twin_on_random_scenes() {
 /// The band on the f64 end-to-end kernel, and the CPU twin at the same
 /// f64 receivers (`positions`, the band's [`Band::positions_f64`]).
 fn f64_gpu_and_cpu(
-    gpu: &mut alhazen::gpu::GpuSolver,
+    gpu: &mut alhazen::GpuSolver,
     band: &Band,
     positions: Vec<DVec3>,
     light: &BandLight,
@@ -229,7 +229,7 @@ fn gpu_f64_plane_grid_is_generated_in_f64() {
 
 #[test]
 fn without_shader_f64_gpu_is_an_error_and_auto_falls_back() {
-    use alhazen::gpu::GpuSolver;
+    use alhazen::GpuSolver;
     use alhazen::solve::gpu_for_precision;
     use alhazen::{Backend, GpuContext, Kernel};
     if std::env::var(common::SKIP_ENV).is_ok_and(|v| v == "1") {
@@ -238,7 +238,7 @@ fn without_shader_f64_gpu_is_an_error_and_auto_falls_back() {
     }
     // The same adapter, opened without SHADER_F64.
     let open = || {
-        let backends = alhazen::gpu::device::requested_backends().unwrap();
+        let backends = alhazen::gpu::requested_backends().unwrap();
         GpuSolver::new(
             GpuContext::with_features(backends, wgpu::Features::TIMESTAMP_QUERY).unwrap(),
         )
@@ -254,10 +254,10 @@ fn without_shader_f64_gpu_is_an_error_and_auto_falls_back() {
         .unwrap()
         .with_precision(Precision::F64);
     let e = Kernel::new(&gpu.context.device, &f64_points).unwrap_err();
-    assert_eq!(e.exit_code(), 3, "{e}");
-    // --backend gpu: a clear error with exit code 3.
+    assert_eq!(e.category(), ErrorCategory::NoGpu, "{e}");
+    // --backend gpu: a clear error, a missing GPU (the CLI's exit code 3).
     let e = gpu_for_precision(Some(gpu), Backend::Gpu, Precision::F64).unwrap_err();
-    assert_eq!(e.exit_code(), 3);
+    assert_eq!(e.category(), ErrorCategory::NoGpu);
     assert!(e.to_string().contains("SHADER_F64"), "{e}");
     // --backend auto: no GPU, and a warning that says why.
     let (gpu, warning) = gpu_for_precision(Some(open()), Backend::Auto, Precision::F64).unwrap();

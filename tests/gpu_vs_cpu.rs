@@ -5,7 +5,7 @@ mod common;
 use alhazen::eval::stress;
 use alhazen::gpu::Job;
 use alhazen::math::compare::{Comparison, angle_between};
-use alhazen::reference;
+use alhazen::math::reference;
 use alhazen::{LocalLight, Output, ReceiverKind, Solver, Status, Variant};
 use glam::{DVec3, DVec4};
 
@@ -37,7 +37,7 @@ const MAX_F32_TWIN_DISAGREEMENT: f64 = 1e-6;
 const MIN_F32_TWIN_BIT_EQUAL: f64 = 0.85;
 
 fn gpu_solve(
-    gpu: &mut alhazen::gpu::GpuSolver,
+    gpu: &mut alhazen::GpuSolver,
     local: &[DVec3],
     light: &LocalLight,
 ) -> Vec<(DVec3, Status)> {
@@ -45,7 +45,7 @@ fn gpu_solve(
 }
 
 fn gpu_solve_with(
-    gpu: &mut alhazen::gpu::GpuSolver,
+    gpu: &mut alhazen::GpuSolver,
     local: &[DVec3],
     light: &LocalLight,
     solver: Solver,
@@ -270,7 +270,7 @@ fn environment_grid_generated_in_the_shader_matches_its_cpu_twin() {
     let Some(mut gpu) = gpu("environment_grid_generated_in_the_shader_matches_its_cpu_twin") else {
         return;
     };
-    let workload = alhazen::report::Workload::default_scene(192, 96).unwrap();
+    let workload = alhazen::eval::report::Workload::default_scene(192, 96).unwrap();
     let light = workload.setup.local_light().unwrap();
     let (params, table, points) = (workload.params, workload.table, workload.points);
     let variant = Variant::new(ReceiverKind::EnvGrid, &[Output::Normal, Output::Mask]).unwrap();

@@ -8,8 +8,8 @@
 mod common;
 
 use alhazen::eval::stress::suite;
-use alhazen::reference::{self, LANES, Reflection};
-use alhazen::scene::{LocalLight, Status};
+use alhazen::math::reference::{self, LANES, Reflection};
+use alhazen::{LocalLight, Status};
 use glam::{DVec3, DVec4};
 
 use common::Rng;

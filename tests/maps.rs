@@ -6,16 +6,18 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use alhazen::gpu::{GpuSolver, Job};
-use alhazen::kernel::{
-    KernelParams, LightKind, Output, ReceiverKind, Solver, Variant, pack_receivers,
-};
-use alhazen::maps::{self, Grid, Layout};
-use alhazen::optics::optics;
-use alhazen::reference;
+use alhazen::GpuSolver;
+use alhazen::gpu::Job;
+use alhazen::gpu::pack_receivers;
+use alhazen::grid::Grid;
+use alhazen::math::optics::optics;
+use alhazen::math::reference;
+use alhazen::render::Layout;
 use alhazen::render::{RenderOptions, render};
-use alhazen::scene::{Light, ReceiverSpec, Scene, Setup, Sphere, Status};
-use alhazen::{Backend, Error, LocalPoint};
+use alhazen::scene::{ReceiverSpec, Scene};
+use alhazen::{Backend, Error, ErrorCategory, LocalPoint};
+use alhazen::{KernelParams, LightKind, Output, ReceiverKind, Solver, Variant};
+use alhazen::{Light, Setup, Sphere, Status};
 use glam::DVec3;
 
 use common::{Rng, gpu, temp_dir};
@@ -237,7 +239,7 @@ fn bad_scenes_fail_naming_the_field() {
         );
         let text = GOOD.replacen(from, to, 1);
         let err = parse(&text).expect_err(&format!("{to:?} should be rejected"));
-        assert_eq!(err.exit_code(), 2, "{to:?}: {err}");
+        assert_eq!(err.category(), ErrorCategory::Input, "{to:?}: {err}");
         let message = err.to_string();
         for f in *fragments {
             assert!(
@@ -337,12 +339,12 @@ fn bands_cover_a_grid_once_within_the_receiver_budget() {
     };
     p.resolution = [16384, 40];
     let grid = p.grid(&scene.sphere);
-    let bands: Vec<_> = grid.band_rows(maps::BAND_RECEIVERS).collect();
+    let bands: Vec<_> = grid.band_rows(alhazen::grid::BAND_RECEIVERS).collect();
     assert_eq!(bands, [0..16, 16..32, 32..40]);
     assert!(
         bands
             .iter()
-            .all(|b| b.len() as u64 * 16384 <= maps::BAND_RECEIVERS)
+            .all(|b| b.len() as u64 * 16384 <= alhazen::grid::BAND_RECEIVERS)
     );
     // A band is at least one row, even when a row exceeds the budget.
     assert_eq!(grid.band_rows(100).count(), 40);
@@ -768,6 +770,7 @@ fn every_map_is_written_and_decodes() {
     let points = dir.join("probes.npy");
     alhazen::io::write_points_npy(
         &points,
+        &Default::default(),
         &[
             DVec3::new(6.0, 2.0, 3.0),
             DVec3::new(-9.0, 2.0, 3.0),
@@ -852,13 +855,13 @@ fn every_map_is_written_and_decodes() {
             let (x, y) = (col as u32 * z + z / 2, row * z + z / 2);
             // Receivers right at the shadow boundary may go either way on the GPU.
             let m = mask.get_pixel(x, y).0;
-            if m != maps::mask_colour(r.status) {
+            if m != alhazen::render::mask_colour(r.status) {
                 assert_eq!(backend, Backend::Gpu, "({col}, {row})");
                 continue;
             }
             seen[r.status as usize % 2] = true;
             let n = normal.get_pixel(x, y).0;
-            let want = maps::normal_colour(r.normal);
+            let want = alhazen::render::normal_colour(r.normal);
             assert!(
                 n.iter().zip(want).all(|(&a, b)| a.abs_diff(b) <= 1),
                 "({col}, {row}): {n:?} vs {want:?}"
@@ -916,7 +919,10 @@ fn streaming_in_small_bands_gives_the_same_images() {
     let tmp = temp_dir("bands");
     let dir = tmp.path().to_path_buf();
     let mut files = Vec::new();
-    for (name, band) in [("whole", maps::BAND_RECEIVERS), ("bands", 48 * 5 + 7)] {
+    for (name, band) in [
+        ("whole", alhazen::grid::BAND_RECEIVERS),
+        ("bands", 48 * 5 + 7),
+    ] {
         let mut options = RenderOptions::new(dir.join(name));
         options.backend = Some(backend);
         options.band_receivers = band;

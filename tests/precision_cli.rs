@@ -7,7 +7,7 @@ mod common;
 use std::process::Command;
 
 use alhazen::io::{npz_dtype, read_npz_f64, write_points_npy};
-use alhazen::reference;
+use alhazen::math::reference;
 use alhazen::{Light, Setup, Sphere};
 use common::temp_dir;
 use glam::DVec3;
@@ -48,7 +48,7 @@ fn solve_precision_f64_writes_float64_normals_at_earth_scale() {
         })
         .collect();
     let input = dir.join("points.npy");
-    write_points_npy(&input, &points).unwrap();
+    write_points_npy(&input, &Default::default(), &points).unwrap();
     let sat = "0,1.0e7,2.466e7";
     let sphere = format!("0,0,0,{earth}");
     let mut normals = Vec::new();

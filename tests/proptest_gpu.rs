@@ -78,7 +78,7 @@ proptest! {
         // The law of reflection at every lit point of the reference.
         for sc in &scenes {
             for &s in &sc.receivers {
-                let r = alhazen::reference::reflection_point(s, &sc.light);
+                let r = alhazen::math::reference::reflection_point(s, &sc.light);
                 if r.status == alhazen::Status::Lit {
                     let n = r.normal;
                     let incoming = if sc.light.is_directional() {

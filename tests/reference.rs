@@ -6,10 +6,10 @@ mod common;
 
 use std::f64::consts::PI;
 
-use alhazen::compare::angle_between;
+use alhazen::math::compare::angle_between;
 use alhazen::math::eberly;
-use alhazen::reference::{self, reflection_point};
-use alhazen::scene::{LocalLight, Status};
+use alhazen::math::reference::{self, reflection_point};
+use alhazen::{LocalLight, Status};
 use glam::{DVec3, DVec4};
 
 use common::Rng;

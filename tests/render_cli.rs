@@ -46,7 +46,7 @@ fn bare_alhazen_renders_the_default_scene_into_out() {
     let (code, stdout, stderr) = run(&dir, &args);
     assert_eq!(code, 0, "{stderr}");
     let out = dir.join("out");
-    let default = alhazen::Scene::default_scene().unwrap();
+    let default = alhazen::scene::Scene::default_scene().unwrap();
     // One line per written file, and the summary names every receiver set.
     for spec in &default.receivers {
         assert!(stdout.contains(&format!("  {} (", spec.name())), "{stdout}");
@@ -130,7 +130,7 @@ fn default_scene_prints_a_scene_that_renders() {
     let (code, stdout, _) = run(&dir, &["default-scene"]);
     assert_eq!(code, 0);
     assert_eq!(stdout, alhazen::scene::DEFAULT_SCENE_TOML);
-    let scene = alhazen::Scene::from_toml(&stdout, "printed", &dir).unwrap();
+    let scene = alhazen::scene::Scene::from_toml(&stdout, "printed", &dir).unwrap();
     assert_eq!(scene.display_name(), "default");
 }
 

@@ -6,8 +6,9 @@ mod common;
 use std::path::Path;
 
 use alhazen::io::{parse_points, write_points_npy};
-use alhazen::reference::reflection_point;
-use alhazen::scene::{Light, Scene, Setup, Sphere, Status};
+use alhazen::math::reference::reflection_point;
+use alhazen::scene::Scene;
+use alhazen::{Light, Setup, Sphere, Status};
 use glam::DVec3;
 use proptest::prelude::*;
 
@@ -19,6 +20,7 @@ fn valid_npy_bytes() -> Vec<u8> {
     let path = dir.path().join("valid.npy");
     write_points_npy(
         &path,
+        &Default::default(),
         &[DVec3::new(1.0, 2.0, 3.0), DVec3::new(-4.0, 5.0, 6.5)],
     )
     .unwrap();

@@ -3,16 +3,17 @@
 //! patched; the places that state a binding, a stride or a constant agree.
 //! Needs no GPU.
 
-use alhazen::gpu::kernel::{KernelParams, WORKGROUP_SIZE};
-use alhazen::kernel::Precision;
+use alhazen::KernelParams;
+use alhazen::Precision;
+use alhazen::gpu::WORKGROUP_SIZE;
 use alhazen::math::twin::Real;
-use alhazen::shader::assemble::{Feature, Features, preprocess};
-use alhazen::shader::bindings::{Role, reflect};
-use alhazen::shader::precision::{generate, generate_from};
+use alhazen::shader::{Feature, Features, preprocess};
 use alhazen::shader::{
     KERNEL_WGSL, REFLECTION_F64_REGIONS_WGSL, REFLECTION_F64_WGSL, REFLECTION_WGSL, VARIANTS_WGSL,
     validate_wgsl,
 };
+use alhazen::shader::{Role, reflect};
+use alhazen::shader::{generate_f64, generate_f64_from};
 use alhazen::{LightKind, Output, ReceiverKind, Solver, Variant};
 
 #[test]
@@ -31,7 +32,7 @@ fn f64_file_validates_alone_and_next_to_the_f32_file() {
 /// `ALHAZEN_REGENERATE=1` the test rewrites it instead.
 #[test]
 fn committed_f64_file_is_generated_from_the_f32_file() {
-    let generated = generate().unwrap();
+    let generated = generate_f64().unwrap();
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/shaders/reflection_f64.wgsl");
     if std::env::var("ALHAZEN_REGENERATE").is_ok_and(|v| v == "1") {
         std::fs::write(path, &generated).unwrap();
@@ -48,25 +49,25 @@ fn committed_f64_file_is_generated_from_the_f32_file() {
 fn f64_generation_fails_loudly_on_a_missing_region_or_name() {
     // A region missing from either file.
     let no_region = REFLECTION_WGSL.replace("// #region precision\n", "");
-    assert!(generate_from(&no_region, REFLECTION_F64_REGIONS_WGSL).is_err());
+    assert!(generate_f64_from(&no_region, REFLECTION_F64_REGIONS_WGSL).is_err());
     let no_f64_region = REFLECTION_F64_REGIONS_WGSL.replace("// #endregion exact-arithmetic\n", "");
-    assert!(generate_from(REFLECTION_WGSL, &no_f64_region).is_err());
+    assert!(generate_f64_from(REFLECTION_WGSL, &no_f64_region).is_err());
     // A constant of the f32 region that the f64 region does not define.
     let new_constant = REFLECTION_WGSL.replace(
         "// #endregion precision",
         "const BISECTION_STEPS: i32 = 4;\n// #endregion precision",
     );
     let used = format!("{new_constant}\nfn uses() -> i32 {{ return BISECTION_STEPS; }}\n");
-    let e = generate_from(&used, REFLECTION_F64_REGIONS_WGSL).unwrap_err();
+    let e = generate_f64_from(&used, REFLECTION_F64_REGIONS_WGSL).unwrap_err();
     assert!(e.to_string().contains("BISECTION_STEPS_f64"), "{e}");
     // The same constant, unused outside its region, needs no f64 twin.
-    generate_from(&new_constant, REFLECTION_F64_REGIONS_WGSL).unwrap();
+    generate_f64_from(&new_constant, REFLECTION_F64_REGIONS_WGSL).unwrap();
     // An f32 constant outside the regions would keep its f32 value.
     let stray = REFLECTION_WGSL.replace(
         "// #region precision",
         "const SMALL: f32 = 1e-7;\n// #region precision",
     );
-    let e = generate_from(&stray, REFLECTION_F64_REGIONS_WGSL).unwrap_err();
+    let e = generate_f64_from(&stray, REFLECTION_F64_REGIONS_WGSL).unwrap_err();
     assert!(e.to_string().contains("SMALL"), "{e}");
 }
 
@@ -297,9 +298,9 @@ fn every_pipeline_validates_with_its_overrides_applied() {
     assert_eq!(checked, 24);
 }
 
-/// The binding table of the `gpu::kernel` docs, read from its source.
+/// The binding table of the `gpu` module docs, read from its source.
 fn documented_bindings() -> Vec<(u32, String, u64)> {
-    let source = include_str!("../src/gpu/kernel.rs");
+    let source = include_str!("../src/gpu/mod.rs");
     source
         .lines()
         .filter_map(|l| l.strip_prefix("//! | "))

@@ -8,11 +8,11 @@ mod common;
 use std::f64::consts::PI;
 use std::process::Command;
 
-use alhazen::compare::angle_between;
-use alhazen::io::Normals;
-use alhazen::scene::{Light, LocalLight, Setup, Sphere, Status};
-use alhazen::stress::{self, Candidate, Category, F32_ROUNDING_UNIT, Scene};
-use alhazen::{Backend, truth};
+use alhazen::Normals;
+use alhazen::eval::stress::{self, Candidate, Category, F32_ROUNDING_UNIT, Scene};
+use alhazen::math::compare::angle_between;
+use alhazen::{Backend, math::truth};
+use alhazen::{Light, LocalLight, Setup, Sphere, Status};
 use glam::{DQuat, DVec3, DVec4};
 
 use common::Rng;
@@ -396,7 +396,7 @@ fn report_error_rows_judge_the_stress_suite_by_its_tolerances() {
         &options,
         &stress,
         |_| {},
-        &alhazen::progress::NoProgress,
+        &alhazen::NoProgress,
     )
     .unwrap();
     let ratio = |name: &str| {

@@ -6,10 +6,10 @@ mod common;
 
 use std::f64::consts::PI;
 
-use alhazen::compare::angle_between;
-use alhazen::reference;
-use alhazen::scene::{LocalLight, Status};
-use alhazen::truth;
+use alhazen::math::compare::angle_between;
+use alhazen::math::reference;
+use alhazen::math::truth;
+use alhazen::{LocalLight, Status};
 use glam::{DVec3, DVec4};
 
 use common::Rng;

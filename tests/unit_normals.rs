@@ -7,10 +7,11 @@
 
 mod common;
 
+use alhazen::Precision;
 use alhazen::gpu::Job;
-use alhazen::kernel::{Precision, pack_receivers};
+use alhazen::gpu::pack_receivers;
 use alhazen::math::optics::optics;
-use alhazen::reference::{self, Reflection};
+use alhazen::math::reference::{self, Reflection};
 use alhazen::{
     KernelParams, Light, LightKind, LocalLight, LocalPoint, Output, ReceiverKind, Setup, Solver,
     Sphere, Status, Variant,

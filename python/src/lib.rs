@@ -6,8 +6,8 @@
 //! `alhazen solve`:
 //!
 //! * the points are checked with the library's own checks
-//!   ([`alhazen::io::npy::check_shape`], [`alhazen::io::npy::dtype_error`],
-//!   [`alhazen::io::npy::finite_row`]), naming the argument `points` where
+//!   ([`alhazen::io::check_shape`], [`alhazen::io::dtype_error`],
+//!   [`alhazen::io::finite_row`]), naming the argument `points` where
 //!   the CLI names the file;
 //! * they are solved by one [`PointSolve`] in chunks of [`CHUNK`] rows, each
 //!   written straight into the preallocated numpy outputs, so that memory
@@ -15,21 +15,22 @@
 //! * the GIL is released while the GPU or the CPU works, and a panic is
 //!   caught and raised as `RuntimeError`: none crosses into Python.
 //!
-//! Library errors become `ValueError` when the CLI would exit with code 2
-//! (bad input), else `RuntimeError` (no usable GPU, a GPU failure), with the
-//! library's message, which is what the CLI prints after `error: `.
+//! Library errors become `ValueError` for bad input
+//! ([`ErrorCategory::Input`]), else `RuntimeError` (no usable GPU, a GPU
+//! failure), with the library's message, which is what the CLI prints after
+//! `error: `.
 
 use std::ops::Range;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 
-use alhazen::gpu::GpuSolver;
-use alhazen::io::Normals;
-use alhazen::io::npy::{check_shape, dtype_error, finite_row};
+use alhazen::io::{check_shape, dtype_error, finite_row};
 use alhazen::render::RenderOptions;
-use alhazen::shader::variant::Precision;
+use alhazen::scene::Scene;
 use alhazen::solve::PointSolve;
-use alhazen::{Backend, Light, Scene, Setup, Solver, Sphere};
+use alhazen::{
+    Backend, ErrorCategory, GpuSolver, Light, Normals, Precision, Setup, Solver, Sphere,
+};
 use glam::DVec3;
 use numpy::ndarray::{ArrayView2, ArrayViewMut1, ArrayViewMut2, s};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
@@ -43,11 +44,17 @@ const CHUNK: usize = 1 << 20;
 /// What the messages call the receivers, where the CLI names the file.
 const POINTS: &str = "points";
 
-/// A library error as the Python exception the CLI's exit code implies.
+/// A library error as a Python exception: `ValueError` for bad input,
+/// `RuntimeError` (with what to do) for a missing GPU and anything else.
 fn py_err(e: alhazen::Error) -> PyErr {
     let message = e.to_string();
-    match e.exit_code() {
-        2 => PyValueError::new_err(message),
+    match (e.category(), &e) {
+        (ErrorCategory::Input, _) => PyValueError::new_err(message),
+        (_, alhazen::Error::NoAdapter { .. }) => PyRuntimeError::new_err(format!(
+            "{message}: install a Vulkan driver (on Debian/Ubuntu: `apt-get install \
+             libvulkan1 mesa-vulkan-drivers` for lavapipe), set ALHAZEN_BACKEND to another \
+             wgpu backend, or use backend=\"cpu\""
+        )),
         _ => PyRuntimeError::new_err(message),
     }
 }

@@ -4,13 +4,14 @@
 //! the chart is the same on every machine.
 
 use std::path::Path;
+use std::sync::Arc;
 use std::sync::OnceLock;
 
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 use crate::error::{Error, Result};
-use crate::io::write_atomic;
+use crate::io::{LiveFiles, write_atomic};
 
 pub use crate::render::canvas::Rgb;
 
@@ -66,22 +67,6 @@ pub struct Series {
 }
 
 /// A log-log chart with decade grid lines, axis labels and a legend.
-///
-/// ```
-/// use alhazen::eval::chart::{LogLogChart, Series, SeriesStyle};
-/// let chart = LogLogChart {
-///     title: "error against κ".into(),
-///     series: vec![Series {
-///         name: "f32".into(),
-///         colour: [0, 0, 255],
-///         points: vec![(1e-8, 1e-7), (1e-3, 1e-2)],
-///         style: SeriesStyle::Markers,
-///     }],
-///     ..Default::default()
-/// };
-/// let dir = tempfile::tempdir().unwrap();
-/// chart.save_png(&dir.path().join("chart.png"), 640, 400).unwrap();
-/// ```
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct LogLogChart {
     /// Title, drawn at the top.
@@ -114,13 +99,6 @@ fn decades(values: impl Iterator<Item = f64>) -> (f64, f64) {
 
 /// `v` written as a power of ten with a superscript exponent (`10⁻⁶`) when
 /// it is one, else as a short decimal (`0.02`, `2.5e-7`).
-///
-/// ```
-/// use alhazen::eval::chart::power_of_ten;
-/// assert_eq!(power_of_ten(1e-17), "10⁻¹⁷");
-/// assert_eq!(power_of_ten(100.0), "100");
-/// assert_eq!(power_of_ten(2e-7), "2.0e-7");
-/// ```
 pub fn power_of_ten(v: f64) -> String {
     let e = v.abs().log10().round();
     let exact = v > 0.0 && (v / 10f64.powf(e) - 1.0).abs() < 1e-9;
@@ -236,13 +214,20 @@ impl LogLogChart {
         Ok(())
     }
 
-    /// Draws the chart and writes it as a PNG, atomically.
-    pub fn save_png(&self, path: &Path, width: u32, height: u32) -> Result<()> {
+    /// Draws the chart and writes it as a PNG, atomically (its temporary
+    /// file listed in `live`).
+    pub fn save_png(
+        &self,
+        path: &Path,
+        live: &Arc<LiveFiles>,
+        width: u32,
+        height: u32,
+    ) -> Result<()> {
         let rgb = self.render(width, height).map_err(|e| Error::Write {
             path: path.to_path_buf(),
             error: std::io::Error::other(e),
         })?;
-        write_atomic(path, |w| {
+        write_atomic(path, live, |w| {
             let mut encoder = png::Encoder::new(w, width, height);
             encoder.set_color(png::ColorType::Rgb);
             encoder.set_depth(png::BitDepth::Eight);
@@ -252,5 +237,36 @@ impl LogLogChart {
                 .map_err(std::io::Error::other)?;
             writer.finish().map_err(std::io::Error::other)
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn power_of_ten_uses_superscripts_for_exact_powers() {
+        assert_eq!(power_of_ten(1e-17), "10⁻¹⁷");
+        assert_eq!(power_of_ten(100.0), "100");
+        assert_eq!(power_of_ten(2e-7), "2.0e-7");
+    }
+
+    #[test]
+    fn a_log_log_chart_is_saved() {
+        use crate::eval::chart::{LogLogChart, Series, SeriesStyle};
+        let chart = LogLogChart {
+            title: "error against κ".into(),
+            series: vec![Series {
+                name: "f32".into(),
+                colour: [0, 0, 255],
+                points: vec![(1e-8, 1e-7), (1e-3, 1e-2)],
+                style: SeriesStyle::Markers,
+            }],
+            ..Default::default()
+        };
+        let dir = tempfile::tempdir().unwrap();
+        chart
+            .save_png(&dir.path().join("chart.png"), &Default::default(), 640, 400)
+            .unwrap();
     }
 }

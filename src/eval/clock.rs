@@ -16,11 +16,6 @@ pub fn utc_now() -> String {
 }
 
 /// YYYY-MM-DD (UTC) of a time.
-///
-/// ```
-/// use std::time::{Duration, UNIX_EPOCH};
-/// assert_eq!(alhazen::eval::clock::utc_date(UNIX_EPOCH + Duration::from_secs(951_782_400)), "2000-02-29");
-/// ```
 pub fn utc_date(t: SystemTime) -> String {
     let days = t
         .duration_since(UNIX_EPOCH)
@@ -41,6 +36,16 @@ pub fn utc_date(t: SystemTime) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn utc_date_of_a_leap_day() {
+        use std::time::{Duration, UNIX_EPOCH};
+        assert_eq!(
+            utc_date(UNIX_EPOCH + Duration::from_secs(951_782_400)),
+            "2000-02-29"
+        );
+    }
+
     use std::time::Duration;
 
     #[test]

@@ -2,7 +2,7 @@
 //! relative to each case's conditioning), the error-against-run-time
 //! report, and their charts.
 
-pub mod chart;
-pub mod clock;
+pub(crate) mod chart;
+pub(crate) mod clock;
 pub mod report;
 pub mod stress;

@@ -28,7 +28,7 @@ const BACKEND_NAMES: [&str; 11] = [
 /// ```
 /// // Without ALHAZEN_BACKEND in the environment:
 /// # if std::env::var_os("ALHAZEN_BACKEND").is_none() {
-/// assert_eq!(alhazen::gpu::device::requested_backends()?, wgpu::Backends::VULKAN);
+/// assert_eq!(alhazen::gpu::requested_backends()?, wgpu::Backends::VULKAN);
 /// # }
 /// # Ok::<(), alhazen::Error>(())
 /// ```

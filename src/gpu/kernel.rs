@@ -5,38 +5,9 @@
 //! caller owns and records dispatches into the caller's `CommandEncoder`,
 //! reading receivers from and writing results to the caller's buffers. It
 //! never submits, never blocks and holds no global state. Readback and tiling
-//! over many receivers are a convenience layer on top, in
-//! [`crate::gpu::runner`].
-//!
-//! # Buffer layouts
-//!
-//! All buffers are storage buffers, indexed by the receiver's index within
-//! the dispatch (`0..count`), and bound at offsets that are multiples of the
-//! device's `min_storage_buffer_offset_alignment` (256 on most adapters).
-//! The binding numbers are those of `shaders/kernel.wgsl`, read from each
-//! variant's module ([`crate::shader::bindings`]); a test checks this table
-//! against them.
-//!
-//! | binding | name            | element            | stride | content |
-//! |---------|-----------------|--------------------|--------|---------|
-//! | 0       | params          | [`KernelParams`]   | 448    | uniform |
-//! | 1       | receivers       | `vec4<f32>`        | 16     | sphere-local S in xyz, w ignored (points mode) |
-//! | 1       | grid_table      | `vec2<f32>`        | 8      | (cos, sin) of each column's longitude, then of each row's latitude (environment grid) |
-//! | 2       | out_normal      | `vec4<f32>`        | 16     | N in xyz (NaN unless lit), w = 0 |
-//! | 3       | out_mask        | `u32`              | 4      | 0 lit, 1 shadowed, 2 inside |
-//! | 4       | out_point       | `vec4<f32>`        | 16     | world C + R·N in xyz, w = 1 (NaN unless lit) |
-//! | 5       | out_path_length | `f32`              | 4      | world path length light → P → S (NaN unless lit) |
-//! | 6       | out_incidence   | `f32`              | 4      | cos θ of the angle of incidence (NaN unless lit) |
-//! | 7       | out_irradiance  | `f32`              | 4      | reflected irradiance at S, normal to the ray (0 unless lit) |
-//!
-//! With [`Precision::F64`] (f64 end to end) every `f32` above is `f64`
-//! and every stride doubles (the mask stays `u32`): `receivers` and
-//! `out_normal` are `vec4<f64>` of 32 bytes and `grid_table` `vec2<f64>` of
-//! 16, see [`pack_receivers_f64`], [`env_grid_table_f64`] and
-//! [`Variant::stride`].
-//!
-//! Only the bindings of the variant's outputs exist in its layout.
-//! [`Kernel::record`] refuses a binding too small for the dispatch.
+//! over many receivers are a convenience layer on top, in `runner.rs`
+//! ([`GpuSolver`](crate::GpuSolver)). The buffer layouts are in the
+//! [`crate::gpu`] module docs.
 
 use std::borrow::Cow;
 
@@ -44,10 +15,8 @@ use glam::DVec3;
 use wgpu::util::DeviceExt;
 
 use crate::error::{Error, Result};
+use crate::gpu::params::KernelParams;
 use crate::gpu::params::local_f32x4;
-pub use crate::gpu::params::{
-    EnvGrid, KernelParams, PlaneGrid, env_grid_table, env_grid_table_f64,
-};
 use crate::problem::LocalPoint;
 use crate::shader::bindings::{Binding, Role, input_name, reflect};
 use crate::shader::validate::validate_wgsl;
@@ -65,10 +34,11 @@ pub const MAX_WORKGROUPS_PER_DIMENSION: u32 = 65535;
 ///
 /// ```no_run
 /// # use alhazen::{GpuContext, Output};
-/// # use alhazen::gpu::kernel::{self, KernelBindings};
+/// # use alhazen::KernelBindings;
+/// # use alhazen::gpu;
 /// # let gpu = GpuContext::new()?;
-/// let input = kernel::receivers_buffer(&gpu.device, &[[2.0, 0.0, 2.0, 0.0]]);
-/// let mask = kernel::output_buffer(&gpu.device, Output::Mask, 1);
+/// let input = gpu::receivers_buffer(&gpu.device, &[[2.0, 0.0, 2.0, 0.0]]);
+/// let mask = gpu::output_buffer(&gpu.device, Output::Mask, 1);
 /// let bindings = KernelBindings::points(&input).with_output(Output::Mask, mask.as_entire_buffer_binding());
 /// # Ok::<(), alhazen::Error>(())
 /// ```
@@ -236,18 +206,19 @@ impl Kernel {
     /// Records one dispatch over `params.count` receivers into `encoder`.
     ///
     /// ```no_run
-    /// use alhazen::gpu::kernel::{self, KernelBindings};
+    /// use alhazen::KernelBindings;
+    /// use alhazen::gpu;
     /// use alhazen::{GpuContext, Kernel, KernelParams, Light, Output, ReceiverKind, Setup, Sphere, Variant, WorldPoint};
     /// use glam::DVec3;
     /// let gpu = GpuContext::new()?;
     /// let sphere = Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0)?;
     /// let setup = Setup::new(sphere, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
     /// let kernel = Kernel::new(&gpu.device, &Variant::new(ReceiverKind::Points, &[Output::Mask])?)?;
-    /// let input = kernel::receivers_buffer(
+    /// let input = gpu::receivers_buffer(
     ///     &gpu.device,
-    ///     &kernel::pack_receivers(&[sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)))]),
+    ///     &gpu::pack_receivers(&[sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)))]),
     /// );
-    /// let mask = kernel::output_buffer(&gpu.device, Output::Mask, 1);
+    /// let mask = gpu::output_buffer(&gpu.device, Output::Mask, 1);
     /// let bindings = KernelBindings::points(&input).with_output(Output::Mask, mask.as_entire_buffer_binding());
     /// let params = KernelParams::points(&setup.local_light()?, &sphere, 1.0, 1);
     /// let mut encoder = gpu.device.create_command_encoder(&Default::default());
@@ -445,7 +416,7 @@ pub fn grid_workgroups(params: &KernelParams) -> Result<(u32, u32)> {
 /// [`Sphere::local`](crate::Sphere::local) first.
 ///
 /// ```
-/// use alhazen::gpu::kernel::pack_receivers;
+/// use alhazen::gpu::pack_receivers;
 /// use alhazen::{Sphere, WorldPoint};
 /// use glam::DVec3;
 /// let sphere = Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0).unwrap();
@@ -460,7 +431,7 @@ pub fn pack_receivers(local: &[LocalPoint]) -> Vec<[f32; 4]> {
 /// binding of an f64 end-to-end points kernel ([`Precision::F64`]).
 ///
 /// ```
-/// use alhazen::gpu::kernel::pack_receivers_f64;
+/// use alhazen::gpu::pack_receivers_f64;
 /// use alhazen::{Sphere, WorldPoint};
 /// use glam::DVec3;
 /// let earth = Sphere::new(DVec3::ZERO, 6.371e6).unwrap();

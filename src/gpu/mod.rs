@@ -1,12 +1,53 @@
 //! The GPU host (wgpu): device acquisition, the kernel on a caller's device,
 //! and the runner that uploads, tiles, dispatches and reads back.
+//!
+//! The types an embedder starts from ([`GpuContext`](crate::GpuContext),
+//! [`Kernel`](crate::Kernel), [`KernelBindings`](crate::KernelBindings),
+//! [`KernelParams`](crate::KernelParams), [`GpuSolver`]) are at the crate
+//! root; this module holds the buffer helpers and layouts they work with.
+//!
+//! # Buffer layouts
+//!
+//! All buffers are storage buffers, indexed by the receiver's index within
+//! the dispatch (`0..count`), and bound at offsets that are multiples of the
+//! device's `min_storage_buffer_offset_alignment` (256 on most adapters).
+//! The binding numbers are those of `shaders/kernel.wgsl`, read from each
+//! variant's module ([`crate::shader::reflect`]); a test checks this table
+//! against them.
+//!
+//! | binding | name            | element            | stride | content |
+//! |---------|-----------------|--------------------|--------|---------|
+//! | 0       | params          | [`KernelParams`](crate::KernelParams) | 448    | uniform |
+//! | 1       | receivers       | `vec4<f32>`        | 16     | sphere-local S in xyz, w ignored (points mode) |
+//! | 1       | grid_table      | `vec2<f32>`        | 8      | (cos, sin) of each column's longitude, then of each row's latitude (environment grid) |
+//! | 2       | out_normal      | `vec4<f32>`        | 16     | N in xyz (NaN unless lit), w = 0 |
+//! | 3       | out_mask        | `u32`              | 4      | 0 lit, 1 shadowed, 2 inside |
+//! | 4       | out_point       | `vec4<f32>`        | 16     | world C + R·N in xyz, w = 1 (NaN unless lit) |
+//! | 5       | out_path_length | `f32`              | 4      | world path length light → P → S (NaN unless lit) |
+//! | 6       | out_incidence   | `f32`              | 4      | cos θ of the angle of incidence (NaN unless lit) |
+//! | 7       | out_irradiance  | `f32`              | 4      | reflected irradiance at S, normal to the ray (0 unless lit) |
+//!
+//! With [`Precision::F64`](crate::Precision::F64) (f64 end to end) every
+//! `f32` above is `f64` and every stride doubles (the mask stays `u32`): `receivers` and
+//! `out_normal` are `vec4<f64>` of 32 bytes and `grid_table` `vec2<f64>` of
+//! 16, see [`pack_receivers_f64`], [`env_grid_table_f64`] and
+//! [`Variant::stride`](crate::Variant::stride).
+//!
+//! Only the bindings of the variant's outputs exist in its layout.
+//! [`Kernel::record`](crate::Kernel::record) refuses a binding too small for the dispatch.
 
-pub mod device;
-pub mod kernel;
-pub mod params;
-pub mod runner;
+pub(crate) mod device;
+pub(crate) mod kernel;
+pub(crate) mod params;
+pub(crate) mod runner;
 
-pub use device::GpuContext;
-pub use runner::{
-    GpuSolver, Job, MAX_TILE_RECEIVERS, OutputData, RunStats, Tile, WideOutputData, download,
+pub use device::{BACKEND_ENV, DEFAULT_POLL_TIMEOUT, requested_backends};
+pub use kernel::{
+    MAX_WORKGROUPS_PER_DIMENSION, WORKGROUP_SIZE, grid_workgroups, output_buffer, pack_receivers,
+    pack_receivers_f64, receivers_buffer, receivers_buffer_f64, variant_output_buffer,
+    workgroup_grid,
 };
+pub use params::{EnvGrid, PlaneGrid, env_grid_table, env_grid_table_f64};
+pub use runner::{Job, MAX_TILE_RECEIVERS, OutputData, RunStats, Tile, WideOutputData, download};
+
+pub(crate) use runner::GpuSolver;

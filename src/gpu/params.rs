@@ -72,7 +72,7 @@ mod wide {
 impl KernelParams {
     /// Parameters for a points dispatch of `count` receivers (read from the
     /// `receivers` binding, see
-    /// [`pack_receivers`](crate::gpu::kernel::pack_receivers)).
+    /// [`pack_receivers`](crate::gpu::pack_receivers)).
     ///
     /// ```
     /// use alhazen::{KernelParams, Light, Setup, Sphere};
@@ -101,7 +101,7 @@ impl KernelParams {
     /// mapped to sphere-local f32 here, in f64.
     ///
     /// ```
-    /// use alhazen::gpu::kernel::PlaneGrid;
+    /// use alhazen::gpu::PlaneGrid;
     /// use alhazen::{KernelParams, Light, Setup, Sphere, WorldPoint};
     /// use glam::DVec3;
     /// let sphere = Sphere::new(DVec3::new(0.0, 0.0, 1.0), 2.0).unwrap();
@@ -133,7 +133,7 @@ impl KernelParams {
     /// ([`env_grid_table`]).
     ///
     /// ```
-    /// use alhazen::gpu::kernel::EnvGrid;
+    /// use alhazen::gpu::EnvGrid;
     /// use alhazen::{KernelParams, Light, Setup, Sphere, WorldPoint};
     /// use glam::DVec3;
     /// let sphere = Sphere::UNIT;
@@ -317,7 +317,7 @@ pub struct EnvGrid {
 /// longitude, then of each latitude, rounded to f32.
 ///
 /// ```
-/// let table = alhazen::gpu::kernel::env_grid_table(&[0.0], &[std::f64::consts::FRAC_PI_2]);
+/// let table = alhazen::gpu::env_grid_table(&[0.0], &[std::f64::consts::FRAC_PI_2]);
 /// assert_eq!(table[0], [1.0, 0.0]);
 /// assert_eq!(table.len(), 2);
 /// ```

@@ -15,7 +15,8 @@ use glam::DVec3;
 
 use crate::error::{Error, Result};
 use crate::gpu::device::GpuContext;
-use crate::gpu::kernel::{Kernel, KernelBindings, KernelParams, MAX_WORKGROUPS_PER_DIMENSION};
+use crate::gpu::kernel::{Kernel, KernelBindings, MAX_WORKGROUPS_PER_DIMENSION};
+use crate::gpu::params::KernelParams;
 use crate::problem::Status;
 use crate::shader::variant::{Output, Precision, ReceiverKind, Variant};
 
@@ -167,8 +168,10 @@ pub struct RunStats {
 /// Kernels compiled on one device, cached by variant.
 ///
 /// ```no_run
-/// use alhazen::gpu::{GpuSolver, Job};
-/// use alhazen::kernel::{Precision, pack_receivers_f64};
+/// use alhazen::GpuSolver;
+/// use alhazen::gpu::Job;
+/// use alhazen::Precision;
+/// use alhazen::gpu::pack_receivers_f64;
 /// use alhazen::{KernelParams, Light, LightKind, Output, ReceiverKind, Setup, Sphere, Variant, WorldPoint};
 /// use glam::DVec3;
 /// let earth = Sphere::new(DVec3::ZERO, 6.371e6)?;

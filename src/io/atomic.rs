@@ -10,26 +10,30 @@
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use tempfile::NamedTempFile;
 
 use crate::error::{Error, Result};
-use crate::io::staging::{LiveGuard, commit_unless_stopping};
+use crate::io::staging::{LiveFiles, LiveGuard};
 
 /// Writes `path` atomically: `write` fills a temporary file next to it,
-/// which is renamed over `path` only if `write` succeeds.
+/// which is renamed over `path` only if `write` succeeds. The temporary
+/// file is listed in `live` while it exists.
 ///
 /// ```
 /// let dir = tempfile::tempdir().unwrap();
 /// let path = dir.path().join("hello.txt");
-/// alhazen::io::write_atomic(&path, |w| std::io::Write::write_all(w, b"hi")).unwrap();
+/// let live = std::sync::Arc::new(alhazen::io::LiveFiles::new());
+/// alhazen::io::write_atomic(&path, &live, |w| std::io::Write::write_all(w, b"hi")).unwrap();
 /// assert_eq!(std::fs::read(&path).unwrap(), b"hi");
 /// ```
 pub fn write_atomic(
     path: &Path,
+    live: &Arc<LiveFiles>,
     write: impl FnOnce(&mut TempWriter) -> std::io::Result<()>,
 ) -> Result<()> {
-    let mut file = AtomicFile::create(path)?;
+    let mut file = AtomicFile::create(path, live)?;
     write(file.writer()).map_err(|source| Error::Write {
         path: path.to_path_buf(),
         error: source,
@@ -59,7 +63,7 @@ pub enum OutputKind {
 /// What [`write_output`] does with `path`.
 ///
 /// ```
-/// use alhazen::io::{OutputKind, output_kind};
+/// use alhazen::io::{output_kind, OutputKind};
 /// assert_eq!(output_kind("-".as_ref()), OutputKind::Stdout);
 /// # #[cfg(unix)]
 /// assert_eq!(output_kind("/dev/null".as_ref()), OutputKind::Special);
@@ -108,17 +112,20 @@ fn is_stdout(m: &std::fs::Metadata) -> bool {
 /// ```
 /// let dir = tempfile::tempdir().unwrap();
 /// let path = dir.path().join("a.txt");
-/// alhazen::io::write_output(&path, |w| Ok(w.write_all(b"hi")?))?;
+/// let live = std::sync::Arc::new(alhazen::io::LiveFiles::new());
+/// alhazen::io::write_output(&path, &live, |w| Ok(w.write_all(b"hi")?))?;
 /// assert_eq!(std::fs::read(&path).unwrap(), b"hi");
 /// // A device is written to, not replaced by a regular file.
 /// # #[cfg(unix)] {
-/// alhazen::io::write_output(std::path::Path::new("/dev/null"), |w| Ok(w.write_all(b"hi")?))?;
+/// let null = std::path::Path::new("/dev/null");
+/// alhazen::io::write_output(null, &live, |w| Ok(w.write_all(b"hi")?))?;
 /// assert!(!std::fs::metadata("/dev/null").unwrap().is_file());
 /// # }
 /// # Ok::<(), alhazen::Error>(())
 /// ```
 pub fn write_output(
     path: &Path,
+    live: &Arc<LiveFiles>,
     write: impl FnOnce(&mut dyn WriteSeek) -> Result<()>,
 ) -> Result<()> {
     let err = |source| Error::Write {
@@ -127,7 +134,7 @@ pub fn write_output(
     };
     match output_kind(path) {
         OutputKind::Regular(target) => {
-            let mut file = AtomicFile::create(&target)?;
+            let mut file = AtomicFile::create(&target, live)?;
             write(file.writer()).map_err(|e| e.with_path(path))?;
             file.commit()
         }
@@ -166,19 +173,21 @@ pub struct AtomicFile {
     /// The temporary's name: removed when dropped unless persisted.
     temp: tempfile::TempPath,
     /// Lists the temporary file for a signal handler's cleanup.
-    _live: LiveGuard,
+    live: LiveGuard,
 }
 
 impl AtomicFile {
-    /// Creates the temporary file for `path`, in its directory.
-    pub fn create(path: &Path) -> Result<AtomicFile> {
-        let (temp, live) = LiveGuard::create(path, || temp_file_beside(path, ""), |t| t.path())?;
+    /// Creates the temporary file for `path`, in its directory, and lists
+    /// it in `live` until it is committed or dropped.
+    pub fn create(path: &Path, live: &Arc<LiveFiles>) -> Result<AtomicFile> {
+        let (temp, live) =
+            LiveGuard::create(live, path, || temp_file_beside(path, ""), |t| t.path())?;
         let (file, temp) = temp.into_parts();
         Ok(AtomicFile {
             path: path.to_path_buf(),
             writer: BufWriter::new(file),
             temp,
-            _live: live,
+            live,
         })
     }
 
@@ -207,7 +216,7 @@ impl AtomicFile {
         file.sync_all().map_err(err)?;
         drop(file);
         let temp = self.temp;
-        commit_unless_stopping(&self.path, || {
+        self.live.live().commit_unless_stopped(&self.path, || {
             temp.persist(&self.path).map_err(|e| err(e.error))?;
             Ok(())
         })
@@ -217,7 +226,7 @@ impl AtomicFile {
 /// A new temporary file in the directory of `path`, named after it
 /// (`.NAME.TAG….tmp`, unique), removed when dropped unless persisted, with
 /// the permissions of a newly created file (0666 less the umask on Unix).
-pub fn temp_file_beside(path: &Path, tag: &str) -> Result<NamedTempFile> {
+pub(crate) fn temp_file_beside(path: &Path, tag: &str) -> Result<NamedTempFile> {
     let err = |source| Error::Write {
         path: path.to_path_buf(),
         error: source,
@@ -274,8 +283,9 @@ mod tests {
     fn two_writers_of_one_target_do_not_share_a_temporary_file() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("out.txt");
-        let mut a = AtomicFile::create(&path).unwrap();
-        let mut b = AtomicFile::create(&path).unwrap();
+        let live = Arc::new(LiveFiles::new());
+        let mut a = AtomicFile::create(&path, &live).unwrap();
+        let mut b = AtomicFile::create(&path, &live).unwrap();
         assert_ne!(a.temp_path(), b.temp_path());
         a.writer().write_all(b"first").unwrap();
         b.writer().write_all(b"second").unwrap();
@@ -304,10 +314,11 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("out.txt");
         std::fs::write(&path, b"old").unwrap();
-        let mut dropped = AtomicFile::create(&path).unwrap();
+        let live = Arc::new(LiveFiles::new());
+        let mut dropped = AtomicFile::create(&path, &live).unwrap();
         dropped.writer().write_all(b"partial").unwrap();
         drop(dropped);
-        let failed = write_atomic(&path, |w| {
+        let failed = write_atomic(&path, &live, |w| {
             w.write_all(b"partial")?;
             Err(std::io::Error::other("disk full"))
         });

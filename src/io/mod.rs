@@ -1,18 +1,20 @@
 //! Files: receivers from `.npy`, results to `.npz`, and atomic writes.
 //!
-//! Every output goes through [`atomic`]: it is written to a temporary file
-//! in the target directory (`tempfile`, a unique name per writer) and
-//! renamed over the target only when it is complete, so a failed or
-//! interrupted run leaves earlier outputs intact and no partial file. A
-//! render stages all its files in one directory and moves them into place
-//! together ([`staging`]); outputs that are devices or FIFOs are written
-//! directly ([`write_output`]).
+//! Every output goes through [`AtomicFile`] ([`write_atomic`]): it is
+//! written to a temporary file in the target directory (`tempfile`, a
+//! unique name per writer) and renamed over the target only when it is
+//! complete, so a failed or interrupted run leaves earlier outputs intact
+//! and no partial file. A render stages all its files in one directory and
+//! moves them into place together ([`Staging`]); outputs that are devices
+//! or FIFOs are written directly ([`write_output`]). Every temporary file
+//! and staging directory is listed in a [`LiveFiles`] while it exists, for
+//! a signal handler to remove.
 
-pub mod atomic;
-pub mod npy;
-pub mod npz;
-pub mod points;
-pub mod staging;
+pub(crate) mod atomic;
+pub(crate) mod npy;
+pub(crate) mod npz;
+pub(crate) mod points;
+pub(crate) mod staging;
 
 pub use atomic::{
     AtomicFile, OutputKind, TempWriter, WriteSeek, output_kind, refuse_overwrite, write_atomic,
@@ -20,8 +22,7 @@ pub use atomic::{
 };
 pub use npy::{parse_points, read_points, write_points_npy};
 pub use npz::{
-    DType, Normals, NpyStream, SolveArrays, npz_dtype, read_npz_f64, write_npz,
-    write_solve_npz_streamed,
+    DType, NpyStream, SolveArrays, npz_dtype, read_npz_f64, write_npz, write_solve_npz_streamed,
 };
-pub use points::{PointsDType, PointsReader};
-pub use staging::{Staging, remove_live_files_and_exit, stopping};
+pub use points::{PointsDType, PointsReader, check_shape, dtype_error, finite_row};
+pub use staging::{LiveFiles, Staging, Stopped};

@@ -3,15 +3,15 @@
 //! whole file, naming the row.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use glam::DVec3;
 use npyz::WriterBuilder;
 
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
-// The receivers' checks live beside the chunked reader; they keep their
-// paths here too (the Python package and earlier callers use them).
-pub use crate::io::points::{check_shape, dtype_error, finite_row};
+use crate::io::points::{check_shape, dtype_error, finite_row};
+use crate::io::staging::LiveFiles;
 
 /// Reads an (n, 3) float32/float64 `.npy` file of world points, all of it
 /// ([`crate::io::PointsReader`] reads one chunk at a time).
@@ -89,9 +89,10 @@ pub fn parse_points(path: &Path, bytes: &[u8]) -> Result<Vec<DVec3>> {
     Ok(points)
 }
 
-/// Writes an (n, 3) `.npy` of f64 points, atomically (tests, tools).
-pub fn write_points_npy(path: &Path, points: &[DVec3]) -> Result<()> {
-    write_atomic(path, |w| {
+/// Writes an (n, 3) `.npy` of f64 points, atomically (tests, tools); the
+/// temporary file is listed in `live` while it exists.
+pub fn write_points_npy(path: &Path, live: &Arc<LiveFiles>, points: &[DVec3]) -> Result<()> {
+    write_atomic(path, live, |w| {
         let mut a = npyz::WriteOptions::new()
             .default_dtype()
             .shape(&[points.len() as u64, 3])

@@ -4,21 +4,15 @@
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
+use std::sync::Arc;
 
 use npyz::WriterBuilder;
 use tempfile::TempPath;
 
+use crate::Normals;
 use crate::error::{Error, Result};
 use crate::io::atomic::{WriteSeek, temp_file_beside, write_atomic, write_output};
-
-/// Per-receiver normals for an `.npz` file: f32 from the GPU, f64 from the CPU.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Normals {
-    /// float32 normals.
-    F32(Vec<[f32; 3]>),
-    /// float64 normals.
-    F64(Vec<[f64; 3]>),
-}
+use crate::io::staging::LiveFiles;
 
 /// Runs `f` on the array `name` of the `.npz` at `path`.
 fn with_array<T>(
@@ -168,8 +162,9 @@ impl NpyStream {
 }
 
 /// Ends `arrays` and writes them, stored (uncompressed), into the `.npz` at
-/// `path`, atomically; their temporary files are removed either way.
-pub fn write_npz(path: &Path, arrays: Vec<NpyStream>) -> Result<()> {
+/// `path`, atomically (its temporary file listed in `live`); their
+/// temporary files are removed either way.
+pub fn write_npz(path: &Path, live: &Arc<LiveFiles>, arrays: Vec<NpyStream>) -> Result<()> {
     let err = |source| Error::Write {
         path: path.to_path_buf(),
         error: source,
@@ -179,7 +174,7 @@ pub fn write_npz(path: &Path, arrays: Vec<NpyStream>) -> Result<()> {
         .map(NpyStream::finish)
         .collect::<std::io::Result<Vec<_>>>()
         .map_err(err)?;
-    write_atomic(path, |w| {
+    write_atomic(path, live, |w| {
         let mut zip = Zip::new(w);
         for (name, temp) in &finished {
             let size = std::fs::metadata(temp)?.len();
@@ -330,10 +325,12 @@ impl SolveArrays<'_, '_> {
 /// replaces an earlier file.
 ///
 /// ```
-/// use alhazen::io::{DType, Normals, read_npz_f64, write_solve_npz_streamed};
+/// use alhazen::Normals;
+/// use alhazen::io::{DType, read_npz_f64, write_solve_npz_streamed};
 /// let dir = tempfile::tempdir().unwrap();
 /// let path = dir.path().join("out.npz");
-/// write_solve_npz_streamed(&path, 3, DType::F32, false, |arrays| {
+/// let live = Default::default();
+/// write_solve_npz_streamed(&path, &live, 3, DType::F32, false, |arrays| {
 ///     arrays.append(&Normals::F32(vec![[0.0, 0.0, 1.0]; 2]), &[0, 0])?;
 ///     arrays.append(&Normals::F32(vec![[f32::NAN; 3]]), &[1])
 /// })?;
@@ -342,12 +339,13 @@ impl SolveArrays<'_, '_> {
 /// ```
 pub fn write_solve_npz_streamed(
     path: &Path,
+    live: &Arc<LiveFiles>,
     len: u64,
     dtype: DType,
     compress: bool,
     fill: impl FnOnce(&mut SolveArrays<'_, '_>) -> Result<()>,
 ) -> Result<()> {
-    write_output(path, |w| {
+    write_output(path, live, |w| {
         let normal_shape = [len, 3];
         let item = match dtype {
             DType::F32 => 4,

@@ -43,7 +43,7 @@ impl Cursor {
 /// let dir = tempfile::tempdir().unwrap();
 /// let path = dir.path().join("points.npy");
 /// let points: Vec<DVec3> = (0..5).map(|i| DVec3::splat(i as f64)).collect();
-/// write_points_npy(&path, &points)?;
+/// write_points_npy(&path, &Default::default(), &points)?;
 /// let mut reader = PointsReader::open(&path)?;
 /// assert_eq!(reader.len(), 5);
 /// let mut chunk = Vec::new();
@@ -229,7 +229,7 @@ impl PointsReader {
 ///
 /// ```
 /// use std::path::Path;
-/// use alhazen::io::npy::check_shape;
+/// use alhazen::io::check_shape;
 /// assert_eq!(check_shape(Path::new("points"), &[4, 3]).unwrap(), 4);
 /// let e = check_shape(Path::new("points"), &[4, 2]).unwrap_err();
 /// assert_eq!(e.to_string(), "points: expected an array of shape (n, 3), found [4, 2]");
@@ -249,7 +249,7 @@ pub fn check_shape(source: &Path, shape: &[u64]) -> Result<u64> {
 ///
 /// ```
 /// use std::path::Path;
-/// let e = alhazen::io::npy::dtype_error(Path::new("points"), "<i8");
+/// let e = alhazen::io::dtype_error(Path::new("points"), "<i8");
 /// assert_eq!(e.to_string(), "points: expected float32 or float64, found dtype '<i8'");
 /// ```
 pub fn dtype_error(source: &Path, type_str: &str) -> Error {
@@ -264,7 +264,7 @@ pub fn dtype_error(source: &Path, type_str: &str) -> Error {
 ///
 /// ```
 /// use std::path::Path;
-/// use alhazen::io::npy::finite_row;
+/// use alhazen::io::finite_row;
 /// assert!(finite_row(Path::new("points"), 0, [1.0, 2.0, 3.0]).is_ok());
 /// let e = finite_row(Path::new("points"), 7, [1.0, f64::NAN, 3.0]).unwrap_err();
 /// assert_eq!(e.to_string(), "points: row 7 is not finite: [1.0, NaN, 3.0]");

@@ -8,7 +8,7 @@
 use glam::DVec3;
 use serde::Serialize;
 
-use crate::problem::{Status, StatusCounts};
+use crate::problem::Status;
 
 /// Angle between two vectors in radians, accurate for tiny angles.
 pub fn angle_between(a: DVec3, b: DVec3) -> f64 {
@@ -155,11 +155,4 @@ impl Comparison {
             per_receiver,
         }
     }
-}
-
-/// Counts of each status, in [`Status::ALL`] order.
-#[deprecated(note = "use StatusCounts, which this counts with")]
-pub fn status_counts(statuses: impl IntoIterator<Item = Status>) -> [usize; 3] {
-    let c: StatusCounts = statuses.into_iter().collect();
-    [c.lit as usize, c.shadowed as usize, c.inside as usize]
 }

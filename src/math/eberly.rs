@@ -28,7 +28,7 @@
 //! use glam::{DVec3, DVec4};
 //! let light = LocalLight(DVec4::new(0.0, 0.0, 3.0, 1.0));
 //! let r = eberly::reflection_point(DVec3::new(2.0, 0.0, 2.0), &light);
-//! let twin = alhazen::reference::reflection_point(DVec3::new(2.0, 0.0, 2.0), &light);
+//! let twin = alhazen::math::reference::reflection_point(DVec3::new(2.0, 0.0, 2.0), &light);
 //! assert_eq!(r.status, Status::Lit);
 //! assert!(r.normal.distance(twin.normal) < 1e-15);
 //! ```

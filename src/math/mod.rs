@@ -3,13 +3,16 @@
 //! truth, the world outputs (optics), comparison statistics, the `roots`
 //! baseline and the crate's one random generator.
 
+#[cfg(feature = "eval")]
 pub mod baseline;
 pub mod compare;
+#[cfg(feature = "eval")]
 pub mod eberly;
 pub mod lanes;
 pub mod optics;
 pub mod real;
 pub mod reference;
 pub mod rng;
+#[cfg(feature = "eval")]
 pub mod truth;
 pub mod twin;

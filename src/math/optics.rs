@@ -96,7 +96,7 @@ pub fn spreading(inv_d1: f64, d2: f64, cos_incidence: f64) -> f64 {
 ///
 /// ```
 /// use alhazen::math::optics::optics;
-/// use alhazen::{reference, LocalLight, Sphere};
+/// use alhazen::{LocalLight, math::reference, Sphere};
 /// use glam::{DVec3, DVec4};
 /// let sun = LocalLight(DVec4::new(0.0, 0.0, 1.0, 0.0));
 /// let s = DVec3::new(0.0, 0.0, 3.0);

@@ -1,7 +1,7 @@
 //! The CPU f64 reference: the kernel's method in f64 ([`crate::math::twin`]
 //! evaluated in `f64`), with glam types, for one receiver or many. Every GPU
 //! result in the crate is compared with it; the stress suite measures it in
-//! turn against the double-double ground truth ([`crate::math::truth`]).
+//! turn against the double-double ground truth (`math::truth`, with the `eval` feature).
 //!
 //! Many receivers ([`reflection_points`], what `--backend cpu` runs) are
 //! solved [`LANES`] at a time in [`F64Lanes`] on all cores. On x86-64 a CPU
@@ -13,7 +13,7 @@
 //! module's tests check on both copies.
 //!
 //! ```
-//! use alhazen::reference::reflection_point;
+//! use alhazen::math::reference::reflection_point;
 //! use alhazen::{LocalLight, Status};
 //! use glam::{DVec3, DVec4};
 //! let r = reflection_point(DVec3::new(2.0, 0.0, 2.0), &LocalLight(DVec4::new(0.0, 0.0, 3.0, 1.0)));
@@ -91,7 +91,7 @@ pub fn receiver_status(s: DVec3, light: &LocalLight) -> Status {
 /// bit for bit that of [`reflection_point`].
 ///
 /// ```
-/// use alhazen::reference::{reflection_point, reflection_points};
+/// use alhazen::math::reference::{reflection_point, reflection_points};
 /// use alhazen::LocalLight;
 /// use glam::{DVec3, DVec4};
 /// let light = LocalLight(DVec4::new(0.0, 0.0, 3.0, 1.0));

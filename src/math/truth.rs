@@ -1,6 +1,6 @@
 //! Ground truth for the point of reflection, sharing nothing with the solvers.
 //!
-//! The solvers under test (the WGSL kernel, its CPU twin [`crate::reference`]
+//! The solvers under test (the WGSL kernel, its CPU twin [`crate::math::reference`]
 //! and Eberly's quartic in [`crate::math::eberly`]) all start from the same
 //! factored residual. A ground truth that reused it would hide their common
 //! mistakes, so this one is built from scratch, in double-double arithmetic

@@ -3,10 +3,10 @@
 //! written once and evaluated in either precision ([`Real`] is `f32` or
 //! `f64`) or in lanes of f64 ([`crate::math::lanes::F64Lanes`]).
 //! `twin::<f32>` mirrors the crate's f32 kernel; `twin::<f64>` is the
-//! crate's CPU reference ([`crate::reference`]) and mirrors
+//! crate's CPU reference ([`crate::math::reference`]) and mirrors
 //! `shaders/reflection_f64.wgsl`, the f64 kernel; `twin::<F64Lanes<8>>` is
 //! the same f64 twin on eight receivers at once, the fast CPU backend
-//! ([`crate::reference::reflection_points`]).
+//! ([`crate::math::reference::reflection_points`]).
 //!
 //! # Branches
 //!
@@ -17,7 +17,7 @@
 //! squares of a far receiver). So a lane does the f64 operations of the
 //! branch that the scalar twin takes for that receiver, and the lanes and
 //! one receiver give the same bits (checked by `tests/lanes.rs` and the
-//! tests of [`crate::reference`]). Newton runs until every lane has
+//! tests of [`crate::math::reference`]). Newton runs until every lane has
 //! converged or [`Real::MAX_NEWTON_STEPS`] are done, each lane keeping its
 //! τ from the step where it converged; lanes that are not lit solve a
 //! trivial problem instead (see [`reflection_point_prepared`]).
@@ -43,8 +43,8 @@
 //! report-only root finders of `variants.wgsl` (`solve_in_plane_fixed`,
 //! `solve_closed_form`, `cubic_largest_root`, `reflection_point_variant`)
 //! have none: they exist to be timed and measured on the GPU against this
-//! reference. Eberly's quartic on the CPU is [`crate::math::eberly`], an
-//! independent solver rather than a twin.
+//! reference. Eberly's quartic on the CPU is `math::eberly` (with the `eval`
+//! feature), an independent solver rather than a twin.
 //!
 //! Two differences of precision rather than of method: the WGSL builtins
 //! `inverseSqrt` and `sqrt` have a few ulp of error where the twin's
@@ -53,7 +53,7 @@
 //! with the GPU to a few ulp, not bit for bit.
 //!
 //! ```
-//! use alhazen::math::twin::{V3, V4, reflection_point};
+//! use alhazen::math::twin::{reflection_point, V3, V4};
 //! use alhazen::Status;
 //! // A receiver above the light's axis sees the light reflected at the pole.
 //! let r = reflection_point(V3::new(0.0f32, 0.0, 2.0), V4::new(0.0, 0.0, 3.0, 1.0));
@@ -242,7 +242,7 @@ impl PreparedLight<f64> {
     ///
     /// ```
     /// use alhazen::math::lanes::F64Lanes;
-    /// use alhazen::math::twin::{V4, prepare_light};
+    /// use alhazen::math::twin::{prepare_light, V4};
     /// let light = prepare_light(V4::new(0.0, 0.0, 3.0, 1.0));
     /// assert_eq!(light.splat::<F64Lanes<4>>().u.z, F64Lanes([1.0; 4]));
     /// ```

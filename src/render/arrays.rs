@@ -2,16 +2,17 @@
 //! a temporary `.npy` band by band and zipped (stored) at the end.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use glam::DVec3;
 
+use crate::Backend;
 use crate::error::{Error, Result};
 use crate::grid::Band;
-use crate::io::{DType, NpyStream, write_npz};
+use crate::io::{DType, LiveFiles, NpyStream, write_npz};
 use crate::render::paint::LightResults;
 use crate::render::plan::Plan;
 use crate::shader::variant::ReceiverKind;
-use crate::solve::Backend;
 
 /// One array of a render's `.npz`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -192,12 +193,14 @@ impl NpzFiles {
         Ok(())
     }
 
-    /// Writes every `.npz`; returns their paths.
-    pub fn finish(self) -> Result<Vec<PathBuf>> {
+    /// Writes every `.npz` (their temporary files listed in `live`);
+    /// returns their paths.
+    pub fn finish(self, live: &Arc<LiveFiles>) -> Result<Vec<PathBuf>> {
         let mut written = Vec::new();
         for set in self.sets {
             write_npz(
                 &set.staged,
+                live,
                 set.arrays.into_iter().map(|(_, s)| s).collect(),
             )?;
             written.push(set.path);

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use crate::error::Result;
 use crate::grid::Band;
 use crate::math::compare::pair_error;
-use crate::render::options::Progress;
+use crate::progress::Progress;
 use crate::render::paint::LightResults;
 use crate::render::plan::Plan;
 use crate::solve::{BandSolver, reference_at_kernel_inputs};

@@ -3,13 +3,14 @@
 //! core), then finished and committed together.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::grid::{Band, Grid};
-use crate::io::AtomicFile;
+use crate::io::{AtomicFile, LiveFiles};
 use crate::render::key::{Layout, MapImage};
 use crate::render::labels::{key_lines, mark_lights};
 use crate::render::paint::{LightResults, Painter};
@@ -93,22 +94,18 @@ impl MapSet {
         })
     }
 
-    /// The painters, in file order.
-    pub fn painters(&self) -> &[Painter] {
-        &self.painters
-    }
-
     /// Opens every map's file and PNG stream, lets `fill` write the bands,
     /// then finishes and commits every file; returns the files and the time
     /// spent on PNG.
     pub fn stream(
         mut self,
+        live: &Arc<LiveFiles>,
         fill: impl FnOnce(&mut (dyn BandRows + Send)) -> Result<()>,
     ) -> Result<(Vec<PathBuf>, Duration)> {
         let mut files: Vec<AtomicFile> = self
             .staged
             .iter()
-            .map(|p| AtomicFile::create(p))
+            .map(|p| AtomicFile::create(p, live))
             .collect::<Result<_>>()?;
         let layout = self.layout;
         let paths = std::mem::take(&mut self.paths);

@@ -1,16 +1,16 @@
 //! `alhazen render`: a [`Scene`] in; PNG highlight maps, optional raw
 //! arrays (`.npz`) and a summary (`summary.json`) out.
 //!
-//! This module only orchestrates. A [`plan::Plan`] decides what is computed
-//! and where it goes; each grid is processed in bands of whole rows
-//! ([`crate::grid::Band`]): [`bands`] solves a band for every light through
+//! [`render()`] only orchestrates. A plan (`plan.rs`) decides what is
+//! computed and where it goes; each grid is processed in bands of whole rows
+//! ([`crate::grid::Band`]): `bands.rs` solves a band for every light through
 //! the backend's [`crate::solve::BandSolver`] (and the CPU reference for the
-//! error map), [`stats`] accumulates the statistics, [`maps`] colours the
-//! rows with the [`paint::Painter`]s and streams them into the PNGs, and
-//! [`arrays`] into the `.npz`. Nothing of full resolution is ever held, so
+//! error map), `stats.rs` accumulates the statistics, `maps.rs` colours the
+//! rows with the painters of `paint.rs` and streams them into the PNGs, and
+//! `arrays.rs` into the `.npz`. Nothing of full resolution is ever held, so
 //! memory stays bounded for grids up to 16384 × 16384. The colour bars of
 //! irradiance and path length are fixed before streaming starts, from a
-//! coarse CPU [`preview`] of the same grid.
+//! coarse CPU preview of the same grid (`preview.rs`).
 //!
 //! # Output files
 //!
@@ -21,34 +21,45 @@
 //! `NAME.lightK.npz`) per light. Points sets have no raster: they give
 //! statistics and, with `--npz`, arrays. All files are written atomically.
 
-pub mod arrays;
-pub mod bands;
-pub mod canvas;
-pub mod key;
-pub mod labels;
-pub mod maps;
-pub mod options;
-pub mod paint;
-pub mod plan;
-pub mod preview;
-pub mod scale;
-pub mod stats;
-pub mod summary;
+pub(crate) mod arrays;
+pub(crate) mod bands;
+pub(crate) mod canvas;
+pub(crate) mod key;
+pub(crate) mod labels;
+pub(crate) mod maps;
+pub(crate) mod options;
+pub(crate) mod paint;
+pub(crate) mod plan;
+pub(crate) mod preview;
+pub(crate) mod scale;
+pub(crate) mod stats;
+pub(crate) mod summary;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{SyncSender, sync_channel};
 use std::time::Instant;
 
+use crate::Backend;
 use crate::error::Result;
 use crate::gpu::GpuSolver;
 use crate::grid::{Band, Grid};
 use crate::io::{PointsReader, Staging, write_atomic};
 use crate::scene::{ReceiverSpec, Scene};
 use crate::shader::variant::{Precision, ReceiverKind};
-use crate::solve::{Backend, BandSolver, CpuBands, GpuBands, local_points};
+use crate::solve::local::local_points;
+use crate::solve::{BandSolver, CpuBands, GpuBands};
 
-pub use options::{NoProgress, Progress, RenderOptions, Rendered};
+pub use key::Layout;
+pub use options::{RenderOptions, Rendered};
+pub use paint::{
+    INSIDE, LIT, NO_LIGHT, NO_REFLECTION, NOT_COMPARED, SHADOWED, STATUS_DIFFERS, mask_colour,
+    normal_colour,
+};
+pub use summary::{
+    BINS_PER_DECADE, ErrorHistogram, ErrorSummary, HISTOGRAM_FLOOR, LightSummary, ReceiverRef,
+    RenderTimes, SetSummary, Summary, ValueRange,
+};
 
 use arrays::NpzFiles;
 use bands::Bands;
@@ -56,16 +67,15 @@ use maps::MapSet;
 use paint::LightResults;
 use plan::Plan;
 use stats::LightStats;
-use summary::{RenderTimes, SetSummary, Summary, ValueRange};
 
 /// Renders `scene` into `options.out_dir`. `gpu` is needed for the GPU
 /// backend; with [`Backend::Auto`] and no GPU the CPU reference renders the
 /// maps (and the error map, which compares the two, is skipped).
 ///
 /// ```no_run
-/// use alhazen::render::{RenderOptions, render};
-/// let scene = alhazen::Scene::default_scene()?;
-/// let mut gpu = alhazen::gpu::GpuSolver::open()?;
+/// use alhazen::render::{render, RenderOptions};
+/// let scene = alhazen::scene::Scene::default_scene()?;
+/// let mut gpu = alhazen::GpuSolver::open()?;
 /// let rendered = render(&scene, &RenderOptions::new("out"), Some(&mut gpu))?;
 /// println!("{}", rendered.summary.report());
 /// # Ok::<(), alhazen::Error>(())
@@ -82,7 +92,7 @@ pub fn render(
     check_inputs(scene, plan.precision)?;
     // Nothing is written before every input is known to be good, and
     // nothing replaces an earlier output before every file is complete.
-    let staging = Staging::create(&options.out_dir)?;
+    let staging = Staging::create(&options.out_dir, &options.live)?;
     let stage_dir = staging.path().to_path_buf();
     plan.stage_dir = Some(stage_dir.clone());
     render_staged(scene, options, gpu, &plan, staging, start).map_err(|e| match e {
@@ -160,7 +170,7 @@ fn render_staged(
     };
     let path = options.out_dir.join("summary.json");
     plan.check_output(&path)?;
-    write_atomic(&plan.staged(&path), |w| {
+    write_atomic(&plan.staged(&path), &options.live, |w| {
         serde_json::to_writer_pretty(&mut *w, &summary).map_err(std::io::Error::other)?;
         w.write_all(b"\n")
     })?;
@@ -277,7 +287,7 @@ impl Renderer<'_, '_> {
             [grid.height as u64, grid.width as u64],
         )?;
         let maps = MapSet::new(self.scene, plan, spec, &grid, painters)?;
-        let (written, png_time) = maps.stream(|rows| {
+        let (written, png_time) = maps.stream(&self.options.live, |rows| {
             // Band k is coloured and encoded on another thread while band
             // k + 1 is solved here.
             std::thread::scope(|s| {
@@ -391,7 +401,7 @@ impl Renderer<'_, '_> {
 
     fn finish_npz(&mut self, npz: NpzFiles) -> Result<Vec<PathBuf>> {
         let t = Instant::now();
-        let written = npz.finish()?;
+        let written = npz.finish(&self.options.live)?;
         self.times.npz_s += t.elapsed().as_secs_f64();
         Ok(written)
     }

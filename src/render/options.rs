@@ -3,10 +3,11 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use crate::Backend;
 use crate::grid::BAND_RECEIVERS;
-pub use crate::progress::{NoProgress, Progress};
+use crate::io::LiveFiles;
+use crate::progress::{NoProgress, Progress};
 use crate::render::summary::Summary;
-use crate::solve::Backend;
 
 /// How to render.
 ///
@@ -33,6 +34,9 @@ pub struct RenderOptions {
     /// Receivers per band (see [`BAND_RECEIVERS`]): host memory is
     /// proportional to it. Tests lower it to exercise streaming.
     pub band_receivers: u64,
+    /// Where the staging directory is listed while the render writes, for
+    /// a signal handler ([`LiveFiles::remove_all`]).
+    pub live: Arc<LiveFiles>,
 }
 
 impl std::fmt::Debug for RenderOptions {
@@ -57,6 +61,7 @@ impl RenderOptions {
             backend: None,
             progress: Arc::new(NoProgress),
             band_receivers: BAND_RECEIVERS,
+            live: Arc::default(),
         }
     }
 }

@@ -4,12 +4,13 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::Backend;
 use crate::error::{Error, Result};
 use crate::problem::LocalLight;
 use crate::render::paint::Painter;
-use crate::scene::{LitSetup, ReceiverSpec, Scene, SceneOutput};
+use crate::scene::{ReceiverSpec, Scene, SceneOutput};
 use crate::shader::variant::{Output, Solver};
-use crate::solve::{Backend, BandLight, Wanted};
+use crate::solve::{BandLight, Wanted};
 
 /// The decisions of one render.
 #[derive(Debug, Clone)]
@@ -18,8 +19,6 @@ pub struct Plan {
     pub backend: Backend,
     /// The GPU's precision (the scene's `precision`).
     pub precision: crate::shader::variant::Precision,
-    /// The validated lights with their intensities.
-    pub setups: Vec<LitSetup>,
     /// The same lights as band solves take them.
     pub lights: Vec<BandLight>,
     /// The quantities the backend computes.
@@ -106,7 +105,6 @@ impl Plan {
         Ok(Plan {
             backend,
             precision: scene.precision,
-            setups,
             lights,
             wanted,
             error,

@@ -50,12 +50,6 @@ impl Colormap {
 }
 
 /// The colour at `t` in 0..1 of a colormap (0 for a non-finite `t`).
-///
-/// ```
-/// use alhazen::render::scale::{Colormap, gradient_colour};
-/// assert_eq!(gradient_colour(Colormap::Inferno, 0.0), [0, 0, 4]);
-/// assert_eq!(gradient_colour(Colormap::Inferno, f64::NAN), [0, 0, 4]);
-/// ```
 pub fn gradient_colour(map: Colormap, t: f64) -> Rgb {
     let t = if t.is_finite() {
         t.clamp(0.0, 1.0)
@@ -205,6 +199,13 @@ fn nice_step(v: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn gradient_colour_clamps_and_maps_nan_to_the_start() {
+        use crate::render::scale::{Colormap, gradient_colour};
+        assert_eq!(gradient_colour(Colormap::Inferno, 0.0), [0, 0, 4]);
+        assert_eq!(gradient_colour(Colormap::Inferno, f64::NAN), [0, 0, 4]);
+    }
 
     #[test]
     fn colormap_tables_are_within_one_step_of_the_spline() {

@@ -7,13 +7,13 @@ use std::path::PathBuf;
 
 use serde::Serialize;
 
+use crate::Backend;
 use crate::math::compare::ErrorStats;
 use crate::problem::Status;
-pub use crate::problem::StatusCounts;
+use crate::problem::StatusCounts;
 use crate::render::scale::Scale;
 use crate::scene::Scene;
 use crate::shader::variant::Solver;
-use crate::solve::Backend;
 
 /// Bins per decade of [`ErrorHistogram`]: quantiles are upper bin edges,
 /// at most 10^(1/100) − 1 ≈ 2.3 % above the exact value.
@@ -222,10 +222,6 @@ pub struct SetSummary {
     /// Files written for this set.
     pub files: Vec<PathBuf>,
 }
-
-/// The first release's name of [`RenderTimes`].
-#[deprecated(note = "renamed RenderTimes")]
-pub type Timing = RenderTimes;
 
 /// Where the time of a render went, in seconds (`_s`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]

@@ -6,10 +6,10 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use super::receivers::ReceiverSpec;
+use crate::Backend;
 use crate::error::{Error, Result};
 use crate::problem::{Light, Setup, Sphere};
 use crate::shader::variant::{Output, Solver};
-use crate::solve::Backend;
 
 /// The built-in default scene, also shipped as `scenes/default.toml`: what
 /// bare `alhazen` renders.

@@ -18,9 +18,6 @@ mod validate;
 pub use format::*;
 pub use receivers::*;
 
-// The problem's value types, where the first release had them.
-pub use crate::problem::{Light, LocalLight, Setup, Sphere, Status};
-
 impl Scene {
     /// Parses and validates a scene from TOML text. `source` names it in
     /// messages and `base_dir` resolves its relative paths.

@@ -141,7 +141,7 @@ impl FromIterator<Feature> for Features {
 /// feature name is an error naming the line.
 ///
 /// ```
-/// use alhazen::shader::assemble::{Feature, preprocess};
+/// use alhazen::shader::{Feature, preprocess};
 /// let src = "a\n//#if out_mask\nb\n//#else\nc\n//#endif\n";
 /// let on = [Feature::OutMask].into_iter().collect();
 /// assert_eq!(preprocess("t", src, &on).unwrap(), "a\nb\n");

@@ -63,7 +63,7 @@ fn role_of(name: &str) -> Option<Role> {
 /// resource must be in group 0 with a known name.
 ///
 /// ```
-/// use alhazen::shader::bindings::{Role, reflect};
+/// use alhazen::shader::{reflect, Role};
 /// use alhazen::shader::validate_wgsl;
 /// use alhazen::{Output, ReceiverKind, Variant};
 /// let v = Variant::new(ReceiverKind::Points, &[Output::Normal]).unwrap();

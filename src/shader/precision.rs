@@ -1,7 +1,7 @@
 //! The f64 WGSL, generated from the f32 file by a declared table.
 //!
 //! `shaders/reflection_f64.wgsl` is committed, so that engines can use it as
-//! it is, and `tests/shaders.rs` checks that [`generate`] still gives it
+//! it is, and `tests/shaders.rs` checks that [`generate_f64`] still gives it
 //! byte for byte (`ALHAZEN_REGENERATE=1 cargo test --test shaders` rewrites
 //! it). The table:
 //!
@@ -130,12 +130,12 @@ const HEADER: &str = "\
 ";
 
 /// The f64 file, generated from `reflection.wgsl` and the f64 regions.
-pub fn generate() -> Result<String> {
-    generate_from(REFLECTION_WGSL, REFLECTION_F64_REGIONS_WGSL)
+pub fn generate_f64() -> Result<String> {
+    generate_f64_from(REFLECTION_WGSL, REFLECTION_F64_REGIONS_WGSL)
 }
 
-/// [`generate`] from given texts (tests feed it broken ones).
-pub fn generate_from(f32_source: &str, f64_regions: &str) -> Result<String> {
+/// [`generate_f64`] from given texts (tests feed it broken ones).
+pub fn generate_f64_from(f32_source: &str, f64_regions: &str) -> Result<String> {
     let defined = defined_names(f32_source);
     let rename = |w: &str| {
         if w == "f32" {

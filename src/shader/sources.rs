@@ -15,11 +15,11 @@ pub const REFLECTION_WGSL: &str = include_str!("../../shaders/reflection.wgsl");
 
 /// The f64 version of [`REFLECTION_WGSL`]: every name with the suffix
 /// `_f64` (`reflection_point_f64(s: vec3<f64>, light: vec4<f64>)`). Needs
-/// `Features::SHADER_F64`. Generated from it by [`crate::shader::precision::generate`] and
+/// `Features::SHADER_F64`. Generated from it by [`crate::shader::generate_f64`] and
 /// committed as `shaders/reflection_f64.wgsl`.
 pub const REFLECTION_F64_WGSL: &str = include_str!("../../shaders/reflection_f64.wgsl");
 
-/// The f64 regions that [`crate::shader::precision::generate`] puts into the f64 file.
+/// The f64 regions that [`crate::shader::generate_f64`] puts into the f64 file.
 pub const REFLECTION_F64_REGIONS_WGSL: &str =
     include_str!("../../shaders/reflection_f64_regions.wgsl");
 

@@ -18,6 +18,7 @@ use crate::shader::sources::{KERNEL_WGSL, REFLECTION_F64_WGSL, REFLECTION_WGSL, 
 /// Where a kernel's receivers come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum ReceiverKind {
     /// A storage buffer of sphere-local points.
     Points,
@@ -55,6 +56,7 @@ impl ReceiverKind {
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Output {
     /// Unit normal N (`vec4<f32>`).
     Normal,
@@ -176,6 +178,7 @@ impl LightKind {
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(try_from = "String", into = "String")]
+#[non_exhaustive]
 pub enum Solver {
     /// The default: factored residual, bracketed Newton to convergence, f32.
     #[default]
@@ -289,7 +292,7 @@ pub struct Variant {
 /// The scalar type of a kernel's inputs and outputs.
 ///
 /// ```
-/// use alhazen::kernel::Precision;
+/// use alhazen::Precision;
 /// assert_eq!("f64".parse::<Precision>().unwrap(), Precision::F64);
 /// assert_eq!(Precision::default().name(), "f32");
 /// assert_eq!(Precision::F64.bytes(), 8);

@@ -136,7 +136,7 @@ impl BandSolver for GpuBands<'_> {
     }
 }
 
-/// The f64 reference on all cores ([`crate::reference`]), with the world
+/// The f64 reference on all cores ([`crate::math::reference`]), with the world
 /// quantities from [`crate::math::optics`].
 #[derive(Debug, Clone, Default)]
 pub struct CpuBands {
@@ -153,7 +153,7 @@ impl CpuBands {
     /// The CPU solving at the receivers of the `precision` kernel.
     ///
     /// ```
-    /// use alhazen::shader::variant::Precision;
+    /// use alhazen::Precision;
     /// let cpu = alhazen::solve::CpuBands::at(Precision::F64);
     /// assert_eq!(cpu.precision, Precision::F64);
     /// ```

@@ -50,7 +50,7 @@ pub fn solve_local(
 
 /// World receivers in sphere-local f64, each checked for the f32 kernel's
 /// range ([`local_f32`]); the error gives the first row out of range.
-pub fn local_points(
+pub(crate) fn local_points(
     sphere: &Sphere,
     points: &[DVec3],
 ) -> std::result::Result<Vec<DVec3>, (usize, BeyondF32)> {

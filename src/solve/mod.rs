@@ -3,20 +3,20 @@
 //! [`BandSolver`] solves one [`Band`](crate::grid::Band) (whole rows of a grid, or a chunk of
 //! points) for one light; [`GpuBands`] runs the WGSL kernel and
 //! [`CpuBands`] the f64 reference with its optics. `alhazen solve`
-//! ([`solve`]), the maps, the stress suite and the report all go through it.
+//! ([`crate::solve()`]), the maps, the stress suite and the report all go
+//! through it.
 //!
-//! [`types`] holds what a band solve is given and gives back, [`bands`] the
-//! two solvers, [`local`] the sphere-local helpers, and [`points`] the world
-//! receivers' solves ([`PointSolve`], [`solve`]).
+//! World receivers arrive in chunks through [`PointSolve`], or all at once
+//! through [`crate::solve()`]; [`Backend`](crate::Backend),
+//! [`Solved`](crate::Solved) and [`Normals`](crate::Normals) are at the
+//! crate root.
 
-pub mod bands;
-pub mod local;
-pub mod points;
-pub mod types;
+pub(crate) mod bands;
+pub(crate) mod local;
+pub(crate) mod points;
+pub(crate) mod types;
 
 pub use bands::{CpuBands, GpuBands};
-pub use local::{local_points, reference_at_kernel_inputs, solve_local};
-pub use points::{
-    PointSolve, Solved, SolvedChunk, gpu_for_precision, has_f64, solve, solve_in, solve_with,
-};
-pub use types::{Backend, BandLight, BandResults, BandSolver, SolveTimes, Wanted};
+pub use local::{reference_at_kernel_inputs, solve_local};
+pub use points::{PointSolve, SolvedChunk, gpu_for_precision, has_f64, solve_in, solve_with};
+pub use types::{BandLight, BandResults, BandSolver, SolveTimes, Wanted};

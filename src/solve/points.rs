@@ -7,12 +7,11 @@ use glam::DVec3;
 use crate::error::{Error, Result};
 use crate::gpu::GpuSolver;
 use crate::grid::Band;
-use crate::io::Normals;
 use crate::problem::{Setup, StatusCounts};
 use crate::shader::variant::{Precision, Solver};
 use crate::solve::bands::{CpuBands, GpuBands};
 use crate::solve::local::local_points;
-use crate::solve::types::{Backend, BandLight, BandSolver, Wanted};
+use crate::solve::types::{Backend, BandLight, BandSolver, Normals, Wanted};
 
 /// Results of [`solve`].
 #[derive(Debug, Clone, PartialEq)]
@@ -177,9 +176,9 @@ impl<'a> PointSolve<'a> {
         let r = self.solver.solve_band(&band, &self.light, wanted)?;
         self.time += start.elapsed();
         self.rows += points.len();
-        let normals = match self.normal_dtype() {
+        let normals = match self.normal_precision() {
             // Exact: the f32 values the GPU wrote, widened and narrowed again.
-            crate::io::DType::F32 => {
+            Precision::F32 => {
                 Normals::F32(r.normal.iter().map(|n| n.as_vec3().to_array()).collect())
             }
             _ => Normals::F64(r.normal.iter().map(|n| n.to_array()).collect()),
@@ -211,11 +210,12 @@ impl<'a> PointSolve<'a> {
         self.solver.adapter()
     }
 
-    /// The element type of the normals this solve writes.
-    pub fn normal_dtype(&self) -> crate::io::DType {
+    /// The element type of the normals this solve gives: f32 from the f32
+    /// GPU kernel, f64 otherwise.
+    pub fn normal_precision(&self) -> Precision {
         match (self.backend(), self.precision) {
-            (Backend::Gpu, Precision::F32) => crate::io::DType::F32,
-            _ => crate::io::DType::F64,
+            (Backend::Gpu, Precision::F32) => Precision::F32,
+            _ => Precision::F64,
         }
     }
 }
@@ -224,7 +224,7 @@ impl<'a> PointSolve<'a> {
 /// [`Backend::Auto`] a failure to provide it (`None`) falls back to the CPU.
 ///
 /// ```no_run
-/// use alhazen::{Backend, Light, Setup, Sphere, gpu::GpuSolver};
+/// use alhazen::{Backend, GpuSolver, Light, Setup, Sphere};
 /// use glam::DVec3;
 /// let setup = Setup::new(Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0)?, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
 /// let mut gpu = GpuSolver::open()?;

@@ -9,7 +9,46 @@ use serde::{Deserialize, Serialize};
 use crate::error::Result;
 use crate::grid::Band;
 use crate::problem::{LocalLight, Sphere, Status};
-use crate::shader::variant::Output;
+use crate::shader::variant::{Output, Precision};
+
+/// Per-receiver normals in the precision they were computed in: f32 from
+/// the f32 GPU kernel, f64 from the f64 kernel and the CPU.
+///
+/// ```
+/// use alhazen::{Normals, Precision};
+/// let n = Normals::F32(vec![[0.0, 0.0, 1.0]; 2]);
+/// assert_eq!((n.len(), n.precision()), (2, Precision::F32));
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub enum Normals {
+    /// float32 normals.
+    F32(Vec<[f32; 3]>),
+    /// float64 normals.
+    F64(Vec<[f64; 3]>),
+}
+
+impl Normals {
+    /// The number of receivers.
+    pub fn len(&self) -> usize {
+        match self {
+            Normals::F32(n) => n.len(),
+            Normals::F64(n) => n.len(),
+        }
+    }
+
+    /// True for no receivers.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The element type.
+    pub fn precision(&self) -> Precision {
+        match self {
+            Normals::F32(_) => Precision::F32,
+            Normals::F64(_) => Precision::F64,
+        }
+    }
+}
 
 /// Where to solve.
 ///
@@ -20,6 +59,7 @@ use crate::shader::variant::Output;
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Backend {
     /// The WGSL kernel in f32 on a GPU adapter (Vulkan unless ALHAZEN_BACKEND says otherwise).
     #[default]

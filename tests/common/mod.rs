@@ -4,7 +4,7 @@
 
 use std::sync::{Mutex, MutexGuard, OnceLock};
 
-use alhazen::gpu::GpuSolver;
+use alhazen::GpuSolver;
 
 /// Set to 1 to skip GPU tests (they print that they were skipped).
 pub const SKIP_ENV: &str = "ALHAZEN_SKIP_GPU_TESTS";

@@ -2,11 +2,12 @@
 //! chart.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use super::types::Report;
 use crate::error::{Error, Result};
 use crate::eval::chart::{LogLogChart, PALETTE, Series, SeriesStyle};
-use crate::io::write_atomic;
+use crate::io::{LiveFiles, write_atomic};
 
 fn fmt_opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("–".into(), |v| format!("{v:.digits$}"))
@@ -141,24 +142,25 @@ impl Report {
         }
     }
 
-    /// Writes `report.md`, `report.json` and `error_vs_time.png` into `dir`.
-    pub fn write(&self, dir: &Path) -> Result<()> {
+    /// Writes `report.md`, `report.json` and `error_vs_time.png` into `dir`,
+    /// each atomically, its temporary file listed in `live`.
+    pub fn write(&self, dir: &Path, live: &Arc<LiveFiles>) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|source| Error::Write {
             path: dir.to_path_buf(),
             error: source,
         })?;
         let md = self.to_markdown();
-        write_atomic(&dir.join("report.md"), |w| {
+        write_atomic(&dir.join("report.md"), live, |w| {
             std::io::Write::write_all(w, md.as_bytes())
         })?;
         let json = serde_json::to_string_pretty(self).map_err(|e| Error::Write {
             path: dir.join("report.json"),
             error: std::io::Error::other(e),
         })?;
-        write_atomic(&dir.join("report.json"), |w| {
+        write_atomic(&dir.join("report.json"), live, |w| {
             std::io::Write::write_all(w, json.as_bytes())
         })?;
         self.chart()
-            .save_png(&dir.join("error_vs_time.png"), 1000, 640)
+            .save_png(&dir.join("error_vs_time.png"), live, 1000, 640)
     }
 }

@@ -45,10 +45,6 @@ impl ReportOptions {
     }
 }
 
-/// The first release's name of [`Spread`].
-#[deprecated(note = "renamed Spread")]
-pub type Timing = Spread;
-
 /// Median, min and max of repeated measurements, in milliseconds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Spread {

@@ -3,7 +3,7 @@
 use glam::Vec3;
 
 use crate::error::{Error, Result};
-use crate::gpu::kernel::KernelParams;
+use crate::gpu::params::KernelParams;
 use crate::problem::Setup;
 use crate::scene::{ReceiverSpec, Scene};
 

@@ -37,6 +37,7 @@
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::{Instant, SystemTime};
 
 use glam::DVec3;
@@ -45,7 +46,7 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::gpu::GpuSolver;
-use crate::io::write_atomic;
+use crate::io::{LiveFiles, write_atomic};
 use crate::math::reference;
 use crate::problem::{LocalLight, Status};
 use crate::shader::variant::{Precision, Solver};
@@ -219,14 +220,15 @@ pub const JSON_FILE: &str = "stress.json";
 
 impl StressReport {
     /// Writes the chart ([`CHART_FILE`]) and the JSON summary
-    /// ([`JSON_FILE`]) into `dir`, creating it; returns their paths.
-    pub fn write_outputs(&self, dir: &Path) -> Result<Vec<PathBuf>> {
+    /// ([`JSON_FILE`]) into `dir`, creating it, each atomically (its
+    /// temporary file listed in `live`); returns their paths.
+    pub fn write_outputs(&self, dir: &Path, live: &Arc<LiveFiles>) -> Result<Vec<PathBuf>> {
         std::fs::create_dir_all(dir).map_err(|source| Error::Write {
             path: dir.to_path_buf(),
             error: source,
         })?;
         let chart = dir.join(CHART_FILE);
-        self.chart().save_png(&chart, 1000, 640)?;
+        self.chart().save_png(&chart, live, 1000, 640)?;
         let json = dir.join(JSON_FILE);
         let summary = JsonReport {
             date: &self.date,
@@ -236,7 +238,7 @@ impl StressReport {
             times: self.times,
             failures: self.failures(),
         };
-        write_atomic(&json, |w| {
+        write_atomic(&json, live, |w| {
             serde_json::to_writer_pretty(&mut *w, &summary).map_err(std::io::Error::other)?;
             w.write_all(b"\n")
         })?;
