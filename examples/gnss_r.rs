@@ -2,7 +2,7 @@
 //! signal on a spherical Earth and its delay (the reflected path minus the
 //! direct one), from the f32 GPU kernel, the f64 end-to-end GPU kernel and
 //! the CPU backend, each against the double-double ground truth
-//! (`alhazen::truth`), in metres.
+//! (`alhazen::math::truth`), in metres.
 //!
 //! Run: `cargo run --release --example gnss_r`. It exits non-zero if the
 //! f64 GPU or the CPU result is more than 1 mm from the truth.

@@ -13,7 +13,9 @@ use glam::DVec3;
 use crate::Backend;
 use crate::error::Result;
 use crate::gpu::GpuSolver;
-use crate::io::{DType, LiveFiles, PointsReader, refuse_overwrite, write_solve_npz_streamed};
+use crate::io::{
+    DType, LiveFiles, PointsReader, SolveArrays, refuse_overwrite, write_solve_npz_streamed,
+};
 use crate::problem::{Setup, Status, StatusCounts};
 use crate::progress::{NoProgress, Progress};
 use crate::shader::variant::{Precision, Solver};
@@ -154,7 +156,7 @@ pub fn solve_file(
 ) -> Result<FileSolved> {
     let start = Instant::now();
     refuse_overwrite(out, &[points])?;
-    let mut reader = PointsReader::open(points)?;
+    let reader = PointsReader::open(points)?;
     let rows = reader.len();
     let mut solve =
         PointSolve::new_in(setup, backend, gpu, solver, options.precision)?.reading(points);
@@ -173,47 +175,14 @@ pub fn solve_file(
         dtype,
         options.compress,
         |arrays| {
-            std::thread::scope(|s| -> Result<()> {
-                let (read_tx, read_rx) = sync_channel::<Result<Vec<DVec3>>>(1);
-                let (write_tx, write_rx) = sync_channel::<SolvedChunk>(1);
-                s.spawn(move || {
-                    loop {
-                        let mut chunk = Vec::new();
-                        let next = match reader.read_chunk(&mut chunk, chunk_rows) {
-                            Ok(true) => Ok(chunk),
-                            Ok(false) => break,
-                            Err(e) => Err(e),
-                        };
-                        let failed = next.is_err();
-                        if read_tx.send(next).is_err() || failed {
-                            break;
-                        }
-                    }
-                });
-                let solve = &mut solve;
-                let counts = &mut counts;
-                let solver = s.spawn(move || -> Result<()> {
-                    for chunk in read_rx {
-                        let solved = solve.solve_chunk(&chunk?)?;
-                        counts.add_codes(&solved.status);
-                        progress.advance(solved.status.len() as u64);
-                        if write_tx.send(solved).is_err() {
-                            break;
-                        }
-                    }
-                    Ok(())
-                });
-                // The npz writer is not Send: it writes here, as chunks come.
-                let written = write_rx
-                    .iter()
-                    .try_for_each(|chunk| arrays.append(&chunk.normals, &chunk.status));
-                drop(write_rx);
-                let solved = solver
-                    .join()
-                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-                // A solve error first: a write error after it is its consequence.
-                solved.and(written)
-            })
+            solve_chunks(
+                reader,
+                &mut solve,
+                chunk_rows,
+                progress,
+                &mut counts,
+                arrays,
+            )
         },
     )?;
     progress.finish();
@@ -224,6 +193,57 @@ pub fn solve_file(
         adapter: solve.adapter(),
         solve_time: solve.time(),
         file_time: start.elapsed(),
+    })
+}
+
+/// Reads, solves and writes a file's chunks at once: a reader thread, a
+/// solver thread, and the `.npz` written here (its writer is not `Send`)
+/// as chunks come.
+fn solve_chunks(
+    mut reader: PointsReader,
+    solve: &mut PointSolve<'_>,
+    chunk_rows: usize,
+    progress: &dyn Progress,
+    counts: &mut StatusCounts,
+    arrays: &mut SolveArrays<'_, '_>,
+) -> Result<()> {
+    std::thread::scope(|s| -> Result<()> {
+        let (read_tx, read_rx) = sync_channel::<Result<Vec<DVec3>>>(1);
+        let (write_tx, write_rx) = sync_channel::<SolvedChunk>(1);
+        s.spawn(move || {
+            loop {
+                let mut chunk = Vec::new();
+                let next = match reader.read_chunk(&mut chunk, chunk_rows) {
+                    Ok(true) => Ok(chunk),
+                    Ok(false) => break,
+                    Err(e) => Err(e),
+                };
+                let failed = next.is_err();
+                if read_tx.send(next).is_err() || failed {
+                    break;
+                }
+            }
+        });
+        let solver = s.spawn(move || -> Result<()> {
+            for chunk in read_rx {
+                let solved = solve.solve_chunk(&chunk?)?;
+                counts.add_codes(&solved.status);
+                progress.advance(solved.status.len() as u64);
+                if write_tx.send(solved).is_err() {
+                    break;
+                }
+            }
+            Ok(())
+        });
+        let written = write_rx
+            .iter()
+            .try_for_each(|chunk| arrays.append(&chunk.normals, &chunk.status));
+        drop(write_rx);
+        let solved = solver
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        // A solve error first: a write error after it is its consequence.
+        solved.and(written)
     })
 }
 

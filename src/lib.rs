@@ -119,6 +119,28 @@
 
 #![deny(missing_docs)]
 
+// The Rust blocks of the README and the docs run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+mod readme {}
+#[cfg(doctest)]
+mod docs {
+    #[doc = include_str!("../ARCHITECTURE.md")]
+    mod architecture {}
+    #[doc = include_str!("../docs/accuracy.md")]
+    mod accuracy {}
+    #[doc = include_str!("../docs/browser.md")]
+    mod browser {}
+    #[doc = include_str!("../docs/cli.md")]
+    mod cli {}
+    #[doc = include_str!("../docs/embedding.md")]
+    mod embedding {}
+    #[doc = include_str!("../docs/gnss_r.md")]
+    mod gnss_r {}
+    #[doc = include_str!("../docs/performance.md")]
+    mod performance {}
+}
+
 #[cfg(feature = "render")]
 pub mod batch;
 mod error;

@@ -267,6 +267,9 @@ fn open_gpu(backend: Backend, verbose: bool) -> anyhow::Result<Option<GpuSolver>
         }
         Err(e) if backend == Backend::Auto => {
             eprintln!("warning: {e}; falling back to the CPU reference");
+            if let Some(hint) = hint_for(&e) {
+                eprintln!("hint: {hint}");
+            }
             Ok(None)
         }
         Err(e) => Err(e.into()),
@@ -478,7 +481,13 @@ fn exit_code(error: &anyhow::Error) -> u8 {
 
 /// What to do about `error`, where the CLI knows more than the message.
 fn hint(error: &anyhow::Error) -> Option<&'static str> {
-    match library_error(error)? {
+    hint_for(library_error(error)?)
+}
+
+/// What to do about a library error, where the CLI knows more than the
+/// message.
+fn hint_for(error: &alhazen::Error) -> Option<&'static str> {
+    match error {
         alhazen::Error::NoAdapter { .. } => Some(
             "install a Vulkan driver (on Debian/Ubuntu: `apt-get install libvulkan1 \
              mesa-vulkan-drivers` for lavapipe), set ALHAZEN_BACKEND to another wgpu \

@@ -112,10 +112,9 @@ fn every_shipped_scene_parses_and_the_default_is_built_in() {
 }
 
 #[test]
-fn the_readme_example_scene_parses() {
-    let readme =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
-    let section = &readme[readme.find("### Scene files").expect("a scene section")..];
+fn the_documented_example_scene_parses() {
+    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/cli.md")).unwrap();
+    let section = &doc[doc.find("## The scene format").expect("a scene section")..];
     let start = section.find("```toml\n").expect("a toml example") + "```toml\n".len();
     let end = start + section[start..].find("```").unwrap();
     let scene = parse(&section[start..end]).unwrap();

@@ -5,7 +5,7 @@
 //! grids, environment grids, `.npy` points), the outputs wanted, the backend
 //! and the solver. Every table rejects unknown keys, and [`Scene::validate`]
 //! checks every value, naming the offending field in [`Error::Scene`]. The
-//! README documents the format.
+//! `docs/cli.md` documents the format.
 
 use std::path::{Path, PathBuf};
 
