@@ -24,6 +24,33 @@ use crate::shader::variant::ReceiverKind;
 pub const BAND_RECEIVERS: u64 = 1 << 18;
 
 /// A plane or environment grid of receivers, in world coordinates (f64).
+///
+/// A grid is solved in bands of whole rows ([`Grid::band_rows`],
+/// [`Grid::band`]), each through a [`BandSolver`](crate::solve::BandSolver):
+/// on the GPU the kernel generates the receivers itself from the band's
+/// parameters, on the CPU from the same f64 positions.
+///
+/// ```
+/// use alhazen::glam::DVec3;
+/// use alhazen::grid::{BAND_RECEIVERS, Grid};
+/// use alhazen::solve::{BandLight, BandSolver, CpuBands, Wanted};
+/// use alhazen::{Light, Precision, Setup, Sphere, Status};
+///
+/// // A ball 1 m up under a lamp, and the 8 m × 8 m floor around it.
+/// let sphere = Sphere::new(DVec3::new(0.0, 0.0, 1.0), 0.5)?;
+/// let setup = Setup::new(sphere, Light::Point(DVec3::new(1.0, 0.0, 3.0)))?;
+/// let floor = Grid::plane(DVec3::new(-4.0, -4.0, 0.0), DVec3::X * 8.0, DVec3::Y * 8.0, [64, 64], &sphere);
+/// let light = BandLight { light: setup.local_light()?, sphere, intensity: 1.0 };
+/// let wanted = Wanted { normal: true, irradiance: true, ..Default::default() };
+/// let mut cpu = CpuBands::at(Precision::F64);
+/// let mut lit = 0;
+/// for rows in floor.band_rows(BAND_RECEIVERS) {
+///     let solved = cpu.solve_band(&floor.band(rows), &light, wanted)?;
+///     lit += solved.status.iter().filter(|&&s| s == Status::Lit).count();
+/// }
+/// assert!(lit > 0 && lit < 64 * 64);
+/// # Ok::<(), alhazen::Error>(())
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Grid {
     /// [`ReceiverKind::PlaneGrid`] or [`ReceiverKind::EnvGrid`].
