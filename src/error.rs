@@ -80,6 +80,11 @@ pub enum Error {
         backend: String,
     },
 
+    /// [`Backend::Gpu`](crate::Backend::Gpu) was asked for, and no
+    /// [`GpuSolver`](crate::GpuSolver) was given to run it on.
+    #[error("the GPU backend was asked for, and no GPU solver was given")]
+    NoGpuGiven,
+
     /// The adapter refused to create a device.
     #[error("cannot create a GPU device: {0}")]
     RequestDevice(#[from] wgpu::RequestDeviceError),
@@ -160,9 +165,10 @@ impl Error {
             | Error::BadFile { .. }
             | Error::Scene { .. }
             | Error::OverwritesInput(_) => ErrorCategory::Input,
-            Error::NoAdapter { .. } | Error::RequestDevice(_) | Error::MissingFeature(_) => {
-                ErrorCategory::NoGpu
-            }
+            Error::NoAdapter { .. }
+            | Error::NoGpuGiven
+            | Error::RequestDevice(_)
+            | Error::MissingFeature(_) => ErrorCategory::NoGpu,
             _ => ErrorCategory::Other,
         }
     }

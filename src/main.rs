@@ -302,9 +302,9 @@ fn run_solve(args: &SolveArgs, verbose: bool, started: Instant) -> anyhow::Resul
         options.progress = bar;
     }
     let gpu = open_gpu(backend, verbose)?;
-    let (mut gpu, warning) = alhazen::solve::gpu_for_precision(gpu, backend, args.precision)?;
-    if let Some(w) = warning {
-        eprintln!("warning: {w}");
+    let (mut gpu, fallback) = alhazen::solve::gpu_for_precision(gpu, backend, args.precision)?;
+    if let Some(why) = fallback {
+        eprintln!("warning: {why}; falling back to the CPU reference");
     }
     let solved = alhazen::batch::solve_file(
         &args.points,
@@ -440,9 +440,9 @@ fn run_render(scene: Option<&PathBuf>, args: &RenderFlags, verbose: bool) -> any
     let backend_arg = args.backend.map(Backend::from);
     let backend = backend_arg.unwrap_or(scene.backend);
     let gpu = open_gpu(backend, verbose)?;
-    let (mut gpu, warning) = alhazen::solve::gpu_for_precision(gpu, backend, scene.precision)?;
-    if let Some(w) = warning {
-        eprintln!("warning: {w}");
+    let (mut gpu, fallback) = alhazen::solve::gpu_for_precision(gpu, backend, scene.precision)?;
+    if let Some(why) = fallback {
+        eprintln!("warning: {why}; falling back to the CPU reference");
     }
     let out = &args.out;
     let mut options = RenderOptions::new(out);
@@ -490,8 +490,8 @@ fn hint_for(error: &alhazen::Error) -> Option<&'static str> {
     match error {
         alhazen::Error::NoAdapter { .. } => Some(
             "install a Vulkan driver (on Debian/Ubuntu: `apt-get install libvulkan1 \
-             mesa-vulkan-drivers` for lavapipe), set ALHAZEN_BACKEND to another wgpu \
-             backend, or use `--backend cpu`",
+             mesa-vulkan-drivers` for lavapipe) or set ALHAZEN_BACKEND to another wgpu \
+             backend; `solve`, `render` and `stress` also run on the CPU with `--backend cpu`",
         ),
         _ => None,
     }

@@ -234,7 +234,7 @@ impl Sphere {
     }
 
     /// The typed form of [`Sphere::to_local`]: what the kernel's receivers
-    /// take ([`crate::gpu::kernel::pack_receivers`]).
+    /// take ([`crate::gpu::pack_receivers`]).
     ///
     /// ```
     /// use alhazen::{Sphere, WorldPoint};

@@ -82,7 +82,7 @@ fn web_files_are_generated_by_the_crate() {
     }
     assert!(
         stale.is_empty(),
-        "web/{} stale: run `ALHAZEN_REGENERATE=1 cargo test --test browser web_files`",
+        "web/{} stale: run `ALHAZEN_REGENERATE=1 cargo test --features web --test browser web_files`",
         stale.join(", web/")
     );
 }

@@ -262,7 +262,7 @@ fn without_shader_f64_gpu_is_an_error_and_auto_falls_back() {
     // --backend auto: no GPU, and a warning that says why.
     let (gpu, warning) = gpu_for_precision(Some(open()), Backend::Auto, Precision::F64).unwrap();
     assert!(gpu.is_none());
-    assert!(warning.is_some_and(|w| w.contains("SHADER_F64") && w.contains("CPU")));
+    assert!(warning.is_some_and(|w| w.to_string().contains("SHADER_F64")));
     // f32 is unaffected.
     let (gpu, warning) = gpu_for_precision(Some(open()), Backend::Gpu, Precision::F32).unwrap();
     assert!(gpu.is_some() && warning.is_none());

@@ -282,7 +282,7 @@ fn test_grids() -> (Sphere, Vec<Grid>) {
         .map(|r| match r {
             ReceiverSpec::Plane(p) => p.grid(&scene.sphere),
             ReceiverSpec::Environment(e) => e.grid(&scene.sphere),
-            ReceiverSpec::Points(_) => unreachable!(),
+            other => panic!("GOOD has grids only, not {other:?}"),
         })
         .collect();
     (scene.sphere, grids)

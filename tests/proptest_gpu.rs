@@ -6,7 +6,7 @@
 
 mod common;
 
-use alhazen::eval::stress::{Category, Scene, run_scenes};
+use alhazen::eval::stress::{Case, Category, run_scenes};
 use alhazen::{Light, LocalLight, Setup, Sphere};
 use glam::DVec3;
 use proptest::prelude::*;
@@ -23,7 +23,7 @@ fn distance() -> impl Strategy<Value = f64> {
     (-3.0f64..6.0).prop_map(|e| 1.0 + 10f64.powf(e))
 }
 
-fn scene() -> impl Strategy<Value = Scene> {
+fn scene() -> impl Strategy<Value = Case> {
     (
         (-3.0f64..3.0).prop_map(|e| 10f64.powf(e)),
         proptest::array::uniform3(-1e4f64..1e4),
@@ -49,7 +49,7 @@ fn scene() -> impl Strategy<Value = Scene> {
                     .iter()
                     .map(|&(d, r)| sphere.to_local(sphere.to_world(d * r)).as_vec3().as_dvec3())
                     .collect();
-                Scene {
+                Case {
                     category: Category::Random,
                     light,
                     receivers,

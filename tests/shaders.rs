@@ -6,7 +6,7 @@
 use alhazen::KernelParams;
 use alhazen::Precision;
 use alhazen::gpu::WORKGROUP_SIZE;
-use alhazen::math::twin::Real;
+use alhazen::math::real::Real;
 use alhazen::shader::{Feature, Features, preprocess};
 use alhazen::shader::{
     KERNEL_WGSL, REFLECTION_F64_REGIONS_WGSL, REFLECTION_F64_WGSL, REFLECTION_WGSL, VARIANTS_WGSL,
@@ -333,6 +333,7 @@ fn documented_bindings_and_strides_are_those_of_the_shader() {
                     assert!(b.writable);
                 }
                 Role::Input => assert!(!b.writable),
+                role => panic!("{role:?}: a role this test does not know"),
             }
             seen.push(row);
         }

@@ -9,7 +9,7 @@ use std::f64::consts::PI;
 use std::process::Command;
 
 use alhazen::Normals;
-use alhazen::eval::stress::{self, Candidate, Category, F32_ROUNDING_UNIT, Scene};
+use alhazen::eval::stress::{self, Candidate, Case, Category, F32_ROUNDING_UNIT};
 use alhazen::math::compare::angle_between;
 use alhazen::{Backend, math::truth};
 use alhazen::{Light, LocalLight, Setup, Sphere, Status};
@@ -27,7 +27,7 @@ const MAX_TRUTH_BRACKET: f64 = 1e-28;
 /// Points of each category the suite must have at least.
 const MIN_POINTS_PER_CATEGORY: usize = 100;
 
-fn in_category(scenes: &[Scene], category: Category) -> Vec<(DVec3, LocalLight)> {
+fn in_category(scenes: &[Case], category: Category) -> Vec<(DVec3, LocalLight)> {
     scenes
         .iter()
         .filter(|s| s.category == category)

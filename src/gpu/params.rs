@@ -241,7 +241,7 @@ impl KernelParams {
     /// f64 end-to-end kernel prepared in f64 from the light as given.
     pub fn set_light(&mut self, light: &LocalLight) {
         let w = reference::prepared(light);
-        let v4 = |v: crate::math::twin::V3<f64>, w: f64| [v.x, v.y, v.z, w];
+        let v4 = |v: crate::math::real::V3<f64>, w: f64| [v.x, v.y, v.z, w];
         let t = w.terms;
         self.wide[wide::LIGHT] = light.0.to_array();
         self.wide[wide::LIGHT_DIR] = v4(w.dir, 0.0);

@@ -36,8 +36,9 @@
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
+use crate::math::real::V3;
 use crate::math::reference::Reflection;
-use crate::math::twin::{BodyTerms, V3, cross_accurate, norm2_minus_one};
+use crate::math::twin::{BodyTerms, cross_accurate, norm2_minus_one};
 use crate::problem::{LocalLight, Status};
 
 /// Newton steps after the quartic's root; the bracket guarantees progress.

@@ -25,7 +25,8 @@ use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
 use crate::math::lanes::F64Lanes;
-use crate::math::twin::{self, PreparedLight, V3, V4};
+use crate::math::real::{V3, V4};
+use crate::math::twin::{self, PreparedLight};
 use crate::problem::{LocalLight, Status};
 
 /// Receivers that the batch solves ([`reflection_points`],

@@ -61,7 +61,7 @@
 //! assert_eq!((r.normal.x, r.normal.y, r.normal.z), (0.0, 0.0, 1.0));
 //! ```
 
-pub use crate::math::real::{Real, V3, V4};
+use crate::math::real::{Real, V3, V4};
 
 use crate::math::real::{Mask, clamp, select};
 

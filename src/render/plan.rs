@@ -53,11 +53,7 @@ impl Plan {
         let backend = match (backend, have_gpu) {
             (Backend::Cpu, _) => Backend::Cpu,
             (_, true) => Backend::Gpu,
-            (Backend::Gpu, false) => {
-                return Err(Error::NoAdapter {
-                    backend: "GPU".into(),
-                });
-            }
+            (Backend::Gpu, false) => return Err(Error::NoGpuGiven),
             (Backend::Auto, false) => {
                 notes.push("no GPU: the maps come from the CPU reference".into());
                 Backend::Cpu
@@ -182,10 +178,7 @@ mod tests {
         assert!(gpu.error && gpu.wanted.normal && gpu.notes.is_empty());
         // No GPU: `gpu` fails, `auto` falls back and says so, and the error
         // map, which needs both, is skipped with a note.
-        assert!(matches!(
-            plan(Backend::Gpu, false),
-            Err(Error::NoAdapter { .. })
-        ));
+        assert!(matches!(plan(Backend::Gpu, false), Err(Error::NoGpuGiven)));
         let auto = plan(Backend::Auto, false).unwrap();
         assert_eq!(auto.backend, Backend::Cpu);
         assert!(!auto.error);

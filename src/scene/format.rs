@@ -109,6 +109,7 @@ impl SceneLight {
 /// needs the CPU reference and the GPU's normals.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(try_from = "String", into = "String")]
+#[non_exhaustive]
 pub enum SceneOutput {
     /// A per-receiver output of the kernel.
     Kernel(Output),

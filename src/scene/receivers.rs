@@ -18,6 +18,7 @@ use crate::problem::Sphere;
 /// belong to the kind is an error naming it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", try_from = "ReceiverTable")]
+#[non_exhaustive]
 pub enum ReceiverSpec {
     /// A rectangular grid on a plane (a wall, a floor).
     Plane(PlaneSpec),

@@ -20,6 +20,7 @@ use crate::error::{Error, Result};
 
 /// A name that a `//#if` directive may test.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[non_exhaustive]
 pub enum Feature {
     /// Receivers from a storage buffer.
     ReceiversPoints,

@@ -9,6 +9,7 @@ use crate::shader::variant::{Output, ReceiverKind};
 
 /// What a buffer binding of the kernel holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Role {
     /// The uniform `params` (`KernelParams`).
     Params,

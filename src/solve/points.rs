@@ -43,7 +43,7 @@ impl Solved {
 pub struct SolvedChunk {
     /// Normals: f32 from the GPU, f64 from the CPU.
     pub normals: Normals,
-    /// Status codes (see [`Status`](crate::problem::Status)).
+    /// Status codes (see [`Status`](crate::Status)).
     pub status: Vec<u8>,
 }
 
@@ -125,11 +125,7 @@ impl<'a> PointSolve<'a> {
             (Backend::Gpu | Backend::Auto, Some(gpu)) => {
                 Box::new(GpuBands::new(gpu, solver).with_precision(precision))
             }
-            (Backend::Gpu, None) => {
-                return Err(Error::NoAdapter {
-                    backend: "GPU".into(),
-                });
-            }
+            (Backend::Gpu, None) => return Err(Error::NoGpuGiven),
             (Backend::Cpu | Backend::Auto, _) => Box::new(CpuBands::at(precision)),
         };
         Ok(PointSolve {
@@ -262,25 +258,22 @@ pub fn has_f64(gpu: &GpuSolver) -> bool {
 }
 
 /// The GPU to use for `precision`: with [`Precision::F64`] an adapter
-/// without `SHADER_F64` is an error ([`Error::MissingFeature`], exit code 3)
-/// for [`Backend::Gpu`], and for [`Backend::Auto`] is dropped, with the
-/// warning to print, so that the CPU runs instead.
+/// without `SHADER_F64` is an error ([`Error::MissingFeature`]) for
+/// [`Backend::Gpu`], and for [`Backend::Auto`] is dropped, with that error
+/// as the reason, so that the CPU runs instead.
 pub fn gpu_for_precision(
     gpu: Option<GpuSolver>,
     backend: Backend,
     precision: Precision,
-) -> Result<(Option<GpuSolver>, Option<String>)> {
+) -> Result<(Option<GpuSolver>, Option<Error>)> {
     match gpu {
         Some(g) if precision == Precision::F64 && !has_f64(&g) => {
             let missing = Error::MissingFeature(format!(
-                "SHADER_F64, which --precision f64 on the GPU needs ({})",
+                "SHADER_F64, which the f64 kernel (Precision::F64) needs ({})",
                 g.context.describe()
             ));
             if backend == Backend::Auto {
-                Ok((
-                    None,
-                    Some(format!("{missing}; falling back to the CPU reference")),
-                ))
+                Ok((None, Some(missing)))
             } else {
                 Err(missing)
             }

@@ -61,12 +61,14 @@ impl Normals {
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum Backend {
-    /// The WGSL kernel in f32 on a GPU adapter (Vulkan unless ALHAZEN_BACKEND says otherwise).
+    /// The WGSL kernel on a GPU adapter (Vulkan unless ALHAZEN_BACKEND says
+    /// otherwise), in f32 or f64 ([`Precision`]).
     #[default]
     Gpu,
     /// The f64 reference on all CPU cores.
     Cpu,
-    /// The GPU if an adapter opens, else the CPU with a warning.
+    /// The GPU if an adapter opens, else the CPU; the caller is told why
+    /// the GPU was not used.
     Auto,
 }
 

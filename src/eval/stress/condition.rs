@@ -11,8 +11,9 @@ use super::types::{
 };
 use crate::error::{Error, Result};
 use crate::math::compare::{angle_between, pair_error};
+use crate::math::real::V3;
 use crate::math::truth;
-use crate::math::twin::{V3, norm2_minus_one};
+use crate::math::twin::norm2_minus_one;
 use crate::problem::{LocalLight, Status};
 
 /// Signed angle of S from the terminator, σ − α_l − α_s, in f64 (negative on

@@ -95,7 +95,7 @@ pub fn has_f64(gpu: &GpuSolver) -> bool {
 /// Every scene on the GPU's default kernel in `precision`.
 fn gpu_run(
     gpu: &mut GpuSolver,
-    scenes: &[Scene],
+    scenes: &[Case],
     precision: Precision,
 ) -> Result<Vec<(DVec3, Status)>> {
     let mut bands = GpuBands::new(gpu, Solver::Robust).with_precision(precision);
@@ -108,14 +108,14 @@ fn gpu_run(
 
 /// Measures `scenes` with the suite's rules: the truth and κ on all cores,
 /// the f64 reference, and the GPU kernel when `gpu` is given.
-pub fn run_scenes(scenes: &[Scene], gpu: Option<&mut GpuSolver>) -> Result<StressReport> {
+pub fn run_scenes(scenes: &[Case], gpu: Option<&mut GpuSolver>) -> Result<StressReport> {
     run_scenes_with(scenes, gpu, &crate::progress::NoProgress)
 }
 
 /// [`run_scenes`], telling `progress` of each receiver whose ground truth
 /// and conditioning are done (the long stage; the solvers follow).
 pub fn run_scenes_with(
-    scenes: &[Scene],
+    scenes: &[Case],
     gpu: Option<&mut GpuSolver>,
     progress: &dyn crate::progress::Progress,
 ) -> Result<StressReport> {
@@ -193,7 +193,7 @@ pub fn run_scenes_with(
 
 /// The fast CPU backend itself on every scene: each scene's receivers in
 /// lanes, as `--backend cpu` solves them, scene after scene.
-fn cpu_run(scenes: &[Scene]) -> Vec<reference::Reflection> {
+fn cpu_run(scenes: &[Case]) -> Vec<reference::Reflection> {
     scenes
         .par_iter()
         .map(|sc| reference::reflection_points_serial(&sc.receivers, &sc.light))

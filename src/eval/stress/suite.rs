@@ -5,7 +5,7 @@ use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 use glam::DVec3;
 
-use super::types::{Category, Scene};
+use super::types::{Case, Category};
 use crate::error::Result;
 use crate::math::rng::SplitMix64 as Rng;
 use crate::problem::{Light, LocalLight, Setup, Sphere};
@@ -94,12 +94,12 @@ fn frame_scene(
     frame: Frame,
     dl: Option<f64>,
     receivers: impl IntoIterator<Item = (f64, f64)>,
-) -> Scene {
+) -> Case {
     let light = match dl {
         Some(d) => point_light(d * frame.e1),
         None => directional_light(frame.e1),
     };
-    Scene {
+    Case {
         category,
         light,
         receivers: receivers
@@ -116,7 +116,7 @@ fn spread_at(rng: &mut Rng, dl: Option<f64>, ds: f64) -> Vec<(f64, f64)> {
     spread(rng, extent).into_iter().map(|s| (ds, s)).collect()
 }
 
-fn far_light(rng: &mut Rng) -> Vec<Scene> {
+fn far_light(rng: &mut Rng) -> Vec<Case> {
     [
         1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e12, 1e20, 1e30, 1e36,
     ]
@@ -133,7 +133,7 @@ fn far_light(rng: &mut Rng) -> Vec<Scene> {
     .collect()
 }
 
-fn light_near_surface(rng: &mut Rng) -> Vec<Scene> {
+fn light_near_surface(rng: &mut Rng) -> Vec<Case> {
     [1e-2, 1e-3, 1e-4, 1e-5, 2f64.powi(-16), 2f64.powi(-20)]
         .into_iter()
         .map(|h| {
@@ -149,7 +149,7 @@ fn light_near_surface(rng: &mut Rng) -> Vec<Scene> {
         .collect()
 }
 
-fn receiver_near_surface(rng: &mut Rng) -> Vec<Scene> {
+fn receiver_near_surface(rng: &mut Rng) -> Vec<Case> {
     (8..=22)
         .map(|k| {
             let h = 2f64.powi(-k);
@@ -166,7 +166,7 @@ fn receiver_near_surface(rng: &mut Rng) -> Vec<Scene> {
         .collect()
 }
 
-fn near_axis(rng: &mut Rng) -> Vec<Scene> {
+fn near_axis(rng: &mut Rng) -> Vec<Case> {
     // (light distance, receiver distance); None: directional.
     let combos: [(Option<f64>, f64); 8] = [
         (Some(3.0), 1.5),
@@ -220,7 +220,7 @@ fn near_axis(rng: &mut Rng) -> Vec<Scene> {
                 Some(_) => LocalLight(permute(l, i).extend(1.0)),
                 None => LocalLight(permute(l, i).extend(0.0)),
             };
-            Scene {
+            Case {
                 category: Category::NearAxis,
                 light,
                 receivers: receivers
@@ -233,7 +233,7 @@ fn near_axis(rng: &mut Rng) -> Vec<Scene> {
         .collect()
 }
 
-fn near_terminator(rng: &mut Rng) -> Vec<Scene> {
+fn near_terminator(rng: &mut Rng) -> Vec<Case> {
     let deltas = [1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7];
     (0..24)
         .map(|i| {
@@ -252,7 +252,7 @@ fn near_terminator(rng: &mut Rng) -> Vec<Scene> {
         .collect()
 }
 
-fn far_receiver(rng: &mut Rng) -> Vec<Scene> {
+fn far_receiver(rng: &mut Rng) -> Vec<Case> {
     let mut scenes = Vec::new();
     for ds in [1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e12, 1e20, 1e30] {
         for j in 0..3 {
@@ -265,7 +265,7 @@ fn far_receiver(rng: &mut Rng) -> Vec<Scene> {
     scenes
 }
 
-fn world_spheres(rng: &mut Rng) -> Result<Vec<Scene>> {
+fn world_spheres(rng: &mut Rng) -> Result<Vec<Case>> {
     let centres = [
         DVec3::new(1.0e6, -2.5e5, 3.3e4),
         DVec3::new(-7.1e3, 4.2e2, 9.9e3),
@@ -288,7 +288,7 @@ fn world_spheres(rng: &mut Rng) -> Result<Vec<Scene>> {
                     receivers.push(rounded(sphere.to_local(world)));
                 }
             }
-            scenes.push(Scene {
+            scenes.push(Case {
                 category: Category::WorldSpheres,
                 light,
                 receivers,
@@ -299,7 +299,7 @@ fn world_spheres(rng: &mut Rng) -> Result<Vec<Scene>> {
     Ok(scenes)
 }
 
-fn directional(rng: &mut Rng) -> Vec<Scene> {
+fn directional(rng: &mut Rng) -> Vec<Case> {
     (0..10)
         .map(|_| {
             let frame = random_frame(rng);
@@ -312,7 +312,7 @@ fn directional(rng: &mut Rng) -> Vec<Scene> {
         .collect()
 }
 
-fn random(rng: &mut Rng) -> Vec<Scene> {
+fn random(rng: &mut Rng) -> Vec<Case> {
     (0..24)
         .map(|i| {
             let light = if i % 4 == 3 {
@@ -323,7 +323,7 @@ fn random(rng: &mut Rng) -> Vec<Scene> {
             let receivers = (0..10)
                 .map(|_| rounded(rng.direction() * rng.log_range(1.0 + 2f64.powi(-20), 1e4)))
                 .collect();
-            Scene {
+            Case {
                 category: Category::Random,
                 light,
                 receivers,
@@ -334,7 +334,7 @@ fn random(rng: &mut Rng) -> Vec<Scene> {
 }
 
 /// The stress suite: every category of [`Category::ALL`], deterministic.
-pub fn suite() -> Result<Vec<Scene>> {
+pub fn suite() -> Result<Vec<Case>> {
     let mut rng = Rng(0x5eed_a1ba_2e4e);
     let mut scenes = far_light(&mut rng);
     scenes.extend(light_near_surface(&mut rng));

@@ -95,7 +95,7 @@ impl Category {
 
 /// One light and its receivers, sphere-local and rounded to f32.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Scene {
+pub struct Case {
     /// The family this scene belongs to.
     pub category: Category,
     /// The light, f32-rounded, widened to f64.
