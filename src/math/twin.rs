@@ -53,7 +53,8 @@
 //! with the GPU to a few ulp, not bit for bit.
 //!
 //! ```
-//! use alhazen::math::twin::{reflection_point, V3, V4};
+//! use alhazen::math::real::{V3, V4};
+//! use alhazen::math::twin::reflection_point;
 //! use alhazen::Status;
 //! // A receiver above the light's axis sees the light reflected at the pole.
 //! let r = reflection_point(V3::new(0.0f32, 0.0, 2.0), V4::new(0.0, 0.0, 3.0, 1.0));
@@ -94,7 +95,8 @@ impl<T: Real> BodyTerms<T> {
     /// WGSL `select(f, t, cond)` of every term.
     ///
     /// ```
-    /// use alhazen::math::twin::{body_terms, BodyTerms, V3};
+    /// use alhazen::math::real::V3;
+    /// use alhazen::math::twin::{body_terms, BodyTerms};
     /// let (near, far) = (body_terms(V3::new(0.0f64, 0.0, 1.5)), body_terms(V3::new(0.0, 0.0, 9.0)));
     /// assert_eq!(BodyTerms::select(near, far, true), far);
     /// ```
@@ -242,7 +244,8 @@ impl PreparedLight<f64> {
     ///
     /// ```
     /// use alhazen::math::lanes::F64Lanes;
-    /// use alhazen::math::twin::{prepare_light, V4};
+    /// use alhazen::math::real::V4;
+    /// use alhazen::math::twin::prepare_light;
     /// let light = prepare_light(V4::new(0.0, 0.0, 3.0, 1.0));
     /// assert_eq!(light.splat::<F64Lanes<4>>().u.z, F64Lanes([1.0; 4]));
     /// ```
