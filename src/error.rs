@@ -17,7 +17,8 @@ pub enum Error {
 
     /// The light is inside or on the sphere, where no reflection is defined.
     #[error(
-        "the light is inside or on the sphere (distance from the centre {distance} radii, must be > 1)"
+        "the light is inside or on the sphere (distance from the centre {} radii, must be > 1)",
+        short_f64(*.distance)
     )]
     LightInsideSphere {
         /// Distance of the light from the sphere centre, in radii.
@@ -222,5 +223,31 @@ pub(crate) fn io_message(e: &std::io::Error) -> String {
     }
 }
 
+/// One number for a message: the shortest round-trip form (at most 17
+/// significant digits), in exponent notation when that is shorter, so that
+/// 1e-200 prints as `1e-200`, not as 200 digits.
+pub(crate) fn short_f64(x: f64) -> String {
+    let plain = format!("{x}");
+    let exp = format!("{x:e}");
+    if plain.len() <= exp.len() { plain } else { exp }
+}
+
 /// Shorthand for results of this crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_print_numbers_in_short_form() {
+        let e = Error::LightInsideSphere { distance: 3e-300 };
+        assert_eq!(
+            e.to_string(),
+            "the light is inside or on the sphere (distance from the centre 3e-300 radii, must be > 1)"
+        );
+        assert_eq!(short_f64(0.5), "0.5");
+        assert_eq!(short_f64(1e300), "1e300");
+        assert_eq!(short_f64(-1.0), "-1");
+    }
+}

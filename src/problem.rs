@@ -161,12 +161,7 @@ pub(crate) fn short(p: DVec3) -> String {
     )
 }
 
-/// One number for a message, as in [`short`].
-pub(crate) fn short_f64(x: f64) -> String {
-    let plain = format!("{x}");
-    let exp = format!("{x:e}");
-    if plain.len() <= exp.len() { plain } else { exp }
-}
+pub(crate) use crate::error::short_f64;
 
 /// A sphere in world coordinates.
 ///

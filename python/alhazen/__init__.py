@@ -7,72 +7,46 @@ reaches S leaves it, or says that S is shadowed or inside the sphere.
 
 * :func:`solve` solves once; :class:`Solver` keeps the GPU device and its
   compiled pipelines across calls (use it when you solve more than once).
-* :func:`render` renders a scene file's highlight maps and returns its arrays.
+* :func:`render` renders a scene's highlight maps and returns its arrays.
 
 The results are those of ``alhazen solve`` on the same backend, bit for bit:
-the same library does the work. Bad input raises ``ValueError`` with the
-CLI's message; no usable GPU raises ``RuntimeError`` with the install hint.
+the same library does the work. A wrong kind of argument raises
+``TypeError``, a bad value ``ValueError`` with the command line's message, no
+usable GPU ``RuntimeError`` with the install hint, a failed allocation
+``MemoryError``; Ctrl-C stops a solve within one chunk.
+
+On import the package sets the environment variable ``NODEVICE_SELECT=1``
+unless it is set, as the ``alhazen`` binary does: Mesa's Vulkan
+device-selection layer would otherwise print ``XDG_RUNTIME_DIR is invalid``
+lines when there is no Wayland display.
 """
 
 from __future__ import annotations
 
-import json
 import os
-import tempfile
-from pathlib import Path
-from typing import Any
 
-import numpy as np
+os.environ.setdefault("NODEVICE_SELECT", "1")
 
-from . import _alhazen
+import json  # noqa: E402
+import tempfile  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from . import _alhazen, _checks  # noqa: E402
 
 __all__ = ["Solver", "solve", "render", "STATUS_LIT", "STATUS_SHADOWED", "STATUS_INSIDE"]
+
+#: The package's version (that of its native module).
+__version__: str = _alhazen.__version__
 
 #: ``status`` code of a receiver that sees the reflected light.
 STATUS_LIT = 0
 #: ``status`` code of a receiver in the sphere's shadow.
 STATUS_SHADOWED = 1
-#: ``status`` code of a receiver inside the sphere.
+#: ``status`` code of a receiver inside the sphere or on its surface.
 STATUS_INSIDE = 2
-
-def _vec3(value: Any, name: str) -> list[float]:
-    try:
-        v = np.asarray(value, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError) as e:
-        raise ValueError(f"{name}: expected 3 numbers: {e}") from None
-    if v.shape != (3,):
-        raise ValueError(f"{name}: expected 3 numbers, got {v.size}")
-    return [float(x) for x in v]
-
-
-def _sphere(sphere: Any) -> tuple[list[float], float]:
-    try:
-        centre, radius = sphere
-    except (TypeError, ValueError):
-        raise ValueError("sphere: expected (centre, radius), e.g. ((0, 0, 0), 1.0)") from None
-    try:
-        radius = float(radius)
-    except (TypeError, ValueError):
-        raise ValueError(f"sphere: the radius {radius!r} is not a number") from None
-    return _vec3(centre, "sphere centre"), radius
-
-
-def _points(points: Any) -> np.ndarray:
-    """An ndarray the native side reads: float32/float64 in native byte order.
-
-    Other ndarrays are passed on unchanged, for the native side to reject
-    with the CLI's message; array-likes that are not ndarrays are converted
-    to float64.
-    """
-    if not isinstance(points, np.ndarray):
-        try:
-            return np.asarray(points, dtype=np.float64)
-        except (TypeError, ValueError) as e:
-            raise ValueError(f"points: expected an array of shape (n, 3): {e}") from None
-    if points.dtype.kind == "f" and not points.dtype.isnative:
-        # The CLI reads big- and little-endian files alike.
-        return points.astype(points.dtype.newbyteorder("="))
-    return points
 
 
 class Solver:
@@ -83,13 +57,23 @@ class Solver:
     every :meth:`solve` then reuses the device and the pipelines it has
     compiled. ``backend="cpu"`` runs the CPU f64 reference on all cores;
     ``backend="auto"`` takes the GPU if an adapter opens, else the CPU with a
-    ``RuntimeWarning``.
+    ``RuntimeWarning`` (at the caller's line).
 
-    Raises ``RuntimeError`` (with the install hint) when ``backend="gpu"``
-    and no adapter opens, ``ValueError`` for an unknown backend.
+    One Solver may be shared by threads: its attributes always answer, and
+    solves on a GPU Solver take turns on the device (a thread waits, with
+    the GIL released, while another solves); solves on a CPU Solver run side
+    by side.
 
-    A Solver is used by one thread at a time (a second thread calling
-    :meth:`solve` while one runs gets ``RuntimeError: Already borrowed``).
+    Raises
+    ------
+    RuntimeError
+        ``backend="gpu"`` and no GPU adapter opens (the message says how to
+        install a Vulkan driver, or to use ``backend="cpu"``).
+    ValueError
+        An unknown backend, or an unknown name in ``ALHAZEN_BACKEND`` (for
+        ``"auto"`` too).
+    TypeError
+        ``backend`` is not a ``str``.
 
     >>> solver = alhazen.Solver(backend="cpu")
     >>> normal, status = solver.solve([[2.0, 0.0, 2.0]], (0, 0, 3))
@@ -98,7 +82,7 @@ class Solver:
     """
 
     def __init__(self, backend: str = "gpu") -> None:
-        self._native = _alhazen.Solver(backend)
+        self._native = _alhazen.Solver(_checks.name(backend, "backend"))
 
     @property
     def adapter(self) -> str:
@@ -128,58 +112,70 @@ class Solver:
         Parameters
         ----------
         points
-            Array-like of shape (n, 3), float32 or float64, C or Fortran
-            order (any strides), world coordinates; n = 0 is valid. Other
-            array-likes (lists) are converted to float64; an ndarray of
-            another dtype is refused.
+            Array-like of shape (n, 3), world coordinates; n = 0 is valid
+            (an empty list too). An ndarray must be float32 or float64, in
+            any layout (C or Fortran order, strided, broadcast,
+            memory-mapped) and either byte order. Other array-likes (lists)
+            must hold numbers and are converted to float64.
         light
             The light's position (x, y, z), or with ``directional=True`` the
-            direction towards a light at infinity.
+            direction towards a light at infinity (finite, non-zero).
         sphere
             ``((cx, cy, cz), r)``: centre and radius, r > 0. Default: the
             unit sphere at the origin.
         directional
-            The light is at infinity in the direction ``light``.
+            ``True``: the light is at infinity in the direction ``light``.
         precision
             ``"f32"`` (default) or ``"f64"``. On the GPU, ``"f32"`` runs the
-            f32 kernel (normals float32) and ``"f64"`` the f64 end-to-end
-            kernel (f64 receivers, light and normals, as ``alhazen solve
-            --precision f64``; it needs the adapter's SHADER_F64). The CPU
-            always runs the f64 reference, whatever the precision, and
-            returns float64 normals.
+            f32 kernel and ``"f64"`` the f64 end-to-end kernel (f64
+            receivers, light and normals, as ``alhazen solve --precision
+            f64``; it needs the adapter's SHADER_F64). The CPU always runs
+            the f64 reference, whatever the precision.
 
         Returns
         -------
         normal : ndarray, shape (n, 3)
             The unit normal N at the reflection point, in world orientation
             (the point is ``centre + r * N``); NaN where there is no
-            reflection. float32 from the GPU in f32, float64 otherwise.
+            reflection. float32 from the GPU with ``precision="f32"``,
+            float64 otherwise (the GPU with ``"f64"``, and the CPU).
         status : ndarray of uint8, shape (n,)
-            0 lit, 1 shadowed, 2 inside the sphere.
+            ``STATUS_LIT`` (0), ``STATUS_SHADOWED`` (1) or ``STATUS_INSIDE``
+            (2: inside the sphere, or exactly on its surface).
 
         Raises
         ------
+        TypeError
+            An argument of the wrong kind: ``None``, strings where numbers
+            are needed, a masked array, a ``directional`` that is not a
+            ``bool``, a radius that is a ``bool``, a ``sphere`` that is not a
+            ``(centre, radius)`` pair; a keyword argument passed by position.
         ValueError
             Bad input, with the message ``alhazen solve`` gives: a shape
-            other than (n, 3), a dtype other than float32/float64, a row
-            that is not finite (named), a receiver beyond 1e30 radii, a
-            light inside the sphere, r <= 0, an unknown precision.
+            other than (n, 3), an ndarray dtype other than float32/float64,
+            a row that is not finite (named), a receiver beyond 1e30 radii
+            (f32), a light inside or on the sphere, r <= 0, an unknown
+            precision; a light or centre that is not 3 numbers.
+        MemoryError
+            The output arrays, or one chunk's working memory, cannot be
+            allocated.
         RuntimeError
-            A GPU failure, or ``precision="f64"`` on a GPU without SHADER_F64.
+            A GPU failure, or ``precision="f64"`` on a GPU without
+            SHADER_F64 (use ``backend="cpu"`` for the f64 reference).
+        KeyboardInterrupt
+            Ctrl-C: the solve stops within one chunk, and the Solver stays
+            usable.
 
-        The GIL is released while the GPU or the CPU works. The points are
+        Every row is checked before any is solved. The points are then
         converted and solved in chunks of ``alhazen._alhazen.CHUNK_ROWS``
-        rows, each written straight into the outputs.
+        rows, each written straight into the outputs, with the GIL released.
         """
-        centre, radius = _sphere(sphere)
-        return self._native.solve(
-            _points(points),
-            _vec3(light, "light"),
-            centre,
-            radius,
-            bool(directional),
-            precision,
-        )
+        points = _checks.points(points)
+        light = _checks.vec3(light, "light")
+        centre, radius = _checks.sphere(sphere)
+        directional = _checks.flag(directional, "directional")
+        precision = _checks.name(precision, "precision")
+        return self._native.solve(points, light, centre, radius, directional, precision)
 
 
 def solve(
@@ -201,12 +197,18 @@ def solve(
     ``light`` the light's position (or, with ``directional=True``, the
     direction towards it), ``sphere`` ``((cx, cy, cz), r)``, ``backend``
     ``"gpu"`` (default), ``"cpu"`` or ``"auto"``, and ``precision``
-    ``"f32"`` or ``"f64"`` (see :meth:`Solver.solve`).
+    ``"f32"`` or ``"f64"``.
 
-    Returns ``(normal, status)``: ``normal`` (n, 3), float32 from the GPU and
-    float64 from the CPU, NaN where there is no reflection; ``status`` (n,)
-    uint8, 0 lit, 1 shadowed, 2 inside. The same as ``alhazen solve`` gives,
-    bit for bit, on the same backend.
+    Returns ``(normal, status)``: ``normal`` (n, 3), float32 from the GPU
+    with ``precision="f32"`` and float64 otherwise, NaN where there is no
+    reflection; ``status`` (n,) uint8: 0 lit, 1 shadowed, 2 inside the sphere
+    or on its surface. The same as ``alhazen solve`` gives, bit for bit, on
+    the same backend.
+
+    Raises the exceptions of :class:`Solver` and :meth:`Solver.solve`:
+    ``TypeError`` for a wrong kind of argument, ``ValueError`` for a bad
+    value, ``MemoryError``, ``RuntimeError`` for no usable GPU or a GPU
+    failure, ``KeyboardInterrupt`` within one chunk of Ctrl-C.
 
     >>> normal, status = alhazen.solve([[2.0, 0.0, 2.0]], (0, 0, 3), backend="cpu")
     >>> normal.dtype, status.tolist()
@@ -217,16 +219,10 @@ def solve(
     )
 
 
-def _is_scene_path(scene: Any) -> bool:
-    if isinstance(scene, os.PathLike):
-        return True
-    if not isinstance(scene, str):
-        raise ValueError("scene: expected a TOML file path or TOML text")
-    return "\n" not in scene and (scene.endswith(".toml") or os.path.isfile(scene))
-
-
 def render(
-    scene: Any,
+    scene: Any = None,
+    *,
+    text: str | None = None,
     out: Any = None,
     resolution: Any = None,
     backend: str = "gpu",
@@ -236,17 +232,21 @@ def render(
     Parameters
     ----------
     scene
-        A TOML scene file (``str`` ending in ``.toml``, an existing file, or
-        a ``pathlib.Path``), or the TOML text itself (relative paths in it,
-        e.g. of ``.npy`` receivers, are then resolved from the working
-        directory). The format is the CLI's; see ``alhazen default-scene``.
+        The path of a TOML scene file (``str`` or ``os.PathLike``); relative
+        paths in it (of ``.npy`` receivers) are resolved from its folder.
+        The format is the CLI's; see ``alhazen default-scene``.
+    text
+        The TOML text of a scene, instead of ``scene``; relative paths in it
+        are resolved from the working directory.
     out
         A directory: when given, the PNG maps, the ``.npz`` arrays and
         ``summary.json`` are written there, as ``alhazen render --npz``
-        does. Without it no PNG is drawn; the arrays pass through a
-        temporary directory that is removed.
+        does. Without it no PNG is drawn, the arrays pass through a
+        temporary directory that is removed, and the summary has no
+        ``out_dir`` and no ``files``.
     resolution
-        ``(width, height)``: overrides the resolution of every grid.
+        ``(width, height)``, two positive integers: overrides the resolution
+        of every grid (a scene of points only warns that it is ignored).
     backend
         ``"gpu"`` (default), ``"cpu"`` or ``"auto"``; overrides the scene's.
 
@@ -258,31 +258,52 @@ def render(
         and light, keyed like the files: ``NAME``, or ``NAME.lightK`` (K
         from 1) with several lights. Each is a dict of numpy arrays of shape
         (height, width[, 3]) for grids or (n[, 3]) for points: ``receiver``,
-        ``status`` (uint8, 0 lit, 1 shadowed, 2 inside; also under ``mask``,
-        the map that shows it), and each kernel output the scene asks for
-        (``normal``, ``point``, ``path_length``, ``incidence`` (cos θ),
-        ``irradiance``; float32 from the GPU, float64 from the CPU), with
-        ``reference_normal``, ``reference_status`` and ``error`` when the
-        error map is wanted.
+        ``status`` (uint8, 0 lit, 1 shadowed, 2 inside or on the surface;
+        also under ``mask``, the map that shows it), and each kernel output
+        the scene asks for (``normal``, ``point``, ``path_length``,
+        ``incidence`` (cos θ), ``irradiance``; float32 from the GPU in f32,
+        float64 otherwise), with ``reference_normal``, ``reference_status``
+        and ``error`` when the error map is wanted.
 
-    Bad scenes raise ``ValueError`` naming the file and field.
+    Raises
+    ------
+    TypeError
+        Both or neither of ``scene`` and ``text``, or an argument of the
+        wrong kind (``None`` or a float in ``resolution``, a ``scene`` that
+        is not a path).
+    FileNotFoundError, IsADirectoryError, PermissionError
+        ``scene`` does not open as a file.
+    ValueError
+        A bad scene (naming the file and the field, e.g. a receiver set
+        named ``summary``, whose key would be the summary's), a
+        ``resolution`` that is not two positive integers or beyond the grid
+        limits, an unknown backend. Every check is made before any work.
+    OSError
+        An output cannot be written to ``out``.
+    RuntimeError, MemoryError, KeyboardInterrupt
+        As for :meth:`Solver.solve`.
     """
-    path = text = None
-    if _is_scene_path(scene):
-        path = os.fspath(scene)
-    else:
-        text = scene
-    res = None
-    if resolution is not None:
-        try:
-            w, h = resolution
-            res = [int(w), int(h)]
-        except (TypeError, ValueError):
-            raise ValueError(f"resolution: expected (width, height), got {resolution!r}") from None
+    if (scene is None) == (text is None):
+        raise TypeError(
+            "render: give the scene as scene= (a TOML file's path) or as text= (TOML text)"
+            + ("" if scene is None else ", not both")
+        )
+    path = _checks.scene_path(scene) if scene is not None else None
+    text = _checks.toml_text(text) if text is not None else None
+    res = _checks.resolution(resolution)
+    backend = _checks.name(backend, "backend")
     if out is not None:
+        if not isinstance(out, (str, os.PathLike)):
+            raise TypeError(f"out: expected a directory path, got {type(out).__name__} {_checks.show(out)}")
         return _render_into(path, text, Path(out), True, res, backend)
     with tempfile.TemporaryDirectory(prefix="alhazen-render-") as tmp:
-        return _render_into(path, text, Path(tmp), False, res, backend)
+        result = _render_into(path, text, Path(tmp), False, res, backend)
+    # Nothing was kept: say nothing of where the files went.
+    summary = result["summary"]
+    summary.pop("out_dir", None)
+    for receiver in summary.get("receivers", []):
+        receiver.pop("files", None)
+    return result
 
 
 def _render_into(
@@ -295,12 +316,9 @@ def _render_into(
 ) -> dict[str, Any]:
     summary, files = _alhazen.render(path, text, os.fspath(out), maps, resolution, backend)
     result: dict[str, Any] = {"summary": json.loads(summary)}
-    for file in files:
-        file = Path(file)
+    for file in map(Path, files):
         if file.suffix != ".npz":
             continue
-        if file.stem in result:
-            raise ValueError(f"receiver set {file.stem!r}: the name is also a key of the result")
         with np.load(file) as npz:
             arrays = {name: npz[name] for name in npz.files}
         if "status" in arrays:

@@ -8,21 +8,24 @@ import numpy.typing as npt
 
 __all__ = ["Solver", "solve", "render", "STATUS_LIT", "STATUS_SHADOWED", "STATUS_INSIDE"]
 
+__version__: str
+
 STATUS_LIT: int
 STATUS_SHADOWED: int
 STATUS_INSIDE: int
 
-Backend = Literal["gpu", "cpu", "auto"]
-Precision = Literal["f32", "f64"]
-Vec3 = Union[Sequence[float], npt.NDArray[np.floating[Any]]]
-SphereSpec = tuple[Vec3, float]
-Points = Union[npt.NDArray[np.float32], npt.NDArray[np.float64], Sequence[Sequence[float]]]
-Normals = Union[npt.NDArray[np.float32], npt.NDArray[np.float64]]
+_Backend = Literal["gpu", "cpu", "auto"]
+_Precision = Literal["f32", "f64"]
+_Vec3 = Union[Sequence[float], npt.NDArray[np.floating[Any]], npt.NDArray[np.integer[Any]]]
+_SphereSpec = tuple[_Vec3, float]
+_Points = Union[npt.NDArray[np.float32], npt.NDArray[np.float64], Sequence[Sequence[float]]]
+_Normals = Union[npt.NDArray[np.float32], npt.NDArray[np.float64]]
+_PathArg = Union[str, PathLike[str]]
 
 class Solver:
     """A solver that keeps the GPU device and its compiled pipelines across calls."""
 
-    def __init__(self, backend: Backend = "gpu") -> None: ...
+    def __init__(self, backend: _Backend = "gpu") -> None: ...
     @property
     def adapter(self) -> str:
         """The GPU adapter description, or "cpu"."""
@@ -31,30 +34,32 @@ class Solver:
         """The backend that runs ("auto" resolved)."""
     def solve(
         self,
-        points: Points,
-        light: Vec3,
+        points: _Points,
+        light: _Vec3,
         *,
-        sphere: SphereSpec = ((0, 0, 0), 1.0),
+        sphere: _SphereSpec = ((0, 0, 0), 1.0),
         directional: bool = False,
-        precision: Precision = "f32",
-    ) -> tuple[Normals, npt.NDArray[np.uint8]]:
+        precision: _Precision = "f32",
+    ) -> tuple[_Normals, npt.NDArray[np.uint8]]:
         """(normal (n, 3), status (n,) uint8) of each receiver; see help(alhazen.Solver.solve)."""
 
 def solve(
-    points: Points,
-    light: Vec3,
+    points: _Points,
+    light: _Vec3,
     *,
-    sphere: SphereSpec = ((0, 0, 0), 1.0),
+    sphere: _SphereSpec = ((0, 0, 0), 1.0),
     directional: bool = False,
-    backend: Backend = "gpu",
-    precision: Precision = "f32",
-) -> tuple[Normals, npt.NDArray[np.uint8]]:
+    backend: _Backend = "gpu",
+    precision: _Precision = "f32",
+) -> tuple[_Normals, npt.NDArray[np.uint8]]:
     """(normal (n, 3), status (n,) uint8) of each receiver; see help(alhazen.solve)."""
 
 def render(
-    scene: Union[str, PathLike[str]],
-    out: Union[str, PathLike[str], None] = None,
+    scene: Union[_PathArg, None] = None,
+    *,
+    text: Union[str, None] = None,
+    out: Union[_PathArg, None] = None,
     resolution: Union[tuple[int, int], None] = None,
-    backend: Backend = "gpu",
+    backend: _Backend = "gpu",
 ) -> dict[str, Any]:
     """{"summary": dict, NAME[.lightK]: {array name: ndarray}}; see help(alhazen.render)."""

@@ -1,14 +1,19 @@
 """The native module of alhazen (use the package's API instead)."""
 
-from typing import Any
+from typing import Any, final
 
 import numpy as np
 import numpy.typing as npt
+from pathlib import Path
 
+__all__ = ["__version__", "CHUNK_ROWS", "Solver", "render"]
+
+__version__: str
 CHUNK_ROWS: int
 
+@final
 class Solver:
-    def __init__(self, backend: str = "gpu") -> None: ...
+    def __new__(cls, backend: str = "gpu") -> Solver: ...
     @property
     def adapter(self) -> str: ...
     @property
@@ -30,4 +35,4 @@ def render(
     maps: bool,
     resolution: list[int] | None,
     backend: str,
-) -> tuple[str, list[str]]: ...
+) -> tuple[str, list[Path]]: ...

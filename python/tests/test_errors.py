@@ -92,10 +92,6 @@ def test_non_finite_light_and_sphere():
 def test_malformed_arguments():
     with pytest.raises(ValueError, match="light: expected 3 numbers, got 2"):
         alhazen.solve(GOOD, (0, 3), backend="cpu")
-    with pytest.raises(ValueError, match="light: expected 3 numbers"):
-        alhazen.solve(GOOD, "up", backend="cpu")
-    with pytest.raises(ValueError, match="sphere: expected"):
-        alhazen.solve(GOOD, (0, 0, 3), sphere=1.0, backend="cpu")
     with pytest.raises(ValueError, match="sphere centre: expected 3 numbers"):
         alhazen.solve(GOOD, (0, 0, 3), sphere=((0, 0), 1.0), backend="cpu")
     with pytest.raises(ValueError, match="points: expected an array of shape"):

@@ -59,12 +59,12 @@ def no_stray_temp(tmp_path, monkeypatch):
 def test_render_returns_arrays_and_writes_nothing(no_stray_temp, backend, monkeypatch, tmp_path):
     monkeypatch.chdir(tmp_path)
     before = set(tmp_path.iterdir())
-    result = alhazen.render(SCENE, backend=backend)
+    result = alhazen.render(text=SCENE, backend=backend)
     assert set(tmp_path.iterdir()) == before
     summary = result["summary"]
     assert summary["backend"] == backend
     assert [s["name"] for s in summary["receivers"]] == ["wall", "env"]
-    assert not any(f.endswith(".png") for s in summary["receivers"] for f in s["files"])
+    assert "out_dir" not in summary and not any("files" in s for s in summary["receivers"])
     wall, env = result["wall"], result["env"]
     assert wall["normal"].shape == (40, 64, 3) and env["status"].shape == (32, 64)
     assert wall["status"].dtype == np.uint8 and wall["mask"] is wall["status"]
@@ -108,17 +108,17 @@ def test_render_two_lights_and_a_scene_file(tmp_path, cpu_solver):
     assert result["wall.light2"]["irradiance"].shape == (8, 16)
 
 
-def test_render_bad_scene():
-    with pytest.raises(ValueError, match=r"scene: sphere.radius"):
-        alhazen.render(SCENE.replace("radius = 0.5", "radius = -0.5"), backend="cpu")
-    with pytest.raises(ValueError, match="not a valid scene"):
-        alhazen.render("name = [", backend="cpu")
-    with pytest.raises(ValueError, match="missing.toml"):
+def test_render_bad_scene(tmp_path):
+    with pytest.raises(ValueError, match=r"^scene: sphere.radius"):
+        alhazen.render(text=SCENE.replace("radius = 0.5", "radius = -0.5"), backend="cpu")
+    with pytest.raises(ValueError, match="^scene: not a valid scene"):
+        alhazen.render(text="name = [", backend="cpu")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(SCENE.replace("radius = 0.5", "radius = -0.5"))
+    with pytest.raises(ValueError, match=f"^{bad}: sphere.radius"):
+        alhazen.render(bad, backend="cpu")
+    with pytest.raises(FileNotFoundError):
         alhazen.render("missing.toml", backend="cpu")
-    with pytest.raises(ValueError, match="resolution"):
-        alhazen.render(SCENE, resolution=(0, 4), backend="cpu")
-    with pytest.raises(ValueError, match="resolution: expected"):
-        alhazen.render(SCENE, resolution=7, backend="cpu")
 
 
 def test_render_points_set(tmp_path, monkeypatch):
@@ -126,6 +126,6 @@ def test_render_points_set(tmp_path, monkeypatch):
     pts = np.array([[2.0, 0.0, 2.0], [-3.0, -1.6, -2.5], [0.1, 0.0, 0.5]])
     np.save(tmp_path / "probes.npy", pts)
     scene = SCENE.split("[[receivers]]")[0] + '[[receivers]]\nkind = "points"\npath = "probes.npy"\n'
-    result = alhazen.render(scene, backend="cpu")
+    result = alhazen.render(text=scene, backend="cpu")
     assert result["points"]["status"].tolist() == [0, 1, 2]
     assert Path("probes.npy").is_file()

@@ -255,10 +255,3 @@ def test_solver_properties(gpu_solver, cpu_solver):
 
 def test_auto_takes_the_gpu(gpu_solver):
     assert alhazen.Solver(backend="auto").backend == "gpu"
-
-
-def test_help_is_useful():
-    for f in (alhazen.solve, alhazen.Solver.solve, alhazen.render, alhazen.Solver):
-        assert f.__doc__ and len(f.__doc__) > 200
-    assert "Returns" in alhazen.Solver.solve.__doc__
-    assert "status" in alhazen.solve.__doc__

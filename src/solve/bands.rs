@@ -173,17 +173,26 @@ impl BandSolver for CpuBands {
         wanted: Wanted,
     ) -> Result<BandResults> {
         let start = Instant::now();
-        let local = match self.precision {
-            Precision::F32 => band.exact_positions(),
-            Precision::F64 => band.positions_f64(),
+        // Points are solved as given, without a copy.
+        let grid;
+        let local: &[DVec3] = match (band.kind, self.precision) {
+            (ReceiverKind::Points, _) => &band.points,
+            (_, Precision::F32) => {
+                grid = band.exact_positions();
+                &grid
+            }
+            (_, Precision::F64) => {
+                grid = band.positions_f64();
+                &grid
+            }
         };
-        let refl = reference::reflection_points(&local, &light.light);
+        let refl = reference::reflection_points(local, &light.light);
         let mut r = BandResults {
-            status: refl.iter().map(|x| x.status).collect(),
+            status: refl.par_iter().map(|x| x.status).collect(),
             ..Default::default()
         };
         if wanted.normal {
-            r.normal = refl.iter().map(|x| x.normal).collect();
+            r.normal = refl.par_iter().map(|x| x.normal).collect();
         }
         if wanted.world() {
             let o: Vec<_> = local

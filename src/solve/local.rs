@@ -3,6 +3,7 @@
 //! range check.
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 use crate::error::Result;
 use crate::grid::Band;
@@ -49,17 +50,19 @@ pub fn solve_local(
 }
 
 /// World receivers in sphere-local f64, each checked for the f32 kernel's
-/// range ([`local_f32`]); the error gives the first row out of range.
+/// range ([`local_f32`]); the error gives the first row out of range. Both
+/// passes run on all cores.
 pub(crate) fn local_points(
     sphere: &Sphere,
     points: &[DVec3],
 ) -> std::result::Result<Vec<DVec3>, (usize, BeyondF32)> {
-    points
-        .iter()
+    let local: Vec<DVec3> = points.par_iter().map(|&p| sphere.to_local(p)).collect();
+    let beyond = local
+        .par_iter()
         .enumerate()
-        .map(|(row, &p)| {
-            let local = sphere.to_local(p);
-            local_f32(local).map(|_| local).map_err(|e| (row, e))
-        })
-        .collect()
+        .find_map_first(|(row, &l)| local_f32(l).err().map(|e| (row, e)));
+    match beyond {
+        Some(first) => Err(first),
+        None => Ok(local),
+    }
 }

@@ -3,6 +3,7 @@
 use std::time::{Duration, Instant};
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::gpu::GpuSolver;
@@ -163,7 +164,7 @@ impl<'a> PointSolve<'a> {
             })?
         } else {
             points
-                .iter()
+                .par_iter()
                 .map(|&p| self.setup.sphere.to_local(p))
                 .collect()
         };
@@ -178,14 +179,17 @@ impl<'a> PointSolve<'a> {
         self.rows += points.len();
         let normals = match self.normal_precision() {
             // Exact: the f32 values the GPU wrote, widened and narrowed again.
-            Precision::F32 => {
-                Normals::F32(r.normal.iter().map(|n| n.as_vec3().to_array()).collect())
-            }
-            _ => Normals::F64(r.normal.iter().map(|n| n.to_array()).collect()),
+            Precision::F32 => Normals::F32(
+                r.normal
+                    .par_iter()
+                    .map(|n| n.as_vec3().to_array())
+                    .collect(),
+            ),
+            _ => Normals::F64(r.normal.par_iter().map(|n| n.to_array()).collect()),
         };
         Ok(SolvedChunk {
             normals,
-            status: r.status.iter().map(|s| s.code()).collect(),
+            status: r.status.par_iter().map(|s| s.code()).collect(),
         })
     }
 
