@@ -59,7 +59,7 @@ def render(
     *,
     text: Union[str, None] = None,
     out: Union[_PathArg, None] = None,
-    resolution: Union[tuple[int, int], None] = None,
+    resolution: Union[Sequence[int], npt.NDArray[np.integer[Any]], None] = None,
     backend: _Backend = "gpu",
 ) -> dict[str, Any]:
     """{"summary": dict, NAME[.lightK]: {array name: ndarray}}; see help(alhazen.render)."""

@@ -99,6 +99,12 @@ impl Drop for Lent<'_> {
     }
 }
 
+/// The receivers of one solve: a float32 or float64 array.
+enum Input<'a, 'py> {
+    F32(&'a Bound<'py, PyArray2<f32>>),
+    F64(&'a Bound<'py, PyArray2<f64>>),
+}
+
 /// The normals output of one solve, matching the backend's element type,
 /// as flat C-order rows.
 enum NormalsOut<'a> {
@@ -257,6 +263,15 @@ impl PySolver {
             .map_err(|_| PyValueError::new_err("points: expected a numpy array"))?;
         let shape: Vec<u64> = array.shape().iter().map(|&d| d as u64).collect();
         let n = check_shape(Path::new(POINTS), &shape).map_err(py_err)? as usize;
+        let input = if let Ok(a) = array.cast::<PyArray2<f32>>() {
+            Input::F32(a)
+        } else if let Ok(a) = array.cast::<PyArray2<f64>>() {
+            Input::F64(a)
+        } else {
+            // The numpy type string, e.g. '<i8', as the CLI names it.
+            let type_str: String = array.dtype().getattr("str")?.extract()?;
+            return Err(py_err(dtype_error(Path::new(POINTS), &type_str)));
+        };
         let f32_normals = self.backend == Backend::Gpu && precision == Precision::F32;
         let status = zeros::<u8, 1>(py, [n])?;
         let normal = if f32_normals {
@@ -280,16 +295,15 @@ impl PySolver {
             NormalsOut::F64(f64_rw.as_slice_mut().map_err(borrowed)?)
         };
         let status_out = status_rw.as_slice_mut().map_err(borrowed)?;
-        if let Ok(a) = array.cast::<PyArray2<f32>>() {
-            let input = a.try_readonly().map_err(borrowed)?;
-            self.solve_rows(py, &setup, precision, &input.as_array(), out, status_out)?;
-        } else if let Ok(a) = array.cast::<PyArray2<f64>>() {
-            let input = a.try_readonly().map_err(borrowed)?;
-            self.solve_rows(py, &setup, precision, &input.as_array(), out, status_out)?;
-        } else {
-            // The numpy type string, e.g. '<i8', as the CLI names it.
-            let type_str: String = array.dtype().getattr("str")?.extract()?;
-            return Err(py_err(dtype_error(Path::new(POINTS), &type_str)));
+        match input {
+            Input::F32(a) => {
+                let rows = a.try_readonly().map_err(borrowed)?;
+                self.solve_rows(py, &setup, precision, &rows.as_array(), out, status_out)?;
+            }
+            Input::F64(a) => {
+                let rows = a.try_readonly().map_err(borrowed)?;
+                self.solve_rows(py, &setup, precision, &rows.as_array(), out, status_out)?;
+            }
         }
         drop(status_rw);
         Ok((normal, status))

@@ -133,6 +133,13 @@ def test_wrong_lengths_are_value_errors():
         solve_cpu([[1, 2, 3], [1, 2]])
 
 
+def test_a_bad_dtype_is_refused_before_the_outputs_are_made():
+    """10¹⁰ broadcast rows of int64: the outputs would be 240 GB."""
+    huge = np.broadcast_to(np.zeros(3, dtype=np.int64), (10**10, 3))
+    with pytest.raises(ValueError, match="^points: expected float32 or float64, found dtype '<i8'$"):
+        solve_cpu(huge)
+
+
 # --- an empty list is n = 0 ---------------------------------------------------
 
 @pytest.mark.parametrize("empty", [[], (), np.array([]).tolist()])

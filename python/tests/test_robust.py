@@ -78,53 +78,52 @@ def run_child(code: str, backend: str, precision: str) -> list[str]:
 # --- memory ---------------------------------------------------------------------
 
 MEMORY = """
-# The limit: what the process has, the outputs' size if they are to fit,
-# and `extra` MiB.
-extra, rows, outputs_fit = int(sys.argv[3]) << 20, int(sys.argv[4]), sys.argv[5] == "fit"
 solver.solve(np.broadcast_to(small[0], (chunk, 3)), light, precision=precision)  # warm
-points = np.broadcast_to(np.array([2.0, 0.0, 2.0]), (rows, 3))
-limit = vm_size() + outputs_fit * rows * (3 * normals + 1) + extra
-resource.setrlimit(resource.RLIMIT_AS, (limit, resource.RLIM_INFINITY))
-try:
-    solver.solve(points, light, precision=precision)
-    print("solved")
-except MemoryError as e:
-    print("MemoryError:", e)
-resource.setrlimit(resource.RLIMIT_AS, (resource.RLIM_INFINITY, resource.RLIM_INFINITY))
-print("usable" if still_usable() else "broken")
+# Each case: rows, whether the outputs fit, and `extra` MiB more. The limit
+# is what the process has, plus the outputs' size if they are to fit, plus
+# `extra`; it is lifted after each case.
+for case in sys.argv[3:]:
+    rows, fit, extra = case.split(":")
+    points = np.broadcast_to(np.array([2.0, 0.0, 2.0]), (int(rows), 3))
+    limit = vm_size() + (fit == "fit") * int(rows) * (3 * normals + 1) + (int(extra) << 20)
+    resource.setrlimit(resource.RLIMIT_AS, (limit, resource.RLIM_INFINITY))
+    try:
+        solver.solve(points, light, precision=precision)
+        print("solved")
+    except MemoryError as e:
+        print("MemoryError:", e)
+    resource.setrlimit(resource.RLIMIT_AS, (resource.RLIM_INFINITY, resource.RLIM_INFINITY))
+    print("usable" if still_usable() else "broken")
 """
 
 
-def memory_child(backend: str, precision: str, extra_mib: int, rows: int, outputs_fit: bool) -> list[str]:
-    p = subprocess.run([sys.executable, "-c", CHILD_PRELUDE + MEMORY, backend, precision,
-                        str(extra_mib), str(rows), "fit" if outputs_fit else "no"],
+def test_memory_errors_are_memory_errors(kind):
+    """A low address-space limit (RLIMIT_AS) in a child process. Rust aborts
+    the process when an allocation fails; the package allocates its outputs
+    through numpy and reserves, or checks it has, what one chunk needs
+    before it solves, so that each of these is a MemoryError and the
+    Solver still solves after it."""
+    rows = 2 * alhazen._alhazen.CHUNK_ROWS
+    cases = [
+        # 6e8 broadcast rows: 7 or 14 GB of output, 4 GiB allowed.
+        "600000000:no:4096",
+        # The outputs fit, one chunk's working memory (or its points) does
+        # not: 8 MiB is short of everything, 300 MiB of the 512 bytes a row
+        # checked for (the most measured was 274 MiB a chunk, GPU f64).
+        f"{rows}:fit:8",
+        f"{rows}:fit:300",
+        # Room for it: the check is not a refusal of every solve.
+        f"{rows}:fit:1024",
+    ]
+    p = subprocess.run([sys.executable, "-c", CHILD_PRELUDE + MEMORY, *kind, *cases],
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, f"the child died ({p.returncode}): {p.stdout}\n{p.stderr[-2000:]}"
-    return p.stdout.splitlines()
-
-
-def test_outputs_too_large_for_memory_are_a_memory_error(kind):
-    """6e8 broadcast rows: 7 or 14 GB of output beyond a limit of 4 GiB more
-    than the process has."""
-    out = memory_child(*kind, extra_mib=4096, rows=600_000_000, outputs_fit=False)
+    out = p.stdout.splitlines()
     assert out[0].startswith("MemoryError: Unable to allocate"), out
-    assert out[1] == "usable"
-
-
-@pytest.mark.parametrize("extra_mib", [8, 300])
-def test_working_memory_short_of_a_chunk_is_a_memory_error(kind, extra_mib):
-    """The outputs fit but one chunk's working memory does not: MemoryError,
-    not the abort that a failed Rust allocation is."""
-    out = memory_child(*kind, extra_mib=extra_mib, rows=2 * alhazen._alhazen.CHUNK_ROWS, outputs_fit=True)
-    assert out[0].startswith("MemoryError: cannot allocate"), out
-    assert out[1] == "usable"
-
-
-def test_enough_memory_solves(kind):
-    """The same, with room for the working memory: the check above is not
-    a refusal of every solve."""
-    out = memory_child(*kind, extra_mib=1024, rows=2 * alhazen._alhazen.CHUNK_ROWS, outputs_fit=True)
-    assert out == ["solved", "usable"]
+    assert out[2].startswith("MemoryError: cannot allocate"), out
+    assert out[4].startswith("MemoryError: cannot allocate"), out
+    assert out[6] == "solved", out
+    assert out[1::2] == ["usable"] * 4, out
 
 
 # --- Ctrl-C -----------------------------------------------------------------------
