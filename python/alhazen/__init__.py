@@ -280,8 +280,12 @@ def render(
         limits, an unknown backend. Every check is made before any work.
     OSError
         An output cannot be written to ``out``.
-    RuntimeError, MemoryError, KeyboardInterrupt
-        As for :meth:`Solver.solve`.
+    RuntimeError
+        No usable GPU for ``backend="gpu"``, or a GPU failure.
+    KeyboardInterrupt
+        Ctrl-C, raised once the render has ended: a render, unlike a
+        solve, is not stopped part-way, and with ``out`` its files are
+        written.
     """
     if (scene is None) == (text is None):
         raise TypeError(

@@ -210,6 +210,38 @@ def test_ctrl_c_while_waiting_for_the_gpu(gpu_solver):
     assert rest == ["usable"]
 
 
+RENDER = """
+import pathlib, tempfile
+scene = open(sys.argv[3]).read().replace("resolution = [16, 8]", "resolution = [1024, 1024]")
+out = pathlib.Path(tempfile.mkdtemp())
+try:
+    print("go", flush=True)
+    alhazen.render(text=scene, out=out, backend=backend)
+    print("finished", flush=True)
+except KeyboardInterrupt:
+    print("interrupted", (out / "summary.json").is_file(), flush=True)
+"""
+
+
+def test_ctrl_c_in_a_render_is_raised_when_it_ends(tmp_path):
+    """As documented: the render is not stopped part-way; KeyboardInterrupt
+    comes after it, with its files written."""
+    from test_arguments import SCENE
+    scene = tmp_path / "scene.toml"
+    scene.write_text(SCENE)
+    p = subprocess.Popen([sys.executable, "-c", CHILD_PRELUDE + RENDER, "cpu", "f64", str(scene)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert p.stdout.readline().strip() == "go", p.stderr.read()
+        time.sleep(0.1)
+        p.send_signal(signal.SIGINT)
+        answer = p.stdout.readline().split()
+    finally:
+        p.kill()
+        p.wait()
+    assert answer == ["interrupted", "True"], answer
+
+
 # --- threads ------------------------------------------------------------------------
 
 def test_four_threads_share_one_solver(solver):
