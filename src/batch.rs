@@ -8,18 +8,18 @@ use std::sync::Arc;
 use std::sync::mpsc::sync_channel;
 use std::time::{Duration, Instant};
 
-use glam::DVec3;
-
 use crate::Backend;
 use crate::error::Result;
 use crate::gpu::GpuSolver;
 use crate::io::{
-    DType, LiveFiles, PointsReader, SolveArrays, refuse_overwrite, write_solve_npz_streamed,
+    DType, LiveFiles, PointsChunk, PointsReader, SolveArrays, refuse_overwrite,
+    write_solve_npz_streamed,
 };
 use crate::problem::{Setup, Status, StatusCounts};
 use crate::progress::{NoProgress, Progress};
 use crate::shader::variant::{Precision, Solver};
-use crate::solve::{PointSolve, SolvedChunk};
+use crate::solve::PointSolve;
+use crate::solve::types::Normals;
 
 /// Receivers per chunk by default: 1 Mi rows, about 24 MiB of f64 points
 /// and 12 MiB of f32 normals in flight per stage.
@@ -196,9 +196,21 @@ pub fn solve_file(
     })
 }
 
+/// Chunks of each kind in flight between the threads: one being filled,
+/// one waiting, one being used.
+const BUFFERS: usize = 3;
+
+/// One solved chunk on its way to the writer.
+struct Solved {
+    normals: Normals,
+    status: Vec<u8>,
+}
+
 /// Reads, solves and writes a file's chunks at once: a reader thread, a
 /// solver thread, and the `.npz` written here (its writer is not `Send`)
-/// as chunks come.
+/// as chunks come. The chunks' buffers go round: each thread hands a
+/// buffer on and takes back one that the next thread is done with, so that
+/// after the first chunks nothing is allocated.
 fn solve_chunks(
     mut reader: PointsReader,
     solve: &mut PointSolve<'_>,
@@ -207,13 +219,22 @@ fn solve_chunks(
     counts: &mut StatusCounts,
     arrays: &mut SolveArrays<'_, '_>,
 ) -> Result<()> {
+    let normal_precision = solve.normal_precision();
     std::thread::scope(|s| -> Result<()> {
-        let (read_tx, read_rx) = sync_channel::<Result<Vec<DVec3>>>(1);
-        let (write_tx, write_rx) = sync_channel::<SolvedChunk>(1);
+        let (read_tx, read_rx) = sync_channel::<Result<PointsChunk>>(BUFFERS);
+        let (read_back, read_free) = sync_channel::<PointsChunk>(BUFFERS);
+        let (write_tx, write_rx) = sync_channel::<Solved>(BUFFERS);
+        let (write_back, write_free) = sync_channel::<Solved>(BUFFERS);
+        for _ in 0..BUFFERS {
+            let _ = read_back.send(PointsChunk::new(reader.dtype()));
+            let _ = write_back.send(Solved {
+                normals: Normals::empty(normal_precision),
+                status: Vec::new(),
+            });
+        }
         s.spawn(move || {
-            loop {
-                let mut chunk = Vec::new();
-                let next = match reader.read_chunk(&mut chunk, chunk_rows) {
+            for mut chunk in read_free {
+                let next = match reader.read_rows(&mut chunk, chunk_rows) {
                     Ok(true) => Ok(chunk),
                     Ok(false) => break,
                     Err(e) => Err(e),
@@ -225,20 +246,27 @@ fn solve_chunks(
             }
         });
         let solver = s.spawn(move || -> Result<()> {
-            for chunk in read_rx {
-                let solved = solve.solve_chunk(&chunk?)?;
-                counts.add_codes(&solved.status);
-                progress.advance(solved.status.len() as u64);
-                if write_tx.send(solved).is_err() {
+            for (chunk, mut out) in read_rx.into_iter().zip(write_free) {
+                let chunk = chunk?;
+                out.normals.resize(chunk.len());
+                out.status.resize(chunk.len(), 0);
+                solve.solve_into(chunk.receivers(), out.normals.as_mut(), &mut out.status)?;
+                let _ = read_back.send(chunk);
+                counts.add_codes(&out.status);
+                progress.advance(out.status.len() as u64);
+                if write_tx.send(out).is_err() {
                     break;
                 }
             }
             Ok(())
         });
-        let written = write_rx
-            .iter()
-            .try_for_each(|chunk| arrays.append(&chunk.normals, &chunk.status));
+        let written = write_rx.iter().try_for_each(|chunk| {
+            arrays.append(&chunk.normals, &chunk.status)?;
+            let _ = write_back.send(chunk);
+            Ok(())
+        });
         drop(write_rx);
+        drop(write_back);
         let solved = solver
             .join()
             .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
@@ -252,6 +280,7 @@ mod tests {
     use super::*;
     use crate::io::{read_npz_f64, write_points_npy};
     use crate::problem::{Light, Sphere};
+    use glam::DVec3;
 
     #[test]
     fn chunks_of_any_size_give_the_results_of_one_solve() {

@@ -322,14 +322,28 @@ impl Kernel {
         bindings: &KernelBindings<'_>,
         timestamp_writes: Option<wgpu::ComputePassTimestampWrites<'_>>,
     ) -> Result<()> {
+        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(&format!("alhazen {}", self.variant.name())),
+            contents: bytemuck::bytes_of(params),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let bind_group = self.bind_group(device, &uniform, params, bindings)?;
+        self.record_bound(encoder, params, &bind_group, timestamp_writes)
+    }
+
+    /// The bind group of `bindings` with `uniform` (a buffer of one
+    /// [`KernelParams`]) as the params, each binding checked against a
+    /// dispatch of `params`. A runner that keeps its buffers builds it once
+    /// and records every dispatch whose parameters it writes into `uniform`
+    /// and whose count the bindings hold with [`Kernel::record_bound`].
+    pub(crate) fn bind_group(
+        &self,
+        device: &wgpu::Device,
+        uniform: &wgpu::Buffer,
+        params: &KernelParams,
+        bindings: &KernelBindings<'_>,
+    ) -> Result<wgpu::BindGroup> {
         let label = format!("alhazen {}", self.variant.name());
-        let directional = params.light[3] == 0.0;
-        if directional != (self.variant.light == LightKind::Directional) {
-            return Err(Error::InvalidInput(format!(
-                "{label}: compiled for a {:?} light, given light w = {}",
-                self.variant.light, params.light[3]
-            )));
-        }
         for (output, binding) in Output::ALL.iter().zip(&bindings.outputs) {
             if binding.is_some() && !self.variant.has(*output) {
                 return Err(Error::InvalidInput(format!(
@@ -343,6 +357,35 @@ impl Kernel {
                 "{label}: a plane grid reads no receivers buffer"
             )));
         }
+        let entries = self
+            .bindings
+            .iter()
+            .map(|b| self.entry(b, params, bindings, uniform))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(&label),
+            layout: &self.layout,
+            entries: &entries,
+        }))
+    }
+
+    /// Records one dispatch over `params.count` receivers with a bind group
+    /// of [`Kernel::bind_group`], whose uniform holds `params`.
+    pub(crate) fn record_bound(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        params: &KernelParams,
+        bind_group: &wgpu::BindGroup,
+        timestamp_writes: Option<wgpu::ComputePassTimestampWrites<'_>>,
+    ) -> Result<()> {
+        let label = format!("alhazen {}", self.variant.name());
+        let directional = params.light[3] == 0.0;
+        if directional != (self.variant.light == LightKind::Directional) {
+            return Err(Error::InvalidInput(format!(
+                "{label}: compiled for a {:?} light, given light w = {}",
+                self.variant.light, params.light[3]
+            )));
+        }
         let (x, y) = if params.count == 0 {
             (0, 0)
         } else if self.variant.receivers == ReceiverKind::Points {
@@ -350,28 +393,13 @@ impl Kernel {
         } else {
             grid_workgroups(params)?
         };
-        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(&label),
-            contents: bytemuck::bytes_of(params),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        let entries = self
-            .bindings
-            .iter()
-            .map(|b| self.entry(b, params, bindings, &uniform))
-            .collect::<Result<Vec<_>>>()?;
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(&label),
-            layout: &self.layout,
-            entries: &entries,
-        });
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some(&label),
             timestamp_writes,
         });
         if params.count > 0 {
             pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, &bind_group, &[]);
+            pass.set_bind_group(0, bind_group, &[]);
             pass.dispatch_workgroups(x, y, 1);
         }
         Ok(())

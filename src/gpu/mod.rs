@@ -40,6 +40,7 @@ pub(crate) mod device;
 pub(crate) mod kernel;
 pub(crate) mod params;
 pub(crate) mod runner;
+pub(crate) mod slots;
 
 pub use device::{BACKEND_ENV, DEFAULT_POLL_TIMEOUT, requested_backends};
 pub use kernel::{
@@ -48,6 +49,8 @@ pub use kernel::{
     workgroup_grid,
 };
 pub use params::{EnvGrid, PlaneGrid, env_grid_table, env_grid_table_f64};
-pub use runner::{Job, MAX_TILE_RECEIVERS, OutputData, RunStats, Tile, WideOutputData, download};
+pub use runner::{
+    Job, MAX_TILE_RECEIVERS, OutputData, RunStats, TILES_IN_FLIGHT, Tile, WideOutputData, download,
+};
 
 pub(crate) use runner::GpuSolver;

@@ -15,8 +15,9 @@ use glam::DVec3;
 
 use crate::error::{Error, Result};
 use crate::gpu::device::GpuContext;
-use crate::gpu::kernel::{Kernel, KernelBindings, MAX_WORKGROUPS_PER_DIMENSION};
+use crate::gpu::kernel::{Kernel, MAX_WORKGROUPS_PER_DIMENSION};
 use crate::gpu::params::KernelParams;
+use crate::gpu::slots::{InFlight, ReadLayout, Slot};
 use crate::problem::Status;
 use crate::shader::variant::{Output, Precision, ReceiverKind, Variant};
 
@@ -165,7 +166,18 @@ pub struct RunStats {
     pub tiles: usize,
 }
 
-/// Kernels compiled on one device, cached by variant.
+/// Kernels compiled on one device, cached by variant, and the device
+/// buffers that every run reuses.
+///
+/// A run is cut into tiles that stay within the device's binding limits,
+/// each tile's size set by the widest element of the variant (32 bytes for
+/// f64 normals and receivers). [`TILES_IN_FLIGHT`] tiles are in flight at
+/// once: while the GPU runs tile k, the host reads tile k − 1 back and
+/// writes tile k + 1's receivers straight into its mapped upload buffer.
+/// Every output of a tile lies in one readback buffer, mapped with one
+/// poll. The buffers, staging buffers and bind groups are kept from run to
+/// run and grown only when a run needs larger tiles
+/// ([`GpuSolver::resident_bytes`]).
 ///
 /// ```no_run
 /// use alhazen::GpuSolver;
@@ -200,22 +212,64 @@ pub struct GpuSolver {
     /// The device everything runs on.
     pub context: GpuContext,
     kernels: HashMap<Variant, Kernel>,
-    /// Receivers per tile; lowered by tests to exercise tiling.
+    /// Upper bound on receivers per tile; lowered by tests to exercise
+    /// tiling. The device's limits and [`MAX_TILE_RECEIVERS`] bound it too.
     pub tile_receivers: u32,
+    slots: Vec<Slot>,
+    /// The environment grid's table, shared by the slots, and a number
+    /// that changes whenever the buffer does.
+    table: Option<(wgpu::Buffer, u64)>,
 }
+
+/// Tiles in flight at once in a [`GpuSolver`] run.
+pub const TILES_IN_FLIGHT: usize = 2;
+
+/// A run is cut into at least this many tiles, so that uploads and
+/// readbacks overlap the kernel, unless the tiles would then fall under
+/// [`MIN_PIPELINED_TILE`] receivers.
+const PIPELINE_TILES: u64 = 4;
+
+/// The smallest tile a run is cut into for the sake of overlap.
+const MIN_PIPELINED_TILE: u64 = 1 << 16;
+
+/// One tile as read back: the mapped bytes of its outputs, in the layout
+/// and precision the kernel wrote them.
+pub(crate) struct TileBytes<'a> {
+    /// Index of the tile's first receiver in the run.
+    pub first: u64,
+    /// Receivers in the tile.
+    pub count: usize,
+    bytes: &'a [u8],
+    layout: ReadLayout,
+}
+
+impl TileBytes<'_> {
+    /// The bytes of `output` (empty if the variant lacks it).
+    pub fn output(&self, output: Output) -> &[u8] {
+        let i = Output::ALL.iter().position(|&o| o == output).unwrap_or(0);
+        match self.layout.range(i, self.count as u64) {
+            Some(r) => &self.bytes[r.start as usize..r.end as usize],
+            None => &[],
+        }
+    }
+}
+
+/// What fills a tile's upload: the index of its first receiver, its
+/// receivers, and the mapped bytes to write them into (all of them).
+pub(crate) type Fill<'f> = dyn FnMut(u64, u64, wgpu::WriteOnly<'_, [u8]>) -> Result<()> + 'f;
+
+/// What takes each tile as it is read back, in order.
+pub(crate) type Read<'f> = dyn FnMut(TileBytes<'_>) -> Result<()> + 'f;
 
 impl GpuSolver {
     /// A solver on `context`, with tiles as large as the device allows.
     pub fn new(context: GpuContext) -> GpuSolver {
-        let limits = context.device.limits();
-        let max_binding = limits
-            .max_storage_buffer_binding_size
-            .min(limits.max_buffer_size);
-        let by_binding = (max_binding / 16).min(u32::MAX as u64) as u32;
         GpuSolver {
             context,
             kernels: HashMap::new(),
-            tile_receivers: by_binding.min(MAX_TILE_RECEIVERS),
+            tile_receivers: MAX_TILE_RECEIVERS,
+            slots: Vec::new(),
+            table: None,
         }
     }
 
@@ -246,6 +300,49 @@ impl GpuSolver {
         self.kernels.len()
     }
 
+    /// Bytes of device buffers kept between runs: the tiles' upload, input,
+    /// output and readback buffers and the grid table. A run that fits in
+    /// them allocates none.
+    ///
+    /// ```no_run
+    /// let gpu = alhazen::GpuSolver::open()?;
+    /// assert_eq!(gpu.resident_bytes(), 0); // nothing run yet
+    /// # Ok::<(), alhazen::Error>(())
+    /// ```
+    pub fn resident_bytes(&self) -> u64 {
+        let table = self.table.as_ref().map_or(0, |t| t.0.size());
+        table + self.slots.iter().map(Slot::bytes).sum::<u64>()
+    }
+
+    /// Receivers per tile of a run of `total` receivers of `variant` on
+    /// grids of `width` columns: within the binding limit at the variant's
+    /// widest stride and [`GpuSolver::tile_receivers`], and cut so that a
+    /// large run has several tiles in flight; whole rows for grids.
+    pub fn tile_len(&self, variant: &Variant, width: u32, total: u64) -> u64 {
+        let limits = self.context.device.limits();
+        let max_binding = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
+        let points = variant.receivers == ReceiverKind::Points;
+        let stride = variant
+            .outputs
+            .iter()
+            .map(|&o| variant.stride(o))
+            .chain(points.then(|| variant.receiver_stride()))
+            .max()
+            .unwrap_or(16);
+        let cap = (max_binding / stride)
+            .min(self.tile_receivers as u64)
+            .min(MAX_TILE_RECEIVERS as u64)
+            .max(1);
+        let len = cap.min(total.div_ceil(PIPELINE_TILES).max(MIN_PIPELINED_TILE));
+        if points {
+            return len;
+        }
+        let width = width.max(1) as u64;
+        (len / width).clamp(1, MAX_WORKGROUPS_PER_DIMENSION as u64) * width
+    }
+
     /// Runs `job` tile by tile and hands each tile to `sink` in order.
     pub fn run(
         &mut self,
@@ -253,39 +350,33 @@ impl GpuSolver {
         job: &Job<'_>,
         mut sink: impl FnMut(Tile) -> Result<()>,
     ) -> Result<RunStats> {
-        let start = Instant::now();
         check_job(variant, job)?;
-        let mut tile_len = self.tile_receivers.max(1) as u64;
-        if variant.receivers != ReceiverKind::Points {
-            // Grid tiles are whole rows, at most 65535 of them.
-            let width = job.params.width.max(1) as u64;
-            let rows = (tile_len / width).clamp(1, MAX_WORKGROUPS_PER_DIMENSION as u64);
-            tile_len = rows * width;
-        }
-        self.kernel(variant)?;
-        let kernel = &self.kernels[variant];
-        let buffers = TileBuffers::new(&self.context, variant, job, job.total.min(tile_len));
-        let mut stats = RunStats {
-            kernel_time: buffers.queries.is_some().then_some(Duration::ZERO),
-            ..Default::default()
+        let stride = variant.receiver_stride() as usize;
+        let receivers: &[u8] = match variant.precision {
+            Precision::F32 => bytemuck::cast_slice(job.receivers.unwrap_or(&[])),
+            Precision::F64 => bytemuck::cast_slice(job.wide_receivers.unwrap_or(&[])),
         };
-        let mut first = 0u64;
-        while first < job.total {
-            let count = (job.total - first).min(tile_len);
-            let (data, ticks) = buffers.run_tile(&self.context, kernel, job, first, count)?;
-            if let (Some(total), Some(t)) = (stats.kernel_time.as_mut(), ticks) {
-                *total += t;
+        let table: Option<&[u8]> = match variant.precision {
+            Precision::F32 => job.table.map(bytemuck::cast_slice),
+            Precision::F64 => job.wide_table.map(bytemuck::cast_slice),
+        };
+        let mut fill = |first: u64, count: u64, mut out: wgpu::WriteOnly<'_, [u8]>| {
+            let start = first as usize * stride;
+            out.copy_from_slice(&receivers[start..start + count as usize * stride]);
+            Ok(())
+        };
+        let mut read = |tile: TileBytes<'_>| {
+            let mut data = OutputData::default();
+            for &o in &variant.outputs {
+                data.set_bytes(o, variant.precision, tile.output(o));
             }
             sink(Tile {
-                first,
-                count: count as usize,
+                first: tile.first,
+                count: tile.count,
                 data,
-            })?;
-            stats.tiles += 1;
-            first += count;
-        }
-        stats.wall_time = start.elapsed();
-        Ok(stats)
+            })
+        };
+        self.run_tiles(variant, &job.params, job.total, table, &mut fill, &mut read)
     }
 
     /// Runs `job` and concatenates all tiles.
@@ -301,141 +392,169 @@ impl GpuSolver {
         })?;
         Ok((all, stats))
     }
-}
 
-/// The device buffers of a run, reused by every tile: the input (receivers
-/// or grid table), one storage and one staging buffer per output, and the
-/// timestamp queries when the device has them.
-struct TileBuffers {
-    label: String,
-    input: Option<wgpu::Buffer>,
-    outputs: Vec<(Output, wgpu::Buffer, wgpu::Buffer)>,
-    queries: Option<(wgpu::QuerySet, wgpu::Buffer, wgpu::Buffer)>,
-}
+    /// The table of an environment grid in the shared buffer, grown if
+    /// needed: the buffer and its number.
+    fn upload_table(&mut self, bytes: &[u8]) -> (&wgpu::Buffer, u64) {
+        let ctx = &self.context;
+        let size = (bytes.len() as u64).max(16).next_multiple_of(4);
+        if self.table.as_ref().is_none_or(|t| t.0.size() < size) {
+            let id = self.table.take().map_or(1, |(old, id)| {
+                old.destroy();
+                id + 1
+            });
+            let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("alhazen grid table"),
+                size,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            self.table = Some((buffer, id));
+        }
+        let (buffer, id) = self.table.as_ref().expect("set above");
+        ctx.queue.write_buffer(buffer, 0, bytes);
+        (buffer, *id)
+    }
 
-impl TileBuffers {
-    fn new(ctx: &GpuContext, variant: &Variant, job: &Job<'_>, tile_cap: u64) -> TileBuffers {
-        let device = &ctx.device;
-        let label = format!("alhazen {}", variant.name());
-        let input = match (variant.receivers, job.receivers, job.table) {
-            (ReceiverKind::Points, _, _) => Some(storage(
-                device,
-                &label,
-                tile_cap.max(1) * variant.receiver_stride(),
-                true,
-            )),
-            (ReceiverKind::EnvGrid, _, _) => {
-                let bytes: &[u8] = match variant.precision {
-                    Precision::F32 => bytemuck::cast_slice(job.table.unwrap_or(&[])),
-                    Precision::F64 => bytemuck::cast_slice(job.wide_table.unwrap_or(&[])),
-                };
-                let buffer = storage(device, &label, (bytes.len() as u64).max(16), true);
-                ctx.queue.write_buffer(&buffer, 0, bytes);
-                Some(buffer)
+    /// The pipelined run: `total` receivers of `variant` with `params` (its
+    /// `count` set per tile, and `first` advanced per tile for grids),
+    /// receivers written by `fill` into each tile's upload (points) or read
+    /// from `table` (environment grids), each tile handed to `read` as it
+    /// comes back, in order. On an error, the tiles in flight are waited
+    /// for and dropped, and the buffers stay usable.
+    pub(crate) fn run_tiles(
+        &mut self,
+        variant: &Variant,
+        params: &KernelParams,
+        total: u64,
+        table: Option<&[u8]>,
+        fill: &mut Fill<'_>,
+        read: &mut Read<'_>,
+    ) -> Result<RunStats> {
+        let start = Instant::now();
+        let tile_len = self.tile_len(variant, params.width, total);
+        let capacity = total.min(tile_len);
+        self.kernel(variant)?;
+        let table = match (variant.receivers, table) {
+            (ReceiverKind::EnvGrid, Some(bytes)) => {
+                let (_, id) = self.upload_table(bytes);
+                Some(id)
             }
             _ => None,
         };
-        let outputs = variant
-            .outputs
-            .iter()
-            .map(|&o| {
-                let size = tile_cap.max(1) * variant.stride(o);
-                (
-                    o,
-                    storage(device, &label, size, false),
-                    staging(device, &label, size),
-                )
-            })
-            .collect();
-        let queries = ctx.has_timestamps().then(|| {
-            let set = device.create_query_set(&wgpu::QuerySetDescriptor {
-                label: Some(&label),
-                ty: wgpu::QueryType::Timestamp,
-                count: 2,
-            });
-            let resolve = device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(&label),
-                size: 16,
-                usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
-                mapped_at_creation: false,
-            });
-            (set, resolve, staging(device, &label, 16))
-        });
-        TileBuffers {
-            label,
-            input,
-            outputs,
-            queries,
+        while self.slots.len() < TILES_IN_FLIGHT {
+            let slot = Slot::new(&self.context, self.slots.len());
+            self.slots.push(slot);
         }
+        let GpuSolver {
+            context: ctx,
+            kernels,
+            slots,
+            table: table_buffer,
+            ..
+        } = self;
+        let kernel = &kernels[variant];
+        let table = table.zip(table_buffer.as_ref()).map(|(id, t)| (&t.0, id));
+        // The bindings are checked once, for the largest tile.
+        let mut check = *params;
+        check.count = capacity as u32;
+        check.first = 0;
+        for slot in slots.iter_mut() {
+            slot.reserve(ctx, variant, capacity);
+            slot.bind_group(ctx, kernel, &check, table)?;
+        }
+        let mut ticks = ctx.has_timestamps().then_some(0u64);
+        let tiles = pipeline(
+            ctx,
+            kernel,
+            slots,
+            Tiles {
+                params,
+                total,
+                tile_len,
+                layout: ReadLayout::new(variant, capacity),
+            },
+            fill,
+            &mut |tile: &InFlight, bytes: &[u8], t: Option<u64>| {
+                if let (Some(sum), Some(t)) = (ticks.as_mut(), t) {
+                    *sum += t;
+                }
+                read(TileBytes {
+                    first: tile.first,
+                    count: tile.count as usize,
+                    bytes,
+                    layout: tile.layout,
+                })
+            },
+        );
+        let tiles = match tiles {
+            Ok(n) => n,
+            Err(e) => {
+                for slot in slots.iter_mut() {
+                    let _ = slot.finish(ctx, &mut |_, _, _| Ok(()));
+                }
+                return Err(e);
+            }
+        };
+        let period = ctx.queue.get_timestamp_period() as f64;
+        Ok(RunStats {
+            kernel_time: ticks.map(|t| Duration::from_secs_f64(t as f64 * period * 1e-9)),
+            wall_time: start.elapsed(),
+            tiles,
+        })
     }
+}
 
-    /// Uploads, records, submits and reads back one tile of `count`
-    /// receivers from `first`; returns its results and GPU time.
-    fn run_tile(
-        &self,
-        ctx: &GpuContext,
-        kernel: &Kernel,
-        job: &Job<'_>,
-        first: u64,
-        count: u64,
-    ) -> Result<(OutputData, Option<Duration>)> {
-        let variant = kernel.variant();
-        let receivers = variant.receivers;
-        let range = first as usize..(first + count) as usize;
-        if let (Some(buffer), ReceiverKind::Points) = (&self.input, receivers) {
-            let bytes: &[u8] = match variant.precision {
-                Precision::F32 => bytemuck::cast_slice(&job.receivers.unwrap_or(&[])[range]),
-                Precision::F64 => bytemuck::cast_slice(&job.wide_receivers.unwrap_or(&[])[range]),
-            };
-            ctx.queue.write_buffer(buffer, 0, bytes);
+/// How a run is cut into tiles.
+struct Tiles<'a> {
+    params: &'a KernelParams,
+    total: u64,
+    tile_len: u64,
+    layout: ReadLayout,
+}
+
+/// Submits every tile, each in the next slot once that slot's previous
+/// tile is read back, then reads back the last ones: the number of tiles.
+fn pipeline(
+    ctx: &GpuContext,
+    kernel: &Kernel,
+    slots: &mut [Slot],
+    tiles: Tiles<'_>,
+    fill: &mut Fill<'_>,
+    read: &mut dyn FnMut(&InFlight, &[u8], Option<u64>) -> Result<()>,
+) -> Result<usize> {
+    let variant = kernel.variant();
+    let points = variant.receivers == ReceiverKind::Points;
+    let width = tiles.params.width.max(1) as u64;
+    let (mut first, mut k) = (0u64, 0usize);
+    while first < tiles.total {
+        let count = (tiles.total - first).min(tiles.tile_len);
+        let slot = &mut slots[k % slots.len()];
+        slot.finish(ctx, read)?;
+        let upload_bytes = if points {
+            count * variant.receiver_stride()
+        } else {
+            0
+        };
+        if upload_bytes > 0 {
+            let mut view = slot.upload_view(ctx, upload_bytes)?;
+            fill(first, count, view.slice(..upload_bytes as usize))?;
         }
-        let mut params = job.params;
+        let mut params = *tiles.params;
         params.count = count as u32;
-        // Grids: the tile's first row, counted from the job's first row.
-        if receivers != ReceiverKind::Points {
-            params.first = job.params.first + (first / job.params.width.max(1) as u64) as u32;
+        if !points {
+            // Grids: the tile's first row, counted from the job's first row.
+            params.first = tiles.params.first + (first / width) as u32;
         }
-        let mut bindings = KernelBindings {
-            receivers: self.input.as_ref().map(|b| b.as_entire_buffer_binding()),
-            ..Default::default()
-        };
-        for (o, buffer, _) in &self.outputs {
-            bindings = bindings.with_output(*o, buffer.as_entire_buffer_binding());
-        }
-        let device = &ctx.device;
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some(&self.label),
-        });
-        match &self.queries {
-            Some((set, _, _)) => {
-                kernel.record_timed(device, &mut encoder, &params, &bindings, set, 0)?
-            }
-            None => kernel.record(device, &mut encoder, &params, &bindings)?,
-        }
-        for (o, buffer, stage) in &self.outputs {
-            encoder.copy_buffer_to_buffer(buffer, 0, stage, 0, count * variant.stride(*o));
-        }
-        if let Some((set, resolve, stage)) = &self.queries {
-            encoder.resolve_query_set(set, 0..2, resolve, 0);
-            encoder.copy_buffer_to_buffer(resolve, 0, stage, 0, 16);
-        }
-        ctx.queue.submit([encoder.finish()]);
-        let mut data = OutputData::default();
-        for (o, _, stage) in &self.outputs {
-            let bytes = read_buffer(ctx, stage, count * variant.stride(*o))?;
-            data.set_bytes(*o, variant.precision, &bytes);
-        }
-        let time = match &self.queries {
-            Some((_, _, stage)) => {
-                let ticks: [u64; 2] = bytemuck::pod_read_unaligned(&read_buffer(ctx, stage, 16)?);
-                let ns = ticks[1].saturating_sub(ticks[0]) as f64
-                    * ctx.queue.get_timestamp_period() as f64;
-                Some(Duration::from_secs_f64(ns * 1e-9))
-            }
-            None => None,
-        };
-        Ok((data, time))
+        slot.submit(ctx, kernel, &params, first, upload_bytes, tiles.layout)?;
+        first += count;
+        k += 1;
     }
+    for j in 0..slots.len() {
+        let n = slots.len();
+        slots[(k + j) % n].finish(ctx, read)?;
+    }
+    Ok(k)
 }
 
 fn check_job(variant: &Variant, job: &Job<'_>) -> Result<()> {
@@ -460,31 +579,30 @@ fn check_job(variant: &Variant, job: &Job<'_>) -> Result<()> {
                 )));
             }
             let table = match variant.precision {
-                Precision::F32 => job.table.is_some(),
-                Precision::F64 => job.wide_table.is_some(),
+                Precision::F32 => job.table.map(<[_]>::len),
+                Precision::F64 => job.wide_table.map(<[_]>::len),
             };
-            if variant.receivers == ReceiverKind::EnvGrid && !table {
-                return Err(Error::InvalidInput(
-                    "environment grid without its table".into(),
-                ));
+            if variant.receivers == ReceiverKind::EnvGrid {
+                let Some(len) = table else {
+                    return Err(Error::InvalidInput(
+                        "environment grid without its table".into(),
+                    ));
+                };
+                // Every column's entry, then every row's up to the last one run.
+                let width = job.params.width.max(1) as u64;
+                let need = width + job.params.first as u64 + job.total.div_ceil(width);
+                if (len as u64) < need {
+                    return Err(Error::InvalidInput(format!(
+                        "the environment grid's table has {len} entries; {} rows from row {} \
+                         of width {width} need {need}",
+                        job.total.div_ceil(width),
+                        job.params.first
+                    )));
+                }
             }
         }
     }
     Ok(())
-}
-
-fn storage(device: &wgpu::Device, label: &str, size: u64, input: bool) -> wgpu::Buffer {
-    let usage = if input {
-        wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST
-    } else {
-        wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC
-    };
-    device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some(label),
-        size: size.next_multiple_of(4),
-        usage,
-        mapped_at_creation: false,
-    })
 }
 
 fn staging(device: &wgpu::Device, label: &str, size: u64) -> wgpu::Buffer {

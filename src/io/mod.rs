@@ -24,5 +24,5 @@ pub use npy::{parse_points, read_points, write_points_npy};
 pub use npz::{
     DType, NpyStream, SolveArrays, npz_dtype, read_npz_f64, write_npz, write_solve_npz_streamed,
 };
-pub use points::{PointsDType, PointsReader, check_shape, dtype_error, finite_row};
+pub use points::{PointsChunk, PointsDType, PointsReader, check_shape, dtype_error, finite_row};
 pub use staging::{LiveFiles, Staging, Stopped};

@@ -256,13 +256,7 @@ impl Write for Zip<'_> {
 
 /// Bytes of an `.npy` header for `shape` and `dtype` (what npyz writes).
 fn npy_header_len(shape: &[u64], dtype: DType) -> std::io::Result<u64> {
-    let mut header = Vec::new();
-    match dtype {
-        DType::U8 => drop(begin_vec::<u8>(&mut header, shape)?),
-        DType::F32 => drop(begin_vec::<f32>(&mut header, shape)?),
-        DType::F64 => drop(begin_vec::<f64>(&mut header, shape)?),
-    }
-    Ok(header.len() as u64)
+    Ok(npy_header(shape, dtype)?.len() as u64)
 }
 
 fn begin_vec<'a, T: npyz::AutoSerialize>(
@@ -277,19 +271,32 @@ fn begin_vec<'a, T: npyz::AutoSerialize>(
 }
 
 /// The arrays of a streamed solve: [`SolveArrays::append`] takes the
-/// results chunk by chunk, in order.
+/// results chunk by chunk, in order, and writes their bytes as they are
+/// (little-endian, as the headers say).
 pub struct SolveArrays<'z, 'w> {
-    normal: NormalNpy<'z, 'w>,
-    status: npyz::NpyWriter<u8, BufWriter<&'z mut File>>,
+    /// The normals entry: buffered, so that the archive (and its CRC)
+    /// sees large writes.
+    normal: BufWriter<&'z mut Zip<'w>>,
+    dtype: DType,
+    status: BufWriter<&'z mut File>,
     rows: u64,
     len: u64,
 }
 
-/// The normals entry: buffered, so that the archive (and its CRC) sees
-/// large writes rather than one per value.
-enum NormalNpy<'z, 'w> {
-    F32(npyz::NpyWriter<f32, BufWriter<&'z mut Zip<'w>>>),
-    F64(npyz::NpyWriter<f64, BufWriter<&'z mut Zip<'w>>>),
+/// Writes `values` as little-endian bytes.
+fn write_le<T: bytemuck::Pod>(w: &mut impl Write, values: &[T]) -> std::io::Result<()> {
+    if cfg!(target_endian = "little") {
+        return w.write_all(bytemuck::cast_slice(values));
+    }
+    let size = std::mem::size_of::<T>();
+    for v in values {
+        let mut bytes = bytemuck::bytes_of(v).to_vec();
+        for element in bytes.chunks_mut(size.min(8)) {
+            element.reverse();
+        }
+        w.write_all(&bytes)?;
+    }
+    Ok(())
 }
 
 impl SolveArrays<'_, '_> {
@@ -301,19 +308,30 @@ impl SolveArrays<'_, '_> {
         if self.rows + rows > self.len {
             return Err(bad("more rows than the file was begun with"));
         }
-        match (&mut self.normal, normals) {
-            (NormalNpy::F32(w), Normals::F32(n)) if n.len() as u64 == rows => {
-                w.extend(n.iter().flatten().copied())?
+        match (self.dtype, normals) {
+            (DType::F32, Normals::F32(n)) if n.len() as u64 == rows => {
+                write_le(&mut self.normal, n.as_flattened())?
             }
-            (NormalNpy::F64(w), Normals::F64(n)) if n.len() as u64 == rows => {
-                w.extend(n.iter().flatten().copied())?
+            (DType::F64, Normals::F64(n)) if n.len() as u64 == rows => {
+                write_le(&mut self.normal, n.as_flattened())?
             }
             _ => return Err(bad("normals of another dtype or length than the statuses")),
         }
-        self.status.extend(status.iter().copied())?;
+        self.status.write_all(status)?;
         self.rows += rows;
         Ok(())
     }
+}
+
+/// The `.npy` header of an array of `shape` and `dtype`, as npyz writes it.
+fn npy_header(shape: &[u64], dtype: DType) -> std::io::Result<Vec<u8>> {
+    let mut header = Vec::new();
+    match dtype {
+        DType::U8 => drop(begin_vec::<u8>(&mut header, shape)?),
+        DType::F32 => drop(begin_vec::<f32>(&mut header, shape)?),
+        DType::F64 => drop(begin_vec::<f64>(&mut header, shape)?),
+    }
+    Ok(header)
 }
 
 /// Writes the `.npz` of a points solve, `normal` (len, 3) of `dtype` then
@@ -361,23 +379,20 @@ pub fn write_solve_npz_streamed(
         let mut zip = Zip::new(w);
         zip.start("normal", normal_size, compress)?;
         let rows = {
-            let normal = match dtype {
-                DType::F64 => NormalNpy::F64(begin(BufWriter::new(&mut zip), &normal_shape)?),
-                _ => NormalNpy::F32(begin(BufWriter::new(&mut zip), &normal_shape)?),
-            };
-            let status = begin(BufWriter::new(&mut status_spool), &[len])?;
+            let mut normal = BufWriter::with_capacity(1 << 20, &mut zip);
+            normal.write_all(&npy_header(&normal_shape, dtype)?)?;
+            let mut status = BufWriter::with_capacity(1 << 20, &mut status_spool);
+            status.write_all(&npy_header(&[len], DType::U8)?)?;
             let mut arrays = SolveArrays {
                 normal,
+                dtype,
                 status,
                 rows: 0,
                 len,
             };
             fill(&mut arrays)?;
-            match arrays.normal {
-                NormalNpy::F32(w) => w.finish()?,
-                NormalNpy::F64(w) => w.finish()?,
-            }
-            arrays.status.finish()?;
+            arrays.normal.flush()?;
+            arrays.status.flush()?;
             arrays.rows
         };
         if rows != len {

@@ -4,12 +4,13 @@
 //! and a row that is not finite is named by its row in the whole file.
 
 use std::fs::File;
-use std::io::{BufReader, Seek};
+use std::io::{BufReader, Read, Seek};
 use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 
 use crate::error::{Error, Result, io_message};
+use crate::solve::Receivers;
 
 /// The element type of a points file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -58,8 +59,9 @@ pub struct PointsReader {
     path: PathBuf,
     len: u64,
     dtype: PointsDType,
-    /// One cursor for C order, three (x, y, z columns) for Fortran order.
-    cursors: Vec<Cursor>,
+    data: Data,
+    /// Rows read for [`PointsReader::read_chunk`], or to be converted.
+    scratch: PointsChunk,
     row: u64,
 }
 
@@ -74,8 +76,19 @@ impl std::fmt::Debug for PointsReader {
     }
 }
 
+/// A points file opened at its data: the header, the reader after it, the
+/// rows, the element type, and whether the values are in this machine's
+/// byte order.
+struct Opened {
+    header: npyz::NpyHeader,
+    reader: BufReader<File>,
+    len: u64,
+    dtype: PointsDType,
+    native: bool,
+}
+
 /// Opens `path` and parses its header: shape, dtype and order, checked.
-fn open_header(path: &Path) -> Result<(npyz::NpyFile<BufReader<File>>, u64, PointsDType)> {
+fn open_header(path: &Path) -> Result<Opened> {
     let file = File::open(path).map_err(|e| Error::bad_file(path, io_message(&e)))?;
     let metadata = file
         .metadata()
@@ -88,13 +101,13 @@ fn open_header(path: &Path) -> Result<(npyz::NpyFile<BufReader<File>>, u64, Poin
     let data_offset = reader
         .stream_position()
         .map_err(|e| Error::bad_file(path, io_message(&e)))?;
-    let npy = npyz::NpyFile::with_header(header, reader);
-    let n = check_shape(path, npy.shape())?;
-    let (dtype, item) = match npy.dtype() {
+    let n = check_shape(path, header.shape())?;
+    let (dtype, item, native) = match header.dtype() {
         npyz::DType::Plain(ts) if ts.type_char() == npyz::TypeChar::Float => {
+            let native = ts.endianness() == npyz::Endianness::of_machine();
             match ts.size_field() {
-                4 => (PointsDType::F32, 4),
-                8 => (PointsDType::F64, 8),
+                4 => (PointsDType::F32, 4, native),
+                8 => (PointsDType::F64, 8, native),
                 _ => return Err(dtype_error(path, &ts.to_string())),
             }
         }
@@ -113,7 +126,13 @@ fn open_header(path: &Path) -> Result<(npyz::NpyFile<BufReader<File>>, u64, Poin
             format!("truncated: {n} rows need {declared} bytes of data, the file has {data_len}"),
         ));
     }
-    Ok((npy, n, dtype))
+    Ok(Opened {
+        header,
+        reader,
+        len: n,
+        dtype,
+        native,
+    })
 }
 
 fn cursor(npy: npyz::NpyFile<BufReader<File>>, dtype: PointsDType) -> std::io::Result<Cursor> {
@@ -124,12 +143,98 @@ fn cursor(npy: npyz::NpyFile<BufReader<File>>, dtype: PointsDType) -> std::io::R
     })
 }
 
+impl Opened {
+    fn into_npy(self) -> npyz::NpyFile<BufReader<File>> {
+        npyz::NpyFile::with_header(self.header, self.reader)
+    }
+}
+
+/// How the data of a points file is read.
+enum Data {
+    /// C order, this machine's byte order: bytes straight into the chunk.
+    Raw(BufReader<File>),
+    /// One cursor for C order, three (x, y, z columns) for Fortran order.
+    Cursors(Vec<Cursor>),
+}
+
+/// Rows of a points file as read ([`PointsReader::read_rows`]), in its
+/// element type: what the solver reads, without a conversion
+/// ([`PointsChunk::receivers`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum PointsChunk {
+    /// float32 rows.
+    F32(Vec<[f32; 3]>),
+    /// float64 rows.
+    F64(Vec<[f64; 3]>),
+}
+
+impl PointsChunk {
+    /// An empty chunk of `dtype`.
+    pub fn new(dtype: PointsDType) -> PointsChunk {
+        match dtype {
+            PointsDType::F32 => PointsChunk::F32(Vec::new()),
+            PointsDType::F64 => PointsChunk::F64(Vec::new()),
+        }
+    }
+
+    /// Rows in the chunk.
+    pub fn len(&self) -> usize {
+        match self {
+            PointsChunk::F32(v) => v.len(),
+            PointsChunk::F64(v) => v.len(),
+        }
+    }
+
+    /// True for no rows.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The rows as the solver takes them.
+    pub fn receivers(&self) -> Receivers<'_> {
+        match self {
+            PointsChunk::F32(v) => Receivers::F32(v),
+            PointsChunk::F64(v) => Receivers::F64(v),
+        }
+    }
+
+    /// Sets the number of rows, keeping the allocation.
+    fn resize(&mut self, rows: usize) {
+        match self {
+            PointsChunk::F32(v) => v.resize(rows, [0.0; 3]),
+            PointsChunk::F64(v) => v.resize(rows, [0.0; 3]),
+        }
+    }
+
+    /// Row `i` from f64 values (exact for values read as float32).
+    fn set(&mut self, i: usize, row: [f64; 3]) {
+        match self {
+            PointsChunk::F32(v) => v[i] = row.map(|x| x as f32),
+            PointsChunk::F64(v) => v[i] = row,
+        }
+    }
+
+    /// The rows of `other`, of the same length, converted.
+    fn convert_from(&mut self, other: &PointsChunk) {
+        let rows = other.receivers();
+        for i in 0..rows.len() {
+            self.set(i, rows.get(i).to_array());
+        }
+    }
+}
+
 impl PointsReader {
     /// Opens a points file and checks its header; no data is read yet.
     pub fn open(path: &Path) -> Result<PointsReader> {
-        let (npy, len, dtype) = open_header(path)?;
+        let opened = open_header(path)?;
+        let (len, dtype) = (opened.len, opened.dtype);
         let err = |e: std::io::Error| Error::bad_file(path, io_message(&e));
-        let cursors = if npy.order() == npyz::Order::Fortran && len > 0 {
+        let fortran = opened.header.order() == npyz::Order::Fortran && len > 0;
+        let data = if !fortran && opened.native {
+            // C order in this machine's byte order: rows are read as bytes
+            // straight into the chunk.
+            Data::Raw(opened.reader)
+        } else if fortran {
             if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) {
                 return Err(Error::bad_file(
                     path,
@@ -137,10 +242,9 @@ impl PointsReader {
                 ));
             }
             // Three cursors, one per column, each on its own file handle.
-            let mut cursors = vec![cursor(npy, dtype).map_err(err)?];
+            let mut cursors = vec![cursor(opened.into_npy(), dtype).map_err(err)?];
             for column in 1..3u64 {
-                let (npy, _, _) = open_header(path)?;
-                let mut c = cursor(npy, dtype).map_err(err)?;
+                let mut c = cursor(open_header(path)?.into_npy(), dtype).map_err(err)?;
                 match &mut c {
                     Cursor::F32(r) => r.seek_to(column * len),
                     Cursor::F64(r) => r.seek_to(column * len),
@@ -148,15 +252,16 @@ impl PointsReader {
                 .map_err(err)?;
                 cursors.push(c);
             }
-            cursors
+            Data::Cursors(cursors)
         } else {
-            vec![cursor(npy, dtype).map_err(err)?]
+            Data::Cursors(vec![cursor(opened.into_npy(), dtype).map_err(err)?])
         };
         Ok(PointsReader {
             path: path.to_path_buf(),
             len,
             dtype,
-            cursors,
+            data,
+            scratch: PointsChunk::new(dtype),
             row: 0,
         })
     }
@@ -181,37 +286,95 @@ impl PointsReader {
         self.row
     }
 
-    /// Replaces `chunk` with the next at most `max_rows` rows; false when
-    /// every row has been read. A row that is not finite is an error naming
-    /// its row in the file.
-    pub fn read_chunk(&mut self, chunk: &mut Vec<DVec3>, max_rows: usize) -> Result<bool> {
-        chunk.clear();
+    /// Replaces `chunk` with the next at most `max_rows` rows, as they are
+    /// in the file (float32 or float64, converted to the chunk's type if it
+    /// is the other one); false when every row has been read. The rows are
+    /// not checked: the solver checks each as it reads it
+    /// ([`PointSolve::solve_into`](crate::solve::PointSolve::solve_into)).
+    /// A chunk reused from call to call is allocated once; a file in C
+    /// order and this machine's byte order is read straight into it.
+    ///
+    /// ```
+    /// use alhazen::io::{PointsChunk, PointsDType, PointsReader, write_points_npy};
+    /// use glam::DVec3;
+    /// let dir = tempfile::tempdir().unwrap();
+    /// let path = dir.path().join("points.npy");
+    /// write_points_npy(&path, &Default::default(), &[DVec3::new(1.0, 2.0, 3.0); 5])?;
+    /// let mut reader = PointsReader::open(&path)?;
+    /// let mut chunk = PointsChunk::new(reader.dtype());
+    /// assert!(reader.read_rows(&mut chunk, 3)?);
+    /// assert_eq!(chunk, PointsChunk::F64(vec![[1.0, 2.0, 3.0]; 3]));
+    /// assert!(reader.read_rows(&mut chunk, 3)?);
+    /// assert_eq!(chunk.len(), 2);
+    /// assert!(!reader.read_rows(&mut chunk, 3)?);
+    /// # Ok::<(), alhazen::Error>(())
+    /// ```
+    pub fn read_rows(&mut self, chunk: &mut PointsChunk, max_rows: usize) -> Result<bool> {
         let rows = (self.len - self.row).min(max_rows as u64) as usize;
+        chunk.resize(rows);
         if rows == 0 {
             return Ok(false);
         }
-        chunk.reserve(rows);
         let path = &self.path;
-        let value = |c: &mut Cursor| -> Result<f64> {
-            c.next()
-                .unwrap_or_else(|| Err(std::io::ErrorKind::UnexpectedEof.into()))
-                .map_err(|e| Error::bad_file(path, io_message(&e)))
-        };
-        for _ in 0..rows {
-            let mut v = [0.0; 3];
-            if let [single] = &mut self.cursors[..] {
-                for x in &mut v {
-                    *x = value(single)?;
+        let err = |e: std::io::Error| Error::bad_file(path, io_message(&e));
+        match (&mut self.data, &mut *chunk) {
+            (Data::Raw(r), PointsChunk::F32(v)) if self.dtype == PointsDType::F32 => {
+                r.read_exact(bytemuck::cast_slice_mut(v)).map_err(err)?
+            }
+            (Data::Raw(r), PointsChunk::F64(v)) if self.dtype == PointsDType::F64 => {
+                r.read_exact(bytemuck::cast_slice_mut(v)).map_err(err)?
+            }
+            (Data::Raw(r), chunk) => {
+                // The file's type differs from the chunk's: read, convert.
+                self.scratch.resize(rows);
+                match &mut self.scratch {
+                    PointsChunk::F32(v) => r.read_exact(bytemuck::cast_slice_mut(v)),
+                    PointsChunk::F64(v) => r.read_exact(bytemuck::cast_slice_mut(v)),
                 }
-            } else {
-                for (x, c) in v.iter_mut().zip(&mut self.cursors) {
-                    *x = value(c)?;
+                .map_err(err)?;
+                chunk.convert_from(&self.scratch);
+            }
+            (Data::Cursors(cursors), chunk) => {
+                let mut value = |c: usize| -> Result<f64> {
+                    let cursor = if cursors.len() == 1 {
+                        &mut cursors[0]
+                    } else {
+                        &mut cursors[c]
+                    };
+                    cursor
+                        .next()
+                        .unwrap_or_else(|| Err(std::io::ErrorKind::UnexpectedEof.into()))
+                        .map_err(err)
+                };
+                for i in 0..rows {
+                    let row = [value(0)?, value(1)?, value(2)?];
+                    chunk.set(i, row);
                 }
             }
-            chunk.push(finite_row(path, self.row as usize, v)?);
-            self.row += 1;
         }
+        self.row += rows as u64;
         Ok(true)
+    }
+
+    /// Replaces `chunk` with the next at most `max_rows` rows as points;
+    /// false when every row has been read. A row that is not finite is an
+    /// error naming its row in the file.
+    pub fn read_chunk(&mut self, chunk: &mut Vec<DVec3>, max_rows: usize) -> Result<bool> {
+        chunk.clear();
+        let first = self.row as usize;
+        let mut rows = std::mem::replace(&mut self.scratch, PointsChunk::new(self.dtype));
+        let more = self.read_rows(&mut rows, max_rows);
+        let converted = more.and_then(|more| {
+            let receivers = rows.receivers();
+            chunk.reserve(receivers.len());
+            for i in 0..receivers.len() {
+                let p = receivers.get(i);
+                chunk.push(finite_row(&self.path, first + i, p.to_array())?);
+            }
+            Ok(more)
+        });
+        self.scratch = rows;
+        converted
     }
 
     /// Reads every remaining row and checks each, without keeping them: the

@@ -123,6 +123,51 @@ pub fn reflection_points_serial(receivers: &[DVec3], light: &LocalLight) -> Vec<
     ungrouped(groups, receivers.len())
 }
 
+/// [`reflection_points`] written into the caller's slices, for receivers
+/// given one at a time by `receiver` (index 0 to `normals.len()`): no
+/// vector of receivers or of results is made. Each normal is stored as
+/// `[x, y, z]` and each status as its code ([`Status::code`]); the bits are
+/// those of [`reflection_point`], as in [`reflection_points`].
+///
+/// ```
+/// use alhazen::math::reference::{reflection_point, reflection_points_into};
+/// use alhazen::LocalLight;
+/// use glam::{DVec3, DVec4};
+/// let light = LocalLight(DVec4::new(0.0, 0.0, 3.0, 1.0));
+/// let rows = [[2.0f32, 0.0, 2.0], [0.0, 0.0, -4.0]];
+/// let (mut normals, mut status) = ([[0.0; 3]; 2], [9; 2]);
+/// reflection_points_into(|i| DVec3::from_array(rows[i].map(f64::from)), &light, &mut normals, &mut status);
+/// assert_eq!(status, [0, 1]);
+/// assert_eq!(normals[0], reflection_point(DVec3::new(2.0, 0.0, 2.0), &light).normal.to_array());
+/// ```
+///
+/// # Panics
+///
+/// If `normals` and `status` differ in length.
+pub fn reflection_points_into(
+    receiver: impl Fn(usize) -> DVec3 + Sync,
+    light: &LocalLight,
+    normals: &mut [[f64; 3]],
+    status: &mut [u8],
+) {
+    assert_eq!(normals.len(), status.len(), "one status per normal");
+    let light = prepared(light).splat::<Lanes>();
+    normals
+        .par_chunks_mut(LANES)
+        .zip(status.par_chunks_mut(LANES))
+        .enumerate()
+        .with_min_len(GROUPS_PER_TASK)
+        .for_each(|(g, (normals, status))| {
+            let first = g * LANES;
+            let len = normals.len();
+            let group = solve_group_of(&|i| receiver(first + i), len, &light);
+            for ((n, s), r) in normals.iter_mut().zip(status.iter_mut()).zip(&group) {
+                *n = r.normal.to_array();
+                *s = r.status.code();
+            }
+        });
+}
+
 /// The results of `n` receivers from their groups, in place: the spare
 /// lanes of the last group dropped.
 fn ungrouped(groups: Vec<[Reflection; LANES]>, n: usize) -> Vec<Reflection> {
@@ -135,27 +180,45 @@ fn ungrouped(groups: Vec<[Reflection; LANES]>, n: usize) -> Vec<Reflection> {
 /// instructions that this CPU has; a short group repeats its last receiver
 /// in the spare lanes.
 fn solve_group(group: &[DVec3], light: &PreparedLight<Lanes>) -> [Reflection; LANES] {
+    solve_group_of(&|i| group[i], group.len(), light)
+}
+
+/// [`solve_group`] of the `len` receivers `receiver(0..len)`.
+fn solve_group_of(
+    receiver: &dyn Fn(usize) -> DVec3,
+    len: usize,
+    light: &PreparedLight<Lanes>,
+) -> [Reflection; LANES] {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
         // SAFETY: this CPU has both features that the function is compiled for.
-        return unsafe { solve_group_avx2_fma(group, light) };
+        return unsafe { solve_group_avx2_fma(receiver, len, light) };
     }
-    solve_lanes(group, light)
+    solve_lanes(receiver, len, light)
 }
 
 /// [`solve_lanes`] compiled for AVX2 with fused multiply-adds: 4 lanes of
 /// f64 to a register, and `mul_add` one instruction instead of a call.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn solve_group_avx2_fma(group: &[DVec3], light: &PreparedLight<Lanes>) -> [Reflection; LANES] {
-    solve_lanes(group, light)
+fn solve_group_avx2_fma(
+    receiver: &dyn Fn(usize) -> DVec3,
+    len: usize,
+    light: &PreparedLight<Lanes>,
+) -> [Reflection; LANES] {
+    solve_lanes(receiver, len, light)
 }
 
-/// The twin on one group of receivers.
+/// The twin on one group of `len` receivers, `receiver(0..len)`.
 #[inline(always)]
-fn solve_lanes(group: &[DVec3], light: &PreparedLight<Lanes>) -> [Reflection; LANES] {
-    debug_assert!(!group.is_empty() && group.len() <= LANES);
-    let lane = |i: usize| group[i.min(group.len() - 1)];
+fn solve_lanes(
+    receiver: &dyn Fn(usize) -> DVec3,
+    len: usize,
+    light: &PreparedLight<Lanes>,
+) -> [Reflection; LANES] {
+    debug_assert!(len > 0 && len <= LANES);
+    let group: [DVec3; LANES] = std::array::from_fn(|i| receiver(i.min(len - 1)));
+    let lane = |i: usize| group[i];
     let s = V3::new(
         Lanes::from_fn(|i| lane(i).x),
         Lanes::from_fn(|i| lane(i).y),
@@ -216,7 +279,7 @@ mod tests {
                     _ => rng.direction() * rng.log_range(0.9, 1e3),
                 })
                 .collect();
-            let portable = solve_lanes(&group, &lanes);
+            let portable = solve_lanes(&|k| group[k], group.len(), &lanes);
             let dispatched = solve_group(&group, &lanes);
             for (k, s) in group.iter().enumerate() {
                 let one = reflection_point(*s, &light);

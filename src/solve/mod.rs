@@ -14,9 +14,10 @@
 pub(crate) mod bands;
 pub(crate) mod local;
 pub(crate) mod points;
+pub(crate) mod stream;
 pub(crate) mod types;
 
 pub use bands::{CpuBands, GpuBands};
 pub use local::{reference_at_kernel_inputs, solve_local};
 pub use points::{PointSolve, SolvedChunk, gpu_for_precision, has_f64, solve_in, solve_with};
-pub use types::{BandLight, BandResults, BandSolver, SolveTimes, Wanted};
+pub use types::{BandLight, BandResults, BandSolver, NormalsMut, Receivers, SolveTimes, Wanted};

@@ -6,12 +6,12 @@ use glam::DVec3;
 
 use crate::error::{Error, Result};
 use crate::gpu::GpuSolver;
+use crate::gpu::params::KernelParams;
 use crate::grid::Band;
 use crate::problem::{Setup, StatusCounts};
-use crate::shader::variant::{Precision, Solver};
-use crate::solve::bands::{CpuBands, GpuBands};
-use crate::solve::local::local_points;
-use crate::solve::types::{Backend, BandLight, BandSolver, Normals, Wanted};
+use crate::shader::variant::{LightKind, Output, Precision, ReceiverKind, Solver, Variant};
+use crate::solve::stream::{Rows, cpu_into, gpu_into};
+use crate::solve::types::{Backend, BandLight, Normals, NormalsMut, Receivers};
 
 /// Results of [`solve`].
 #[derive(Debug, Clone, PartialEq)]
@@ -67,7 +67,7 @@ pub struct SolvedChunk {
 pub struct PointSolve<'a> {
     setup: Setup,
     light: BandLight,
-    solver: Box<dyn BandSolver + Send + 'a>,
+    engine: Engine<'a>,
     precision: Precision,
     rows: usize,
     time: Duration,
@@ -75,11 +75,23 @@ pub struct PointSolve<'a> {
     source: Option<std::path::PathBuf>,
 }
 
+/// What solves a [`PointSolve`]'s chunks.
+enum Engine<'a> {
+    /// The kernel: its variant and its parameters, set once.
+    Gpu {
+        gpu: &'a mut GpuSolver,
+        variant: Variant,
+        params: KernelParams,
+    },
+    /// The fast CPU backend.
+    Cpu,
+}
+
 impl std::fmt::Debug for PointSolve<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("PointSolve")
             .field("setup", &self.setup)
-            .field("backend", &self.solver.backend())
+            .field("backend", &self.backend())
             .field("rows", &self.rows)
             .finish()
     }
@@ -121,21 +133,34 @@ impl<'a> PointSolve<'a> {
             sphere: setup.sphere,
             intensity: 1.0,
         };
-        let solver: Box<dyn BandSolver + Send + 'a> = match (backend, gpu) {
+        let engine = match (backend, gpu) {
             (Backend::Gpu | Backend::Auto, Some(gpu)) => {
-                Box::new(GpuBands::new(gpu, solver).with_precision(precision))
+                let variant = Variant::new(ReceiverKind::Points, &[Output::Mask, Output::Normal])?
+                    .with_light(LightKind::of(&light.light))
+                    .with_solver(solver)
+                    .with_precision(precision);
+                let params = Band::points(Vec::new(), 0).params(
+                    &light.light,
+                    &light.sphere,
+                    light.intensity,
+                );
+                Engine::Gpu {
+                    gpu,
+                    variant,
+                    params,
+                }
             }
             (Backend::Gpu, None) => {
                 return Err(Error::NoAdapter {
                     backend: "GPU".into(),
                 });
             }
-            (Backend::Cpu | Backend::Auto, _) => Box::new(CpuBands::at(precision)),
+            (Backend::Cpu | Backend::Auto, _) => Engine::Cpu,
         };
         Ok(PointSolve {
             setup: *setup,
             light,
-            solver,
+            engine,
             precision,
             rows: 0,
             time: Duration::ZERO,
@@ -149,44 +174,98 @@ impl<'a> PointSolve<'a> {
         self
     }
 
-    /// Solves the next chunk of world receivers. Rows are numbered on from
-    /// the earlier chunks in errors, e.g. a receiver beyond the f32 range
-    /// (which only the f32 kernel has).
-    pub fn solve_chunk(&mut self, points: &[DVec3]) -> Result<SolvedChunk> {
-        let local = if self.precision == Precision::F32 || self.backend() == Backend::Cpu {
-            local_points(&self.setup.sphere, points).map_err(|(row, e)| {
-                let row = self.rows + row;
-                match &self.source {
-                    Some(path) => Error::bad_file(path, format!("row {row} {e}")),
-                    None => Error::InvalidInput(format!("receiver row {row} {e}")),
-                }
-            })?
-        } else {
-            points
-                .iter()
-                .map(|&p| self.setup.sphere.to_local(p))
-                .collect()
-        };
-        let band = Band::points(local, 0);
-        let wanted = Wanted {
-            normal: true,
-            ..Default::default()
+    /// Solves the next chunk of world receivers into the caller's slices:
+    /// `normals` (of [`PointSolve::normal_precision`]: f32 from the f32
+    /// GPU kernel, f64 otherwise) and `status` (codes 0 lit, 1 shadowed,
+    /// 2 inside), one of each per receiver. Each receiver is read once
+    /// from `receivers` and each result written once into the outputs;
+    /// nothing is allocated per call, and the GPU's buffers and pipelines
+    /// are kept in the [`GpuSolver`] from call to call.
+    ///
+    /// A receiver that is not finite is an error naming its row (numbered
+    /// on from the earlier chunks), as is one beyond 1e30 radii for the
+    /// f32 kernel; the f64 kernel and the CPU take any finite distance. On
+    /// an error the outputs are unspecified.
+    ///
+    /// ```
+    /// use alhazen::solve::{NormalsMut, PointSolve, Receivers};
+    /// use alhazen::{Backend, Light, Precision, Setup, Solver, Sphere};
+    /// use glam::DVec3;
+    /// let setup = Setup::new(Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0)?, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
+    /// // Backend::Gpu with Some(&mut gpu) runs the kernel, with f32 normals.
+    /// let mut solve = PointSolve::new(&setup, Backend::Cpu, None, Solver::default())?;
+    /// assert_eq!(solve.normal_precision(), Precision::F64);
+    /// // An (n, 3) float32 array, C order, as numpy holds it.
+    /// let points = [14.0f32, 0.0, 4.0, 10.0, 0.0, -6.0];
+    /// let (mut normals, mut status) = ([0.0f64; 6], [0u8; 2]);
+    /// solve.solve_into(
+    ///     Receivers::F32(points.as_chunks::<3>().0),
+    ///     NormalsMut::F64(normals.as_chunks_mut::<3>().0),
+    ///     &mut status,
+    /// )?;
+    /// assert_eq!(status, [0, 1]);
+    /// assert!((normals[2] - 0.922).abs() < 1e-3 && normals[3].is_nan());
+    /// # Ok::<(), alhazen::Error>(())
+    /// ```
+    pub fn solve_into(
+        &mut self,
+        receivers: Receivers<'_>,
+        normals: NormalsMut<'_>,
+        status: &mut [u8],
+    ) -> Result<()> {
+        let n = receivers.len();
+        if normals.len() != n || status.len() != n {
+            return Err(Error::InvalidInput(format!(
+                "{n} receivers need {n} normals and {n} statuses, given {} and {}",
+                normals.len(),
+                status.len()
+            )));
+        }
+        let want = self.normal_precision();
+        if normals.precision() != want {
+            return Err(Error::InvalidInput(format!(
+                "this solve writes {} normals, given {} ones",
+                want.name(),
+                normals.precision().name()
+            )));
+        }
+        let rows = Rows {
+            source: self.source.as_deref(),
+            first: self.rows,
         };
         let start = Instant::now();
-        let r = self.solver.solve_band(&band, &self.light, wanted)?;
-        self.time += start.elapsed();
-        self.rows += points.len();
-        let normals = match self.normal_precision() {
-            // Exact: the f32 values the GPU wrote, widened and narrowed again.
-            Precision::F32 => {
-                Normals::F32(r.normal.iter().map(|n| n.as_vec3().to_array()).collect())
+        let sphere = self.setup.sphere;
+        match (&mut self.engine, normals) {
+            (
+                Engine::Gpu {
+                    gpu,
+                    variant,
+                    params,
+                },
+                normals,
+            ) => {
+                gpu_into(
+                    gpu, variant, params, &sphere, receivers, normals, status, rows,
+                )?;
             }
-            _ => Normals::F64(r.normal.iter().map(|n| n.to_array()).collect()),
-        };
-        Ok(SolvedChunk {
-            normals,
-            status: r.status.iter().map(|s| s.code()).collect(),
-        })
+            (Engine::Cpu, NormalsMut::F64(normals)) => {
+                cpu_into(&sphere, &self.light.light, receivers, normals, status, rows)?;
+            }
+            (Engine::Cpu, NormalsMut::F32(_)) => unreachable!("checked against normal_precision"),
+        }
+        self.time += start.elapsed();
+        self.rows += n;
+        Ok(())
+    }
+
+    /// Solves the next chunk of world receivers, into new vectors (see
+    /// [`PointSolve::solve_into`], which writes into the caller's).
+    pub fn solve_chunk(&mut self, points: &[DVec3]) -> Result<SolvedChunk> {
+        let mut normals = Normals::empty(self.normal_precision());
+        normals.resize(points.len());
+        let mut status = vec![0; points.len()];
+        self.solve_into(Receivers::Points(points), normals.as_mut(), &mut status)?;
+        Ok(SolvedChunk { normals, status })
     }
 
     /// Receivers solved so far.
@@ -194,7 +273,7 @@ impl<'a> PointSolve<'a> {
         self.rows
     }
 
-    /// Time spent in [`PointSolve::solve_chunk`]'s solves (upload and
+    /// Time spent in [`PointSolve::solve_into`]'s solves (upload and
     /// readback included for the GPU), summed over the chunks.
     pub fn time(&self) -> Duration {
         self.time
@@ -202,12 +281,18 @@ impl<'a> PointSolve<'a> {
 
     /// The backend that runs: [`Backend::Gpu`] or [`Backend::Cpu`].
     pub fn backend(&self) -> Backend {
-        self.solver.backend()
+        match self.engine {
+            Engine::Gpu { .. } => Backend::Gpu,
+            Engine::Cpu => Backend::Cpu,
+        }
     }
 
     /// The GPU adapter, for the GPU.
     pub fn adapter(&self) -> Option<String> {
-        self.solver.adapter()
+        match &self.engine {
+            Engine::Gpu { gpu, .. } => Some(gpu.context.describe()),
+            Engine::Cpu => None,
+        }
     }
 
     /// The element type of the normals this solve gives: f32 from the f32

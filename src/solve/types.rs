@@ -50,6 +50,137 @@ impl Normals {
     }
 }
 
+impl Normals {
+    /// Empty normals of `precision`, to be filled by [`Normals::resize`]
+    /// and [`Normals::as_mut`].
+    pub fn empty(precision: Precision) -> Normals {
+        match precision {
+            Precision::F32 => Normals::F32(Vec::new()),
+            Precision::F64 => Normals::F64(Vec::new()),
+        }
+    }
+
+    /// Sets the number of receivers to `len`, keeping the allocation: a
+    /// buffer reused from chunk to chunk allocates only when it grows.
+    pub fn resize(&mut self, len: usize) {
+        match self {
+            Normals::F32(n) => n.resize(len, [0.0; 3]),
+            Normals::F64(n) => n.resize(len, [0.0; 3]),
+        }
+    }
+
+    /// The normals as a destination for [`PointSolve::solve_into`](crate::solve::PointSolve::solve_into).
+    ///
+    /// ```
+    /// use alhazen::{Normals, Precision};
+    /// let mut n = Normals::empty(Precision::F64);
+    /// n.resize(3);
+    /// assert_eq!(n.as_mut().len(), 3);
+    /// ```
+    pub fn as_mut(&mut self) -> NormalsMut<'_> {
+        match self {
+            Normals::F32(n) => NormalsMut::F32(n),
+            Normals::F64(n) => NormalsMut::F64(n),
+        }
+    }
+}
+
+/// World receivers borrowed from the caller, one `[x, y, z]` row each:
+/// what [`PointSolve::solve_into`](crate::solve::PointSolve::solve_into)
+/// reads, without a copy. A C-contiguous `(n, 3)` array is such a slice:
+/// `flat.as_chunks::<3>().0` (or `bytemuck::cast_slice`) views a flat
+/// `&[f32]` or `&[f64]` of `3n` values as rows.
+///
+/// ```
+/// use alhazen::solve::Receivers;
+/// let flat = [14.0f32, 0.0, 4.0, 10.0, 0.0, -6.0];
+/// let rows = Receivers::F32(flat.as_chunks::<3>().0);
+/// assert_eq!(rows.len(), 2);
+/// assert_eq!(rows.get(1), glam::DVec3::new(10.0, 0.0, -6.0));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Receivers<'a> {
+    /// float32 rows, each widened exactly to f64.
+    F32(&'a [[f32; 3]]),
+    /// float64 rows.
+    F64(&'a [[f64; 3]]),
+    /// glam points.
+    Points(&'a [DVec3]),
+}
+
+impl Receivers<'_> {
+    /// The number of receivers.
+    pub fn len(&self) -> usize {
+        match self {
+            Receivers::F32(r) => r.len(),
+            Receivers::F64(r) => r.len(),
+            Receivers::Points(r) => r.len(),
+        }
+    }
+
+    /// True for no receivers.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Receiver `i`, in f64.
+    ///
+    /// # Panics
+    ///
+    /// If `i` is out of range.
+    #[inline]
+    pub fn get(&self, i: usize) -> DVec3 {
+        match self {
+            Receivers::F32(r) => DVec3::from_array(r[i].map(f64::from)),
+            Receivers::F64(r) => DVec3::from_array(r[i]),
+            Receivers::Points(r) => r[i],
+        }
+    }
+}
+
+/// Where [`PointSolve::solve_into`](crate::solve::PointSolve::solve_into)
+/// writes the normals: one `[x, y, z]` row per receiver, in the precision
+/// the backend computes them in ([`PointSolve::normal_precision`](crate::solve::PointSolve::normal_precision)).
+/// A C-contiguous `(n, 3)` array is such a slice:
+/// `flat.as_chunks_mut::<3>().0`.
+///
+/// ```
+/// use alhazen::solve::NormalsMut;
+/// let mut flat = [0.0f32; 6];
+/// let out = NormalsMut::F32(flat.as_chunks_mut::<3>().0);
+/// assert_eq!((out.len(), out.precision()), (2, alhazen::Precision::F32));
+/// ```
+#[derive(Debug, PartialEq)]
+pub enum NormalsMut<'a> {
+    /// float32 normals (the f32 GPU kernel's).
+    F32(&'a mut [[f32; 3]]),
+    /// float64 normals (the f64 kernel's and the CPU's).
+    F64(&'a mut [[f64; 3]]),
+}
+
+impl NormalsMut<'_> {
+    /// The number of receivers.
+    pub fn len(&self) -> usize {
+        match self {
+            NormalsMut::F32(n) => n.len(),
+            NormalsMut::F64(n) => n.len(),
+        }
+    }
+
+    /// True for no receivers.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The element type.
+    pub fn precision(&self) -> Precision {
+        match self {
+            NormalsMut::F32(_) => Precision::F32,
+            NormalsMut::F64(_) => Precision::F64,
+        }
+    }
+}
+
 /// Where to solve.
 ///
 /// ```
