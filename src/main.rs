@@ -29,7 +29,8 @@ enum BackendArg {
     Gpu,
     /// The f64 reference on all CPU cores.
     Cpu,
-    /// The GPU if an adapter opens, else the CPU with a warning.
+    /// The faster: a hardware GPU, else the CPU (with a note when the only
+    /// adapter is a software one such as lavapipe, a warning when none opens).
     Auto,
 }
 
@@ -254,26 +255,29 @@ fn parse_resolution(s: &str) -> Result<[u32; 2], String> {
     Ok([side(w)?, side(h)?])
 }
 
-fn open_gpu(backend: Backend, verbose: bool) -> anyhow::Result<Option<GpuSolver>> {
-    if backend == Backend::Cpu {
-        return Ok(None);
+/// The GPU that `backend` resolves to for `precision` (none for the CPU),
+/// with the library's note printed once when `auto` chose the CPU.
+fn open_gpu(
+    backend: Backend,
+    precision: Precision,
+    verbose: bool,
+) -> anyhow::Result<Option<GpuSolver>> {
+    let opened = alhazen::solve::open_backend(backend, precision)?;
+    if let Some(note) = &opened.note {
+        let kind = if opened.fallback.is_some() {
+            "warning"
+        } else {
+            "note"
+        };
+        eprintln!("{kind}: {note}");
     }
-    match GpuSolver::open() {
-        Ok(gpu) => {
-            if verbose {
-                eprintln!("adapter: {}", gpu.context.describe());
-            }
-            Ok(Some(gpu))
-        }
-        Err(e) if backend == Backend::Auto => {
-            eprintln!("warning: {e}; falling back to the CPU reference");
-            if let Some(hint) = hint_for(&e) {
-                eprintln!("hint: {hint}");
-            }
-            Ok(None)
-        }
-        Err(e) => Err(e.into()),
+    if let Some(hint) = opened.fallback.as_ref().and_then(hint_for) {
+        eprintln!("hint: {hint}");
     }
+    if let (true, Some(gpu)) = (verbose, &opened.gpu) {
+        eprintln!("adapter: {}", gpu.context.describe());
+    }
+    Ok(opened.gpu)
 }
 
 fn run_solve(args: &SolveArgs, verbose: bool, started: Instant) -> anyhow::Result<()> {
@@ -301,11 +305,7 @@ fn run_solve(args: &SolveArgs, verbose: bool, started: Instant) -> anyhow::Resul
     if let Some(bar) = Bar::on_terminal("receivers")? {
         options.progress = bar;
     }
-    let gpu = open_gpu(backend, verbose)?;
-    let (mut gpu, warning) = alhazen::solve::gpu_for_precision(gpu, backend, args.precision)?;
-    if let Some(w) = warning {
-        eprintln!("warning: {w}");
-    }
+    let mut gpu = open_gpu(backend, args.precision, verbose)?;
     let solved = alhazen::batch::solve_file(
         &args.points,
         &args.out,
@@ -380,7 +380,7 @@ fn run_report(args: &ReportArgs, verbose: bool) -> anyhow::Result<()> {
 const LISTED_FAILURES: usize = 10;
 
 fn run_stress(args: &StressArgs, verbose: bool) -> anyhow::Result<()> {
-    let mut gpu = open_gpu(args.backend.into(), verbose)?;
+    let mut gpu = open_gpu(args.backend.into(), Precision::F32, verbose)?;
     let bar = Bar::on_terminal("receivers' ground truth")?;
     let report = match &bar {
         Some(b) => alhazen::eval::stress::run_with(gpu.as_mut(), &**b)?,
@@ -439,11 +439,7 @@ fn run_render(scene: Option<&PathBuf>, args: &RenderFlags, verbose: bool) -> any
     }
     let backend_arg = args.backend.map(Backend::from);
     let backend = backend_arg.unwrap_or(scene.backend);
-    let gpu = open_gpu(backend, verbose)?;
-    let (mut gpu, warning) = alhazen::solve::gpu_for_precision(gpu, backend, scene.precision)?;
-    if let Some(w) = warning {
-        eprintln!("warning: {w}");
-    }
+    let mut gpu = open_gpu(backend, scene.precision, verbose)?;
     let out = &args.out;
     let mut options = RenderOptions::new(out);
     options.live = Arc::clone(&LIVE);

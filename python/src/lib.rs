@@ -86,22 +86,18 @@ fn parse_backend(backend: &str) -> PyResult<Backend> {
     backend.parse().map_err(PyValueError::new_err)
 }
 
-/// Opens the GPU for `backend`: none for the CPU, and for `auto` none
-/// (with a Python warning) when no adapter opens.
+/// Opens the GPU that `backend` resolves to ([`alhazen::solve::open_backend`]):
+/// none for the CPU, and for `auto` none (with a Python warning that says
+/// why) without a hardware GPU.
 fn open_gpu(py: Python<'_>, backend: Backend) -> PyResult<Option<GpuSolver>> {
-    if backend == Backend::Cpu {
-        return Ok(None);
+    let opened = detached(py, || {
+        alhazen::solve::open_backend(backend, Precision::F32)
+    })?;
+    if let Some(note) = &opened.note {
+        let warning = py.get_type::<pyo3::exceptions::PyRuntimeWarning>();
+        PyErr::warn(py, &warning, &std::ffi::CString::new(note.as_str())?, 1)?;
     }
-    match detached(py, GpuSolver::open) {
-        Ok(gpu) => Ok(Some(gpu)),
-        Err(e) if backend == Backend::Auto => {
-            let message = format!("{}; falling back to the CPU reference", e.value(py));
-            let warning = py.get_type::<pyo3::exceptions::PyRuntimeWarning>();
-            PyErr::warn(py, &warning, &std::ffi::CString::new(message)?, 1)?;
-            Ok(None)
-        }
-        Err(e) => Err(e),
-    }
+    Ok(opened.gpu)
 }
 
 /// The normals output of one solve, matching the backend's element type.

@@ -253,8 +253,13 @@ def test_solver_properties(gpu_solver, cpu_solver):
     assert "Solver" in repr(gpu_solver)
 
 
-def test_auto_takes_the_gpu(gpu_solver):
-    assert alhazen.Solver(backend="auto").backend == "gpu"
+def test_auto_takes_a_hardware_gpu_and_the_cpu_over_a_software_one(gpu_solver):
+    # The adapter's description ends with its device type, e.g. "(Vulkan, Cpu, ...)".
+    if ", Cpu" in gpu_solver.adapter:
+        with pytest.warns(RuntimeWarning, match="software one"):
+            assert alhazen.Solver(backend="auto").backend == "cpu"
+    else:
+        assert alhazen.Solver(backend="auto").backend == "gpu"
 
 
 def test_help_is_useful():

@@ -16,6 +16,11 @@ pub const BACKEND_ENV: &str = "ALHAZEN_BACKEND";
 /// How long a blocking wait for the GPU may take before it is an error.
 pub const DEFAULT_POLL_TIMEOUT: Duration = Duration::from_secs(120);
 
+/// The features the crate uses where the adapter has them: timestamp
+/// queries and f64 shaders.
+pub(crate) const USED_FEATURES: wgpu::Features =
+    wgpu::Features::TIMESTAMP_QUERY.union(wgpu::Features::SHADER_F64);
+
 /// The names [`wgpu::Backends::from_comma_list`] knows (wgpu 30), checked
 /// here so that a typo is an error rather than a log line and no adapter.
 const BACKEND_NAMES: [&str; 11] = [
@@ -83,28 +88,19 @@ impl GpuContext {
 
     /// Like [`GpuContext::new`] for an explicit set of backends.
     pub fn with_backends(backends: wgpu::Backends) -> Result<GpuContext> {
-        Self::with_features(
-            backends,
-            wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::SHADER_F64,
-        )
+        Self::with_features(backends, USED_FEATURES)
     }
 
     /// Like [`GpuContext::with_backends`], asking only for those of
     /// `wanted` that the adapter has: tests use it to stand in for an
     /// adapter without `SHADER_F64`.
     pub fn with_features(backends: wgpu::Backends, wanted: wgpu::Features) -> Result<GpuContext> {
-        let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
-        descriptor.backends = backends;
-        let instance = wgpu::Instance::new(descriptor);
-        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-            power_preference: wgpu::PowerPreference::HighPerformance,
-            force_fallback_adapter: false,
-            compatible_surface: None,
-            apply_limit_buckets: false,
-        }))
-        .map_err(|_| Error::NoAdapter {
-            backend: backend_names(backends),
-        })?;
+        Self::on_adapter(request_adapter(backends)?, wanted)
+    }
+
+    /// A device on `adapter` (from [`request_adapter`]) with those of
+    /// `wanted` that it has.
+    pub(crate) fn on_adapter(adapter: wgpu::Adapter, wanted: wgpu::Features) -> Result<GpuContext> {
         let features = adapter.features() & wanted;
         let (device, queue) =
             pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
@@ -153,6 +149,23 @@ impl GpuContext {
         })?;
         Ok(())
     }
+}
+
+/// The adapter [`GpuContext::new`] opens a device on, for `backends`
+/// (high-performance preference), without opening one.
+pub(crate) fn request_adapter(backends: wgpu::Backends) -> Result<wgpu::Adapter> {
+    let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
+    descriptor.backends = backends;
+    let instance = wgpu::Instance::new(descriptor);
+    pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+        power_preference: wgpu::PowerPreference::HighPerformance,
+        force_fallback_adapter: false,
+        compatible_surface: None,
+        apply_limit_buckets: false,
+    }))
+    .map_err(|_| Error::NoAdapter {
+        backend: backend_names(backends),
+    })
 }
 
 fn backend_names(backends: wgpu::Backends) -> String {

@@ -59,7 +59,11 @@ impl Plan {
                 });
             }
             (Backend::Auto, false) => {
-                notes.push("no GPU: the maps come from the CPU reference".into());
+                notes.push(
+                    "backend auto without a hardware GPU (none, a software adapter, or one \
+                     without what the precision needs): the maps come from the CPU reference"
+                        .into(),
+                );
                 Backend::Cpu
             }
         };

@@ -11,12 +11,14 @@
 //! [`Solved`](crate::Solved) and [`Normals`](crate::Normals) are at the
 //! crate root.
 
+pub(crate) mod backend;
 pub(crate) mod bands;
 pub(crate) mod local;
 pub(crate) mod points;
 pub(crate) mod stream;
 pub(crate) mod types;
 
+pub use backend::{OpenedBackend, open_backend};
 pub use bands::{CpuBands, GpuBands};
 pub use local::{reference_at_kernel_inputs, solve_local};
 pub use points::{PointSolve, SolvedChunk, gpu_for_precision, has_f64, solve_in, solve_with};

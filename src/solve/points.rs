@@ -71,6 +71,8 @@ pub struct PointSolve<'a> {
     precision: Precision,
     rows: usize,
     time: Duration,
+    /// GPU time between the kernel passes' timestamps, summed.
+    kernel_time: Option<Duration>,
     /// The file the receivers come from, named in errors.
     source: Option<std::path::PathBuf>,
 }
@@ -164,6 +166,7 @@ impl<'a> PointSolve<'a> {
             precision,
             rows: 0,
             time: Duration::ZERO,
+            kernel_time: None,
             source: None,
         })
     }
@@ -244,9 +247,12 @@ impl<'a> PointSolve<'a> {
                 },
                 normals,
             ) => {
-                gpu_into(
+                let stats = gpu_into(
                     gpu, variant, params, &sphere, receivers, normals, status, rows,
                 )?;
+                if let Some(k) = stats.kernel_time {
+                    *self.kernel_time.get_or_insert(Duration::ZERO) += k;
+                }
             }
             (Engine::Cpu, NormalsMut::F64(normals)) => {
                 cpu_into(&sphere, &self.light.light, receivers, normals, status, rows)?;
@@ -277,6 +283,12 @@ impl<'a> PointSolve<'a> {
     /// readback included for the GPU), summed over the chunks.
     pub fn time(&self) -> Duration {
         self.time
+    }
+
+    /// GPU time between the kernel passes' timestamps, summed over the
+    /// chunks: `None` on the CPU, or without timestamp queries.
+    pub fn kernel_time(&self) -> Option<Duration> {
+        self.kernel_time
     }
 
     /// The backend that runs: [`Backend::Gpu`] or [`Backend::Cpu`].
@@ -346,6 +358,14 @@ pub fn has_f64(gpu: &GpuSolver) -> bool {
         .contains(wgpu::Features::SHADER_F64)
 }
 
+/// The error of an f64 solve on a GPU without `SHADER_F64`.
+pub(crate) fn missing_f64(gpu: &GpuSolver) -> Error {
+    Error::MissingFeature(format!(
+        "SHADER_F64, which --precision f64 on the GPU needs ({})",
+        gpu.context.describe()
+    ))
+}
+
 /// The GPU to use for `precision`: with [`Precision::F64`] an adapter
 /// without `SHADER_F64` is an error ([`Error::MissingFeature`], exit code 3)
 /// for [`Backend::Gpu`], and for [`Backend::Auto`] is dropped, with the
@@ -357,10 +377,7 @@ pub fn gpu_for_precision(
 ) -> Result<(Option<GpuSolver>, Option<String>)> {
     match gpu {
         Some(g) if precision == Precision::F64 && !has_f64(&g) => {
-            let missing = Error::MissingFeature(format!(
-                "SHADER_F64, which --precision f64 on the GPU needs ({})",
-                g.context.describe()
-            ));
+            let missing = missing_f64(&g);
             if backend == Backend::Auto {
                 Ok((
                     None,

@@ -197,7 +197,10 @@ pub enum Backend {
     Gpu,
     /// The f64 reference on all CPU cores.
     Cpu,
-    /// The GPU if an adapter opens, else the CPU with a warning.
+    /// The faster of the two: a hardware GPU; the CPU when the only
+    /// adapter is a software one (it runs on the same cores), when none
+    /// opens, or when it lacks what the precision needs; each with a note
+    /// ([`open_backend`](crate::solve::open_backend)).
     Auto,
 }
 

@@ -12,6 +12,10 @@
 //! same outputs and solves nothing: it is the floor on this adapter, and
 //! every GPU row is also given as a ratio to it.
 //!
+//! Jobs: the whole solve of world points ([`crate::solve::PointSolve`])
+//! on the GPU in f32 and in f64 and on the CPU, at 2048² receivers, against
+//! its kernel on the same receivers, in interleaved rounds of their own.
+//!
 //! Error: every variant against the CPU f64 reference, on the
 //! same f32 receivers, for the report scene's grid and (when given) the
 //! stress suite.
@@ -24,12 +28,14 @@ use crate::problem::LocalLight;
 use crate::shader::variant::{Precision, Solver};
 
 mod errors;
+mod jobs;
 mod output;
 mod targets;
 mod timing;
 mod types;
 mod workload;
 
+pub use jobs::device_bytes_per_receiver;
 pub use types::*;
 pub use workload::Workload;
 
@@ -64,7 +70,8 @@ pub fn run_report(
         .iter()
         .map(|&size| 2 * variants.len() + timing::cpu_row_count(options, size))
         .sum();
-    steps.add_total((timing_rows + 1 + stress.len()) as u64);
+    let job_rows = jobs::job_count(has_f64);
+    steps.add_total((timing_rows + job_rows + 1 + stress.len()) as u64);
     let mut progress = |line: &str| {
         progress(line);
         steps.advance(1);
@@ -80,6 +87,7 @@ pub fn run_report(
         )?);
         timing.extend(timing::cpu_rows(options, size, &light, &mut progress)?);
     }
+    let jobs = jobs::job_rows(gpu, options, has_f64, &mut |line| progress(line))?;
     let errors = errors::error_rows(gpu, options, &variants, stress, &light, steps)?;
     let targets = targets::targets(&timing);
     Ok(Report {
@@ -88,6 +96,7 @@ pub fn run_report(
         cpu_threads: rayon::current_num_threads(),
         scene: "the built-in default scene's environment map (square grids), its lamp".into(),
         timing,
+        jobs,
         errors,
         targets,
         not_available,

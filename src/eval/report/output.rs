@@ -43,6 +43,25 @@ impl Report {
                 fmt_opt(r.throughput_vs_floor, 2),
             ));
         }
+        md.push_str("\n| job | receivers n | wall ms (median [min, max]) | kernel ms (median [min, max]) | ns / receiver | kernel ns / receiver | wall / kernel |\n|---|---|---|---|---|---|---|\n");
+        for j in &self.jobs {
+            let kernel = j.kernel.map_or("–".into(), |k| {
+                format!("{:.3} [{:.3}, {:.3}]", k.median_ms, k.min_ms, k.max_ms)
+            });
+            md.push_str(&format!(
+                "| {} | {} | {:.3} [{:.3}, {:.3}] | {} | {:.2} | {} | {} |\n",
+                j.name,
+                j.count,
+                j.wall.median_ms,
+                j.wall.min_ms,
+                j.wall.max_ms,
+                kernel,
+                j.ns_per_receiver,
+                fmt_opt(j.kernel_ns_per_receiver, 2),
+                j.wall_over_kernel
+                    .map_or("–".into(), |r| format!("{r:.2}×")),
+            ));
+        }
         md.push_str("\n| variant | workload | max error (rad) | worst error/tolerance | p99 | median | status mismatches |\n|---|---|---|---|---|---|---|\n");
         for e in &self.errors {
             md.push_str(&format!(

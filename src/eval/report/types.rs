@@ -10,6 +10,9 @@ use crate::shader::variant::{Output, Precision, Solver};
 /// Timed runs per row, after one warm-up run.
 pub const MIN_RUNS: usize = 5;
 
+/// Timed runs per job row, after one warm-up run.
+pub const MIN_JOB_RUNS: usize = 3;
+
 /// Options of a report run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReportOptions {
@@ -21,6 +24,10 @@ pub struct ReportOptions {
     pub error_size: u32,
     /// Time the single-threaded CPU reference only up to this many receivers.
     pub max_serial_receivers: usize,
+    /// Grid side of the job rows (side × side world points; 2048 is 4 Mi).
+    pub job_side: u32,
+    /// Timed runs per job row (at least [`MIN_JOB_RUNS`]).
+    pub job_runs: usize,
 }
 
 impl ReportOptions {
@@ -31,6 +38,8 @@ impl ReportOptions {
             runs: 7,
             error_size: 1024,
             max_serial_receivers: usize::MAX,
+            job_side: 2048,
+            job_runs: 7,
         }
     }
 
@@ -41,6 +50,8 @@ impl ReportOptions {
             runs: MIN_RUNS,
             error_size: 256,
             max_serial_receivers: 1 << 18,
+            job_side: 2048,
+            job_runs: MIN_JOB_RUNS,
         }
     }
 }
@@ -95,6 +106,33 @@ pub struct TimingRow {
     pub throughput_vs_floor: Option<f64>,
 }
 
+/// The whole solve of world points on one backend against its kernel:
+/// [`PointSolve::solve_into`](crate::solve::PointSolve::solve_into) from
+/// world rows (float32, or float64 for the f64 kernel) into the caller's
+/// normals and statuses, with the device and pipelines warm.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JobRow {
+    /// Job name, e.g. `job gpu f32`.
+    pub name: String,
+    /// Number of receivers.
+    pub count: usize,
+    /// Wall time of the whole solve.
+    pub wall: Spread,
+    /// The kernel on the same receivers: the GPU's timestamps in the same
+    /// runs, or the fast CPU backend alone on sphere-local f64 points into
+    /// allocated outputs (`reflection_points_into`) in the same rounds.
+    pub kernel: Option<Spread>,
+    /// Median wall time per receiver, ns.
+    pub ns_per_receiver: f64,
+    /// Median kernel time per receiver, ns.
+    pub kernel_ns_per_receiver: Option<f64>,
+    /// Median wall ÷ median kernel time.
+    pub wall_over_kernel: Option<f64>,
+    /// GPU jobs: bytes between host and device per receiver (receiver up,
+    /// normal and status down).
+    pub device_bytes_per_receiver: Option<u64>,
+}
+
 /// Accuracy of one variant on one workload, against the CPU f64 reference.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ErrorRow {
@@ -140,6 +178,8 @@ pub struct Report {
     pub scene: String,
     /// Timing rows.
     pub timing: Vec<TimingRow>,
+    /// Job rows: the whole solve against its kernel.
+    pub jobs: Vec<JobRow>,
     /// Error rows.
     pub errors: Vec<ErrorRow>,
     /// Targets at the largest size.
