@@ -21,9 +21,9 @@ use crate::shader::variant::{Precision, Solver};
 use crate::solve::PointSolve;
 use crate::solve::types::Normals;
 
-/// Receivers per chunk by default: 1 Mi rows, about 24 MiB of f64 points
-/// and 12 MiB of f32 normals in flight per stage.
-pub const CHUNK_ROWS: usize = 1 << 20;
+/// Receivers per chunk by default: 256 Ki rows, at most 6 MiB of f64
+/// points and 6 MiB of f64 normals per buffer, three buffers of each.
+pub const CHUNK_ROWS: usize = 1 << 18;
 
 /// How to solve a points file.
 ///

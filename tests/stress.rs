@@ -389,6 +389,7 @@ fn report_error_rows_judge_the_stress_suite_by_its_tolerances() {
     let options = alhazen::eval::report::ReportOptions {
         sizes: vec![8],
         error_size: 16,
+        job_side: 8,
         ..alhazen::eval::report::ReportOptions::quick()
     };
     let report = alhazen::eval::report::run_report(
@@ -407,6 +408,12 @@ fn report_error_rows_judge_the_stress_suite_by_its_tolerances() {
             .and_then(|e| e.worst_over_tolerance)
             .unwrap_or_else(|| panic!("no stress-suite ratio for {name}"))
     };
+    // A job row per backend and precision the adapter has, each against its kernel.
+    assert!(report.jobs.len() >= 2, "{:?}", report.jobs);
+    for job in &report.jobs {
+        assert_eq!(job.count, 64, "{}", job.name);
+        assert!(job.wall_over_kernel.is_some_and(|r| r > 0.0), "{job:?}");
+    }
     let robust = ratio("gpu robust (default)");
     assert!(robust > 0.0 && robust < 1.0, "gpu robust: {robust}");
     let one_step = ratio("gpu newton-1");

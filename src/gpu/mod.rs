@@ -37,20 +37,20 @@
 //! [`Kernel::record`](crate::Kernel::record) refuses a binding too small for the dispatch.
 
 pub(crate) mod device;
+pub(crate) mod job;
 pub(crate) mod kernel;
 pub(crate) mod params;
 pub(crate) mod runner;
 pub(crate) mod slots;
 
 pub use device::{BACKEND_ENV, DEFAULT_POLL_TIMEOUT, requested_backends};
+pub use job::{Job, OutputData, RunStats, Tile, WideOutputData};
 pub use kernel::{
     MAX_WORKGROUPS_PER_DIMENSION, WORKGROUP_SIZE, grid_workgroups, output_buffer, pack_receivers,
     pack_receivers_f64, receivers_buffer, receivers_buffer_f64, variant_output_buffer,
     workgroup_grid,
 };
 pub use params::{EnvGrid, PlaneGrid, env_grid_table, env_grid_table_f64};
-pub use runner::{
-    Job, MAX_TILE_RECEIVERS, OutputData, RunStats, TILES_IN_FLIGHT, Tile, WideOutputData, download,
-};
+pub use runner::{MAX_TILE_RECEIVERS, TILES_IN_FLIGHT, download};
 
 pub(crate) use runner::GpuSolver;

@@ -11,160 +11,17 @@
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
-use glam::DVec3;
-
 use crate::error::{Error, Result};
 use crate::gpu::device::GpuContext;
+use crate::gpu::job::{Job, OutputData, RunStats, Tile, check_job};
 use crate::gpu::kernel::{Kernel, MAX_WORKGROUPS_PER_DIMENSION};
 use crate::gpu::params::KernelParams;
-use crate::gpu::slots::{InFlight, ReadLayout, Slot};
-use crate::problem::Status;
+use crate::gpu::slots::{InFlight, ReadLayout, ReadTile, Slot};
 use crate::shader::variant::{Output, Precision, ReceiverKind, Variant};
 
 /// Upper bound on receivers per tile, whatever the device allows: 4 Mi
 /// receivers is 64 MiB per `vec4` output, which keeps host memory bounded.
 pub const MAX_TILE_RECEIVERS: u32 = 1 << 22;
-
-/// Results of one tile (or of a whole run, once concatenated). Vectors of
-/// outputs that the variant lacks are empty.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct OutputData {
-    /// N in xyz, w = 0 (NaN unless lit).
-    pub normal: Vec<[f32; 4]>,
-    /// Status codes.
-    pub mask: Vec<u32>,
-    /// World reflection points.
-    pub point: Vec<[f32; 4]>,
-    /// World path lengths.
-    pub path_length: Vec<f32>,
-    /// cos θ.
-    pub incidence: Vec<f32>,
-    /// Reflected irradiance.
-    pub irradiance: Vec<f32>,
-    /// The f64 outputs of an f64 end-to-end run ([`Precision::F64`]); the
-    /// f32 vectors above are then empty (but for `mask`).
-    pub wide: WideOutputData,
-}
-
-/// The outputs of an f64 end-to-end run, as [`OutputData`] in f64.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct WideOutputData {
-    /// N in xyz, w = 0 (NaN unless lit).
-    pub normal: Vec<[f64; 4]>,
-    /// World reflection points.
-    pub point: Vec<[f64; 4]>,
-    /// World path lengths.
-    pub path_length: Vec<f64>,
-    /// cos θ.
-    pub incidence: Vec<f64>,
-    /// Reflected irradiance.
-    pub irradiance: Vec<f64>,
-}
-
-impl OutputData {
-    /// The statuses, decoded with the one checked conversion
-    /// ([`Status::try_from`]): a code other than 0, 1, 2 is an error.
-    pub fn statuses(&self) -> Result<Vec<Status>> {
-        self.mask.iter().map(|&m| Status::try_from(m)).collect()
-    }
-
-    /// The normals in f64: widened exactly from f32, or the f64 ones of an
-    /// f64 end-to-end run.
-    pub fn normals(&self) -> Vec<DVec3> {
-        if !self.wide.normal.is_empty() {
-            return self
-                .wide
-                .normal
-                .iter()
-                .map(|n| DVec3::new(n[0], n[1], n[2]))
-                .collect();
-        }
-        self.normal
-            .iter()
-            .map(|n| glam::Vec3::new(n[0], n[1], n[2]).as_dvec3())
-            .collect()
-    }
-
-    fn append(&mut self, other: OutputData) {
-        self.normal.extend(other.normal);
-        self.mask.extend(other.mask);
-        self.point.extend(other.point);
-        self.path_length.extend(other.path_length);
-        self.incidence.extend(other.incidence);
-        self.irradiance.extend(other.irradiance);
-        self.wide.normal.extend(other.wide.normal);
-        self.wide.point.extend(other.wide.point);
-        self.wide.path_length.extend(other.wide.path_length);
-        self.wide.incidence.extend(other.wide.incidence);
-        self.wide.irradiance.extend(other.wide.irradiance);
-    }
-
-    fn set_bytes(&mut self, output: Output, precision: Precision, bytes: &[u8]) {
-        if precision == Precision::F64 {
-            let w = &mut self.wide;
-            match output {
-                Output::Normal => w.normal = bytemuck::pod_collect_to_vec(bytes),
-                Output::Mask => self.mask = bytemuck::pod_collect_to_vec(bytes),
-                Output::Point => w.point = bytemuck::pod_collect_to_vec(bytes),
-                Output::PathLength => w.path_length = bytemuck::pod_collect_to_vec(bytes),
-                Output::Incidence => w.incidence = bytemuck::pod_collect_to_vec(bytes),
-                Output::Irradiance => w.irradiance = bytemuck::pod_collect_to_vec(bytes),
-            }
-            return;
-        }
-        match output {
-            Output::Normal => self.normal = bytemuck::pod_collect_to_vec(bytes),
-            Output::Mask => self.mask = bytemuck::pod_collect_to_vec(bytes),
-            Output::Point => self.point = bytemuck::pod_collect_to_vec(bytes),
-            Output::PathLength => self.path_length = bytemuck::pod_collect_to_vec(bytes),
-            Output::Incidence => self.incidence = bytemuck::pod_collect_to_vec(bytes),
-            Output::Irradiance => self.irradiance = bytemuck::pod_collect_to_vec(bytes),
-        }
-    }
-}
-
-/// One tile handed to a sink.
-#[derive(Debug)]
-pub struct Tile {
-    /// Index of the tile's first receiver in the whole job.
-    pub first: u64,
-    /// Receivers in the tile.
-    pub count: usize,
-    /// Its results.
-    pub data: OutputData,
-}
-
-/// What to run: the variant's receivers and the fixed parameters.
-#[derive(Debug, Clone, Copy)]
-pub struct Job<'a> {
-    /// Parameters shared by all tiles. `count` is set per tile; each tile's
-    /// offset within the job is added to `first`, so that a grid job with
-    /// `first` = k covers grid receivers k.. (0 for a whole grid or points).
-    pub params: KernelParams,
-    /// Total receivers.
-    pub total: u64,
-    /// Sphere-local receivers (points variants).
-    pub receivers: Option<&'a [[f32; 4]]>,
-    /// Sphere-local receivers in f64 (points variants of
-    /// [`Precision::F64`], which read these instead of `receivers`).
-    pub wide_receivers: Option<&'a [[f64; 4]]>,
-    /// Grid table (environment grid variants).
-    pub table: Option<&'a [[f32; 2]]>,
-    /// Grid table in f64 (environment grid variants of [`Precision::F64`]).
-    pub wide_table: Option<&'a [[f64; 2]]>,
-}
-
-/// Timings of one run.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct RunStats {
-    /// Sum over tiles of GPU time between the pass's timestamps; `None`
-    /// when the adapter has no timestamp queries.
-    pub kernel_time: Option<Duration>,
-    /// Wall time of the whole run, upload and readback included.
-    pub wall_time: Duration,
-    /// Number of tiles.
-    pub tiles: usize,
-}
 
 /// Kernels compiled on one device, cached by variant, and the device
 /// buffers that every run reuses.
@@ -416,6 +273,38 @@ impl GpuSolver {
         (buffer, *id)
     }
 
+    /// Everything a run of tiles of up to `capacity` receivers needs, made
+    /// or grown where missing: the kernel, the grid table, the slots, their
+    /// buffers and bind groups.
+    fn prepare(
+        &mut self,
+        variant: &Variant,
+        params: &KernelParams,
+        capacity: u64,
+        table: Option<&[u8]>,
+    ) -> Result<()> {
+        self.kernel(variant)?;
+        let table = match (variant.receivers, table) {
+            (ReceiverKind::EnvGrid, Some(bytes)) => Some(self.upload_table(bytes).1),
+            _ => None,
+        };
+        while self.slots.len() < TILES_IN_FLIGHT {
+            let slot = Slot::new(&self.context, self.slots.len());
+            self.slots.push(slot);
+        }
+        let table = table.zip(self.table.as_ref()).map(|(id, t)| (&t.0, id));
+        // The bindings are checked once, for the largest tile.
+        let mut check = *params;
+        check.count = capacity as u32;
+        check.first = 0;
+        let kernel = &self.kernels[variant];
+        for slot in self.slots.iter_mut() {
+            slot.reserve(&self.context, variant, capacity);
+            slot.bind_group(&self.context, kernel, &check, table)?;
+        }
+        Ok(())
+    }
+
     /// The pipelined run: `total` receivers of `variant` with `params` (its
     /// `count` set per tile, and `first` advanced per tile for grids),
     /// receivers written by `fill` into each tile's upload (points) or read
@@ -434,35 +323,14 @@ impl GpuSolver {
         let start = Instant::now();
         let tile_len = self.tile_len(variant, params.width, total);
         let capacity = total.min(tile_len);
-        self.kernel(variant)?;
-        let table = match (variant.receivers, table) {
-            (ReceiverKind::EnvGrid, Some(bytes)) => {
-                let (_, id) = self.upload_table(bytes);
-                Some(id)
-            }
-            _ => None,
-        };
-        while self.slots.len() < TILES_IN_FLIGHT {
-            let slot = Slot::new(&self.context, self.slots.len());
-            self.slots.push(slot);
-        }
+        self.prepare(variant, params, capacity, table)?;
         let GpuSolver {
             context: ctx,
             kernels,
             slots,
-            table: table_buffer,
             ..
         } = self;
         let kernel = &kernels[variant];
-        let table = table.zip(table_buffer.as_ref()).map(|(id, t)| (&t.0, id));
-        // The bindings are checked once, for the largest tile.
-        let mut check = *params;
-        check.count = capacity as u32;
-        check.first = 0;
-        for slot in slots.iter_mut() {
-            slot.reserve(ctx, variant, capacity);
-            slot.bind_group(ctx, kernel, &check, table)?;
-        }
         let mut ticks = ctx.has_timestamps().then_some(0u64);
         let tiles = pipeline(
             ctx,
@@ -521,7 +389,7 @@ fn pipeline(
     slots: &mut [Slot],
     tiles: Tiles<'_>,
     fill: &mut Fill<'_>,
-    read: &mut dyn FnMut(&InFlight, &[u8], Option<u64>) -> Result<()>,
+    read: &mut ReadTile<'_>,
 ) -> Result<usize> {
     let variant = kernel.variant();
     let points = variant.receivers == ReceiverKind::Points;
@@ -555,54 +423,6 @@ fn pipeline(
         slots[(k + j) % n].finish(ctx, read)?;
     }
     Ok(k)
-}
-
-fn check_job(variant: &Variant, job: &Job<'_>) -> Result<()> {
-    match variant.receivers {
-        ReceiverKind::Points => {
-            let n = match variant.precision {
-                Precision::F32 => job.receivers.map_or(0, |r| r.len() as u64),
-                Precision::F64 => job.wide_receivers.map_or(0, |r| r.len() as u64),
-            };
-            if n != job.total {
-                return Err(Error::InvalidInput(format!(
-                    "job has {} receivers but total is {}",
-                    n, job.total
-                )));
-            }
-        }
-        ReceiverKind::PlaneGrid | ReceiverKind::EnvGrid => {
-            if job.params.first as u64 + job.total > u32::MAX as u64 {
-                return Err(Error::InvalidInput(format!(
-                    "a grid of {} receivers from {} exceeds 2^32",
-                    job.total, job.params.first
-                )));
-            }
-            let table = match variant.precision {
-                Precision::F32 => job.table.map(<[_]>::len),
-                Precision::F64 => job.wide_table.map(<[_]>::len),
-            };
-            if variant.receivers == ReceiverKind::EnvGrid {
-                let Some(len) = table else {
-                    return Err(Error::InvalidInput(
-                        "environment grid without its table".into(),
-                    ));
-                };
-                // Every column's entry, then every row's up to the last one run.
-                let width = job.params.width.max(1) as u64;
-                let need = width + job.params.first as u64 + job.total.div_ceil(width);
-                if (len as u64) < need {
-                    return Err(Error::InvalidInput(format!(
-                        "the environment grid's table has {len} entries; {} rows from row {} \
-                         of width {width} need {need}",
-                        job.total.div_ceil(width),
-                        job.params.first
-                    )));
-                }
-            }
-        }
-    }
-    Ok(())
 }
 
 fn staging(device: &wgpu::Device, label: &str, size: u64) -> wgpu::Buffer {

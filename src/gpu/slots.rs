@@ -23,6 +23,10 @@ const REGION_ALIGN: u64 = 256;
 /// Bytes of the two timestamps at the start of a readback buffer.
 const TIMESTAMP_BYTES: u64 = 16;
 
+/// What takes a tile as it is read back: the tile, its mapped readback
+/// bytes and its GPU time in timestamp ticks.
+pub(crate) type ReadTile<'f> = dyn FnMut(&InFlight, &[u8], Option<u64>) -> Result<()> + 'f;
+
 /// A pending `map_async`: its callback's result arrives here.
 type MapWait = Receiver<std::result::Result<(), wgpu::BufferAsyncError>>;
 
@@ -349,27 +353,7 @@ impl Slot {
                 end_of_pass_write_index: Some(1),
             });
         kernel.record_bound(&mut encoder, params, bind_group, writes)?;
-        let readback = self
-            .readback
-            .as_ref()
-            .ok_or_else(|| Error::Gpu(format!("{}: no readback buffer", self.label)))?;
-        for (i, out) in self.outputs.iter().enumerate() {
-            if let (Some(range), Some(out)) = (layout.range(i, count), out)
-                && count > 0
-            {
-                encoder.copy_buffer_to_buffer(
-                    out,
-                    0,
-                    readback,
-                    range.start,
-                    count * layout.strides[i],
-                );
-            }
-        }
-        if let Some((set, resolve)) = &self.queries {
-            encoder.resolve_query_set(set, 0..2, resolve, 0);
-            encoder.copy_buffer_to_buffer(resolve, 0, readback, 0, TIMESTAMP_BYTES);
-        }
+        let readback = self.record_readback(&mut encoder, count, &layout)?;
         ctx.queue
             .write_buffer(&self.uniform, 0, bytemuck::bytes_of(params));
         let submission = ctx.queue.submit([encoder.finish()]);
@@ -388,14 +372,42 @@ impl Slot {
         Ok(())
     }
 
+    /// Records the copies of a tile's outputs and timestamps into the
+    /// readback buffer, which it returns.
+    fn record_readback(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        count: u64,
+        layout: &ReadLayout,
+    ) -> Result<&wgpu::Buffer> {
+        let readback = self
+            .readback
+            .as_ref()
+            .ok_or_else(|| Error::Gpu(format!("{}: no readback buffer", self.label)))?;
+        for (i, out) in self.outputs.iter().enumerate() {
+            if let (Some(range), Some(out)) = (layout.range(i, count), out)
+                && count > 0
+            {
+                encoder.copy_buffer_to_buffer(
+                    out,
+                    0,
+                    readback,
+                    range.start,
+                    range.end - range.start,
+                );
+            }
+        }
+        if let Some((set, resolve)) = &self.queries {
+            encoder.resolve_query_set(set, 0..2, resolve, 0);
+            encoder.copy_buffer_to_buffer(resolve, 0, readback, 0, TIMESTAMP_BYTES);
+        }
+        Ok(readback)
+    }
+
     /// Waits for the tile in flight, hands its mapped readback to `read`
     /// (the tile, its bytes, and its GPU time in timestamp ticks), then
     /// unmaps it. Nothing happens without a tile in flight.
-    pub(crate) fn finish(
-        &mut self,
-        ctx: &GpuContext,
-        read: &mut dyn FnMut(&InFlight, &[u8], Option<u64>) -> Result<()>,
-    ) -> Result<()> {
+    pub(crate) fn finish(&mut self, ctx: &GpuContext, read: &mut ReadTile<'_>) -> Result<()> {
         let Some(tile) = self.in_flight.take() else {
             return Ok(());
         };

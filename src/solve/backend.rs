@@ -129,7 +129,7 @@ mod tests {
             name: "llvmpipe (LLVM 15.0.6, 256 bits)".into(),
             device_type: wgpu::DeviceType::Cpu,
             backend: wgpu::Backend::Vulkan,
-            ..wgpu::AdapterInfo::new(wgpu::Backend::Vulkan, wgpu::DeviceType::Cpu)
+            ..wgpu::AdapterInfo::new(wgpu::DeviceType::Cpu, wgpu::Backend::Vulkan)
         };
         let note = software_note(&info);
         assert!(

@@ -7,12 +7,14 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::error::Result;
-use crate::gpu::{GpuSolver, Job};
+use crate::gpu::GpuSolver;
+use crate::gpu::params::local_f32x4;
+use crate::gpu::runner::TileBytes;
 use crate::grid::Band;
 use crate::math::optics::optics;
 use crate::math::reference;
 use crate::problem::Status;
-use crate::shader::variant::{LightKind, Precision, ReceiverKind, Solver, Variant};
+use crate::shader::variant::{LightKind, Output, Precision, ReceiverKind, Solver, Variant};
 use crate::solve::types::{Backend, BandLight, BandResults, BandSolver, SolveTimes, Wanted};
 
 /// The WGSL kernel on a [`GpuSolver`], with one root finder.
@@ -61,62 +63,42 @@ impl BandSolver for GpuBands<'_> {
             .with_light(LightKind::of(&light.light))
             .with_solver(self.solver)
             .with_precision(self.precision);
-        let points = band.kind == ReceiverKind::Points;
-        let (packed, wide) = match self.precision {
-            Precision::F32 => (band.packed_points(), Vec::new()),
-            Precision::F64 => (Vec::new(), band.packed_points_f64()),
+        let n = band.len();
+        let mut r = BandResults {
+            status: Vec::with_capacity(n),
+            ..Default::default()
         };
-        let job = Job {
-            params: band.params(&light.light, &light.sphere, light.intensity),
-            total: band.len() as u64,
-            receivers: (points && self.precision == Precision::F32).then_some(&packed[..]),
-            wide_receivers: (points && self.precision == Precision::F64).then_some(&wide[..]),
-            table: (band.kind == ReceiverKind::EnvGrid && self.precision == Precision::F32)
-                .then_some(&band.table[..]),
-            wide_table: (band.kind == ReceiverKind::EnvGrid && self.precision == Precision::F64)
-                .then_some(&band.table_f64[..]),
+        let wide = self.precision == Precision::F64;
+        let table: Option<&[u8]> = match (band.kind, wide) {
+            (ReceiverKind::EnvGrid, false) => Some(bytemuck::cast_slice(&band.table)),
+            (ReceiverKind::EnvGrid, true) => Some(bytemuck::cast_slice(&band.table_f64)),
+            _ => None,
         };
-        let (data, stats) = self.gpu.run_collect(&variant, &job)?;
+        let mut fill = |first: u64, count: u64, out: wgpu::WriteOnly<'_, [u8]>| {
+            let points = &band.points[first as usize..(first + count) as usize];
+            if wide {
+                let (out, _) = out.into_chunks::<32>();
+                out.write_iter(
+                    points
+                        .iter()
+                        .map(|p| bytemuck::cast(p.extend(0.0).to_array())),
+                );
+            } else {
+                let (out, _) = out.into_chunks::<16>();
+                out.write_iter(points.iter().map(|&p| bytemuck::cast(local_f32x4(p, 0.0))));
+            }
+            Ok(())
+        };
+        let mut read = |tile: TileBytes<'_>| read_tile(&tile, wide, &mut r);
+        let params = band.params(&light.light, &light.sphere, light.intensity);
+        let stats = self
+            .gpu
+            .run_tiles(&variant, &params, n as u64, table, &mut fill, &mut read)?;
         self.wall_time += stats.wall_time;
         if let Some(k) = stats.kernel_time {
             *self.kernel_time.get_or_insert(Duration::ZERO) += k;
         }
-        if self.precision == Precision::F64 {
-            let w = data.wide;
-            return Ok(BandResults {
-                status: data
-                    .mask
-                    .iter()
-                    .map(|&m| Status::try_from(m))
-                    .collect::<Result<_>>()?,
-                normal: w
-                    .normal
-                    .iter()
-                    .map(|n| DVec3::new(n[0], n[1], n[2]))
-                    .collect(),
-                point: w
-                    .point
-                    .iter()
-                    .map(|p| DVec3::new(p[0], p[1], p[2]))
-                    .collect(),
-                path_length: w.path_length,
-                cos_incidence: w.incidence,
-                irradiance: w.irradiance,
-            });
-        }
-        let widen = |v: &[f32]| v.iter().map(|&x| f64::from(x)).collect();
-        Ok(BandResults {
-            status: data.statuses()?,
-            normal: data.normals(),
-            point: data
-                .point
-                .iter()
-                .map(|p| glam::Vec3::new(p[0], p[1], p[2]).as_dvec3())
-                .collect(),
-            path_length: widen(&data.path_length),
-            cos_incidence: widen(&data.incidence),
-            irradiance: widen(&data.irradiance),
-        })
+        Ok(r)
     }
 
     fn backend(&self) -> Backend {
@@ -134,6 +116,43 @@ impl BandSolver for GpuBands<'_> {
             cpu: Duration::ZERO,
         }
     }
+}
+
+/// Appends one tile's outputs to `r`, widened to f64 from the f32 kernel.
+fn read_tile(tile: &TileBytes<'_>, wide: bool, r: &mut BandResults) -> Result<()> {
+    for b in tile.output(Output::Mask).as_chunks::<4>().0 {
+        r.status.push(Status::try_from(u32::from_ne_bytes(*b))?);
+    }
+    let vec3 = |bytes: &[u8], out: &mut Vec<DVec3>| {
+        if wide {
+            let rows = bytes.as_chunks::<32>().0;
+            out.extend(rows.iter().map(|b| {
+                let v: [f64; 4] = bytemuck::pod_read_unaligned(b);
+                DVec3::new(v[0], v[1], v[2])
+            }));
+        } else {
+            let rows = bytes.as_chunks::<16>().0;
+            out.extend(rows.iter().map(|b| {
+                let v: [f32; 4] = bytemuck::pod_read_unaligned(b);
+                glam::Vec3::new(v[0], v[1], v[2]).as_dvec3()
+            }));
+        }
+    };
+    vec3(tile.output(Output::Normal), &mut r.normal);
+    vec3(tile.output(Output::Point), &mut r.point);
+    let scalar = |bytes: &[u8], out: &mut Vec<f64>| {
+        if wide {
+            let rows = bytes.as_chunks::<8>().0;
+            out.extend(rows.iter().map(|b| f64::from_ne_bytes(*b)));
+        } else {
+            let rows = bytes.as_chunks::<4>().0;
+            out.extend(rows.iter().map(|b| f64::from(f32::from_ne_bytes(*b))));
+        }
+    };
+    scalar(tile.output(Output::PathLength), &mut r.path_length);
+    scalar(tile.output(Output::Incidence), &mut r.cos_incidence);
+    scalar(tile.output(Output::Irradiance), &mut r.irradiance);
+    Ok(())
 }
 
 /// The f64 reference on all cores ([`crate::math::reference`]), with the world

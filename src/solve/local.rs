@@ -7,7 +7,9 @@ use glam::DVec3;
 use crate::error::Result;
 use crate::grid::Band;
 use crate::math::reference::{self, Reflection};
-use crate::problem::{BeyondF32, LocalLight, Sphere, Status, local_f32};
+#[cfg(feature = "render")]
+use crate::problem::{BeyondF32, local_f32};
+use crate::problem::{LocalLight, Sphere, Status};
 use crate::shader::variant::Precision;
 use crate::solve::types::{BandLight, BandSolver, Wanted};
 
@@ -49,7 +51,10 @@ pub fn solve_local(
 }
 
 /// World receivers in sphere-local f64, each checked for the f32 kernel's
-/// range ([`local_f32`]); the error gives the first row out of range.
+/// range ([`local_f32`]); the error gives the first row out of range. The
+/// maps' points receivers go through it (a points solve checks each row as
+/// it packs it, in `solve::stream`).
+#[cfg(feature = "render")]
 pub(crate) fn local_points(
     sphere: &Sphere,
     points: &[DVec3],

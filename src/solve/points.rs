@@ -6,11 +6,10 @@ use glam::DVec3;
 
 use crate::error::{Error, Result};
 use crate::gpu::GpuSolver;
-use crate::gpu::params::KernelParams;
 use crate::grid::Band;
 use crate::problem::{Setup, StatusCounts};
 use crate::shader::variant::{LightKind, Output, Precision, ReceiverKind, Solver, Variant};
-use crate::solve::stream::{Rows, cpu_into, gpu_into};
+use crate::solve::stream::{GpuPoints, Rows, cpu_into, gpu_into};
 use crate::solve::types::{Backend, BandLight, Normals, NormalsMut, Receivers};
 
 /// Results of [`solve`].
@@ -80,11 +79,7 @@ pub struct PointSolve<'a> {
 /// What solves a [`PointSolve`]'s chunks.
 enum Engine<'a> {
     /// The kernel: its variant and its parameters, set once.
-    Gpu {
-        gpu: &'a mut GpuSolver,
-        variant: Variant,
-        params: KernelParams,
-    },
+    Gpu(Box<GpuPoints<'a>>),
     /// The fast CPU backend.
     Cpu,
 }
@@ -146,11 +141,11 @@ impl<'a> PointSolve<'a> {
                     &light.sphere,
                     light.intensity,
                 );
-                Engine::Gpu {
+                Engine::Gpu(Box::new(GpuPoints {
                     gpu,
                     variant,
                     params,
-                }
+                }))
             }
             (Backend::Gpu, None) => {
                 return Err(Error::NoAdapter {
@@ -239,17 +234,8 @@ impl<'a> PointSolve<'a> {
         let start = Instant::now();
         let sphere = self.setup.sphere;
         match (&mut self.engine, normals) {
-            (
-                Engine::Gpu {
-                    gpu,
-                    variant,
-                    params,
-                },
-                normals,
-            ) => {
-                let stats = gpu_into(
-                    gpu, variant, params, &sphere, receivers, normals, status, rows,
-                )?;
+            (Engine::Gpu(kernel), normals) => {
+                let stats = gpu_into(kernel, &sphere, receivers, normals, status, rows)?;
                 if let Some(k) = stats.kernel_time {
                     *self.kernel_time.get_or_insert(Duration::ZERO) += k;
                 }
@@ -294,7 +280,7 @@ impl<'a> PointSolve<'a> {
     /// The backend that runs: [`Backend::Gpu`] or [`Backend::Cpu`].
     pub fn backend(&self) -> Backend {
         match self.engine {
-            Engine::Gpu { .. } => Backend::Gpu,
+            Engine::Gpu(_) => Backend::Gpu,
             Engine::Cpu => Backend::Cpu,
         }
     }
@@ -302,7 +288,7 @@ impl<'a> PointSolve<'a> {
     /// The GPU adapter, for the GPU.
     pub fn adapter(&self) -> Option<String> {
         match &self.engine {
-            Engine::Gpu { gpu, .. } => Some(gpu.context.describe()),
+            Engine::Gpu(kernel) => Some(kernel.gpu.context.describe()),
             Engine::Cpu => None,
         }
     }

@@ -113,20 +113,32 @@ pub(crate) fn cpu_into(
     }
 }
 
-/// The GPU kernel `variant` (points, normal and mask) on `receivers` into
-/// `normals` and `status`: each tile's receivers written into its mapped
-/// upload as the kernel reads them, each tile's results from the mapped
-/// readback into the caller's rows.
+/// The GPU kernel of a points solve: the solver, the variant (points,
+/// normal and mask) and its parameters, set once for all chunks.
+#[derive(Debug)]
+pub(crate) struct GpuPoints<'a> {
+    pub gpu: &'a mut GpuSolver,
+    pub variant: Variant,
+    pub params: KernelParams,
+}
+
+/// The kernel of `kernel` on `receivers` into `normals` and `status`: each
+/// tile's receivers written into its mapped upload as the kernel reads
+/// them, each tile's results from the mapped readback into the caller's
+/// rows.
 pub(crate) fn gpu_into(
-    gpu: &mut GpuSolver,
-    variant: &Variant,
-    params: &KernelParams,
+    kernel: &mut GpuPoints<'_>,
     sphere: &Sphere,
     receivers: Receivers<'_>,
     mut normals: NormalsMut<'_>,
     status: &mut [u8],
     rows: Rows<'_>,
 ) -> Result<RunStats> {
+    let GpuPoints {
+        gpu,
+        variant,
+        params,
+    } = kernel;
     let narrow = variant.precision == Precision::F32;
     let mut fill = |first: u64, count: u64, out: wgpu::WriteOnly<'_, [u8]>| {
         let range = first as usize..(first + count) as usize;

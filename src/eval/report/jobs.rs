@@ -154,31 +154,39 @@ pub(super) fn job_rows(
             }
         }
     }
-    let mut rows = Vec::new();
-    for ((job, walls), kernels) in jobs.iter().zip(&walls).zip(&kernels) {
-        let wall = Spread::from(walls);
-        let kernel = (!kernels.is_empty()).then(|| Spread::from(kernels));
-        let row = JobRow {
-            name: job.name.into(),
-            count: n,
-            wall,
-            kernel,
-            ns_per_receiver: wall.median_ms * 1e6 / n as f64,
-            kernel_ns_per_receiver: kernel.map(|k| k.median_ms * 1e6 / n as f64),
-            wall_over_kernel: kernel.map(|k| wall.median_ms / k.median_ms),
-            device_bytes_per_receiver: (job.backend == Backend::Gpu)
-                .then(|| device_bytes_per_receiver(job.precision)),
-        };
+    let rows = jobs
+        .iter()
+        .zip(&walls)
+        .zip(&kernels)
+        .map(|((job, walls), kernels)| row(job, n, walls, kernels))
+        .collect::<Vec<_>>();
+    for row in &rows {
         progress(&format!(
             "{:<26} points {:>5}²  {:>9.3} ms  {:>7.2} ns/receiver, {} × the kernel",
             row.name,
             options.job_side,
-            wall.median_ms,
+            row.wall.median_ms,
             row.ns_per_receiver,
             row.wall_over_kernel
                 .map_or("–".to_string(), |r| format!("{r:.2}"))
         ));
-        rows.push(row);
     }
     Ok(rows)
+}
+
+/// The row of `job` on `n` receivers from its timed runs.
+fn row(job: &Job, n: usize, walls: &[Duration], kernels: &[Duration]) -> JobRow {
+    let wall = Spread::from(walls);
+    let kernel = (!kernels.is_empty()).then(|| Spread::from(kernels));
+    JobRow {
+        name: job.name.into(),
+        count: n,
+        wall,
+        kernel,
+        ns_per_receiver: wall.median_ms * 1e6 / n as f64,
+        kernel_ns_per_receiver: kernel.map(|k| k.median_ms * 1e6 / n as f64),
+        wall_over_kernel: kernel.map(|k| wall.median_ms / k.median_ms),
+        device_bytes_per_receiver: (job.backend == Backend::Gpu)
+            .then(|| device_bytes_per_receiver(job.precision)),
+    }
 }

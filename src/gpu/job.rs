@@ -1,0 +1,201 @@
+//! What a [`GpuSolver`](crate::GpuSolver) run takes and gives: the job
+//! (receivers and parameters), its tiles' results and its timings.
+
+use std::time::Duration;
+
+use glam::DVec3;
+
+use crate::error::{Error, Result};
+use crate::gpu::params::KernelParams;
+use crate::problem::Status;
+use crate::shader::variant::{Output, Precision, ReceiverKind, Variant};
+
+/// Results of one tile (or of a whole run, once concatenated). Vectors of
+/// outputs that the variant lacks are empty.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct OutputData {
+    /// N in xyz, w = 0 (NaN unless lit).
+    pub normal: Vec<[f32; 4]>,
+    /// Status codes.
+    pub mask: Vec<u32>,
+    /// World reflection points.
+    pub point: Vec<[f32; 4]>,
+    /// World path lengths.
+    pub path_length: Vec<f32>,
+    /// cos θ.
+    pub incidence: Vec<f32>,
+    /// Reflected irradiance.
+    pub irradiance: Vec<f32>,
+    /// The f64 outputs of an f64 end-to-end run ([`Precision::F64`]); the
+    /// f32 vectors above are then empty (but for `mask`).
+    pub wide: WideOutputData,
+}
+
+/// The outputs of an f64 end-to-end run, as [`OutputData`] in f64.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct WideOutputData {
+    /// N in xyz, w = 0 (NaN unless lit).
+    pub normal: Vec<[f64; 4]>,
+    /// World reflection points.
+    pub point: Vec<[f64; 4]>,
+    /// World path lengths.
+    pub path_length: Vec<f64>,
+    /// cos θ.
+    pub incidence: Vec<f64>,
+    /// Reflected irradiance.
+    pub irradiance: Vec<f64>,
+}
+
+impl OutputData {
+    /// The statuses, decoded with the one checked conversion
+    /// ([`Status::try_from`]): a code other than 0, 1, 2 is an error.
+    pub fn statuses(&self) -> Result<Vec<Status>> {
+        self.mask.iter().map(|&m| Status::try_from(m)).collect()
+    }
+
+    /// The normals in f64: widened exactly from f32, or the f64 ones of an
+    /// f64 end-to-end run.
+    pub fn normals(&self) -> Vec<DVec3> {
+        if !self.wide.normal.is_empty() {
+            return self
+                .wide
+                .normal
+                .iter()
+                .map(|n| DVec3::new(n[0], n[1], n[2]))
+                .collect();
+        }
+        self.normal
+            .iter()
+            .map(|n| glam::Vec3::new(n[0], n[1], n[2]).as_dvec3())
+            .collect()
+    }
+
+    pub(crate) fn append(&mut self, other: OutputData) {
+        self.normal.extend(other.normal);
+        self.mask.extend(other.mask);
+        self.point.extend(other.point);
+        self.path_length.extend(other.path_length);
+        self.incidence.extend(other.incidence);
+        self.irradiance.extend(other.irradiance);
+        self.wide.normal.extend(other.wide.normal);
+        self.wide.point.extend(other.wide.point);
+        self.wide.path_length.extend(other.wide.path_length);
+        self.wide.incidence.extend(other.wide.incidence);
+        self.wide.irradiance.extend(other.wide.irradiance);
+    }
+
+    pub(crate) fn set_bytes(&mut self, output: Output, precision: Precision, bytes: &[u8]) {
+        if precision == Precision::F64 {
+            let w = &mut self.wide;
+            match output {
+                Output::Normal => w.normal = bytemuck::pod_collect_to_vec(bytes),
+                Output::Mask => self.mask = bytemuck::pod_collect_to_vec(bytes),
+                Output::Point => w.point = bytemuck::pod_collect_to_vec(bytes),
+                Output::PathLength => w.path_length = bytemuck::pod_collect_to_vec(bytes),
+                Output::Incidence => w.incidence = bytemuck::pod_collect_to_vec(bytes),
+                Output::Irradiance => w.irradiance = bytemuck::pod_collect_to_vec(bytes),
+            }
+            return;
+        }
+        match output {
+            Output::Normal => self.normal = bytemuck::pod_collect_to_vec(bytes),
+            Output::Mask => self.mask = bytemuck::pod_collect_to_vec(bytes),
+            Output::Point => self.point = bytemuck::pod_collect_to_vec(bytes),
+            Output::PathLength => self.path_length = bytemuck::pod_collect_to_vec(bytes),
+            Output::Incidence => self.incidence = bytemuck::pod_collect_to_vec(bytes),
+            Output::Irradiance => self.irradiance = bytemuck::pod_collect_to_vec(bytes),
+        }
+    }
+}
+
+/// One tile handed to a sink.
+#[derive(Debug)]
+pub struct Tile {
+    /// Index of the tile's first receiver in the whole job.
+    pub first: u64,
+    /// Receivers in the tile.
+    pub count: usize,
+    /// Its results.
+    pub data: OutputData,
+}
+
+/// What to run: the variant's receivers and the fixed parameters.
+#[derive(Debug, Clone, Copy)]
+pub struct Job<'a> {
+    /// Parameters shared by all tiles. `count` is set per tile; each tile's
+    /// offset within the job is added to `first`, so that a grid job with
+    /// `first` = k covers grid receivers k.. (0 for a whole grid or points).
+    pub params: KernelParams,
+    /// Total receivers.
+    pub total: u64,
+    /// Sphere-local receivers (points variants).
+    pub receivers: Option<&'a [[f32; 4]]>,
+    /// Sphere-local receivers in f64 (points variants of
+    /// [`Precision::F64`], which read these instead of `receivers`).
+    pub wide_receivers: Option<&'a [[f64; 4]]>,
+    /// Grid table (environment grid variants).
+    pub table: Option<&'a [[f32; 2]]>,
+    /// Grid table in f64 (environment grid variants of [`Precision::F64`]).
+    pub wide_table: Option<&'a [[f64; 2]]>,
+}
+
+/// Timings of one run.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RunStats {
+    /// Sum over tiles of GPU time between the pass's timestamps; `None`
+    /// when the adapter has no timestamp queries.
+    pub kernel_time: Option<Duration>,
+    /// Wall time of the whole run, upload and readback included.
+    pub wall_time: Duration,
+    /// Number of tiles.
+    pub tiles: usize,
+}
+
+/// Checks that `job` gives what `variant` reads.
+pub(crate) fn check_job(variant: &Variant, job: &Job<'_>) -> Result<()> {
+    match variant.receivers {
+        ReceiverKind::Points => {
+            let n = match variant.precision {
+                Precision::F32 => job.receivers.map_or(0, |r| r.len() as u64),
+                Precision::F64 => job.wide_receivers.map_or(0, |r| r.len() as u64),
+            };
+            if n != job.total {
+                return Err(Error::InvalidInput(format!(
+                    "job has {} receivers but total is {}",
+                    n, job.total
+                )));
+            }
+        }
+        ReceiverKind::PlaneGrid | ReceiverKind::EnvGrid => {
+            if job.params.first as u64 + job.total > u32::MAX as u64 {
+                return Err(Error::InvalidInput(format!(
+                    "a grid of {} receivers from {} exceeds 2^32",
+                    job.total, job.params.first
+                )));
+            }
+            let table = match variant.precision {
+                Precision::F32 => job.table.map(<[_]>::len),
+                Precision::F64 => job.wide_table.map(<[_]>::len),
+            };
+            if variant.receivers == ReceiverKind::EnvGrid {
+                let Some(len) = table else {
+                    return Err(Error::InvalidInput(
+                        "environment grid without its table".into(),
+                    ));
+                };
+                // Every column's entry, then every row's up to the last one run.
+                let width = job.params.width.max(1) as u64;
+                let need = width + job.params.first as u64 + job.total.div_ceil(width);
+                if (len as u64) < need {
+                    return Err(Error::InvalidInput(format!(
+                        "the environment grid's table has {len} entries; {} rows from row {} \
+                         of width {width} need {need}",
+                        job.total.div_ceil(width),
+                        job.params.first
+                    )));
+                }
+            }
+        }
+    }
+    Ok(())
+}
