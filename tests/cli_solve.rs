@@ -294,3 +294,68 @@ fn missing_gpu_backend_exits_3_with_an_install_hint_and_auto_falls_back() {
     assert!(String::from_utf8_lossy(&auto.stdout).contains("(cpu)"));
     assert_eq!(npz_dtype(&out, "normal").unwrap(), "<f8");
 }
+
+/// `--backend auto` on a software adapter (lavapipe) runs the CPU backend
+/// and says so in one note; `--backend gpu` runs on the adapter. On a
+/// hardware GPU, `auto` runs the kernel and says nothing. The f64 backends
+/// take receivers beyond the f32 kernel's 1e30 radii, which it refuses.
+#[test]
+fn auto_prefers_the_cpu_to_a_software_adapter_and_f64_takes_any_distance() {
+    if gpu_tests_skipped() {
+        return;
+    }
+    let tmp = temp_dir("auto");
+    let dir = tmp.path().to_path_buf();
+    let input = points_file(
+        &dir,
+        &[DVec3::new(0.0, 0.0, 9.0), DVec3::new(3e35, 0.0, 2e35)],
+    );
+    let out = dir.join("out.npz");
+    let solve = |extra: &[&str]| {
+        let mut args = vec![
+            "solve",
+            "--light",
+            "0,0,5",
+            "--points",
+            input.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        run(&args)
+    };
+    let (code, stdout, stderr) = solve(&["--backend", "gpu", "-v"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("row 1") && stderr.contains("beyond f32 range"),
+        "{stderr}"
+    );
+    let software = stderr.contains(", Cpu");
+    let (code, stdout_auto, stderr) = solve(&["--backend", "auto"]);
+    assert_eq!(code, 0, "{stderr}");
+    if software {
+        assert_eq!(stderr.matches("note:").count(), 1, "{stderr}");
+        assert!(
+            stderr.contains("software") && !stderr.contains("warning"),
+            "{stderr}"
+        );
+        assert!(stdout_auto.contains("(cpu)"), "{stdout_auto}");
+    } else {
+        assert!(
+            stderr.is_empty() && stdout_auto.contains("(gpu"),
+            "{stdout} {stderr}"
+        );
+    }
+    for extra in [
+        &["--backend", "cpu"][..],
+        &["--backend", "gpu", "--precision", "f64"],
+    ] {
+        let (code, _, stderr) = solve(extra);
+        assert_eq!(code, 0, "{extra:?}: {stderr}");
+        assert_eq!(
+            read_npz_f64(&out, "status").unwrap().1,
+            [0.0, 0.0],
+            "{extra:?}"
+        );
+    }
+}

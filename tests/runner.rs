@@ -142,10 +142,10 @@ fn buffers_are_kept_from_run_to_run_and_grow_only_when_needed() {
     let points = world_points(30_000, 2);
     let run = |gpu: &mut GpuSolver, n: usize| {
         alhazen::solve(&setup, &points[..n], Backend::Gpu, Some(gpu)).unwrap();
-        gpu.resident_bytes()
+        (gpu.resident_bytes(), gpu.buffers_created())
     };
     let first = run(&mut gpu, 30_000);
-    assert!(first > 0);
+    assert!(first.0 > 0 && first.1 > 0);
     // The same size, and smaller ones, reuse what is there.
     assert_eq!(run(&mut gpu, 30_000), first);
     assert_eq!(run(&mut gpu, 100), first);
@@ -155,7 +155,10 @@ fn buffers_are_kept_from_run_to_run_and_grow_only_when_needed() {
     // storage and readback) with alignment.
     let per_receiver = 2 * (16 + 16 + 4);
     let slots = alhazen::gpu::TILES_IN_FLIGHT as u64;
-    assert!(first <= slots * (30_000 * per_receiver + 4096), "{first}");
+    assert!(
+        first.0 <= slots * (30_000 * per_receiver + 4096),
+        "{first:?}"
+    );
     if has_f64(&gpu) {
         // The f64 kernel's tiles need twice the bytes: the buffers grow.
         let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])
@@ -175,7 +178,7 @@ fn buffers_are_kept_from_run_to_run_and_grow_only_when_needed() {
         )
         .unwrap();
         solve.solve_chunk(&points).unwrap();
-        assert!(gpu.resident_bytes() > first);
+        assert!(gpu.resident_bytes() > first.0 && gpu.buffers_created() > first.1);
     }
 }
 

@@ -90,9 +90,7 @@ fn parse_backend(backend: &str) -> PyResult<Backend> {
 /// none for the CPU, and for `auto` none (with a Python warning that says
 /// why) without a hardware GPU.
 fn open_gpu(py: Python<'_>, backend: Backend) -> PyResult<Option<GpuSolver>> {
-    let opened = detached(py, || {
-        alhazen::solve::open_backend(backend, Precision::F32)
-    })?;
+    let opened = detached(py, || alhazen::solve::open_backend(backend, Precision::F32))?;
     if let Some(note) = &opened.note {
         let warning = py.get_type::<pyo3::exceptions::PyRuntimeWarning>();
         PyErr::warn(py, &warning, &std::ffi::CString::new(note.as_str())?, 1)?;

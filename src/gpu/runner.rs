@@ -78,6 +78,12 @@ pub struct GpuSolver {
     table: Option<(wgpu::Buffer, u64)>,
 }
 
+// A solver moves between threads and sits behind a Python object.
+const _: () = {
+    const fn send_sync<T: Send + Sync>() {}
+    send_sync::<GpuSolver>();
+};
+
 /// Tiles in flight at once in a [`GpuSolver`] run.
 pub const TILES_IN_FLIGHT: usize = 2;
 
@@ -169,6 +175,20 @@ impl GpuSolver {
     pub fn resident_bytes(&self) -> u64 {
         let table = self.table.as_ref().map_or(0, |t| t.0.size());
         table + self.slots.iter().map(Slot::bytes).sum::<u64>()
+    }
+
+    /// Device buffers created for runs so far (tile buffers and grid
+    /// tables): it stays put from run to run once the largest tile has been
+    /// seen, as [`GpuSolver::resident_bytes`] does.
+    ///
+    /// ```no_run
+    /// let gpu = alhazen::GpuSolver::open()?;
+    /// assert_eq!(gpu.buffers_created(), 0);
+    /// # Ok::<(), alhazen::Error>(())
+    /// ```
+    pub fn buffers_created(&self) -> u64 {
+        let tables = self.table.as_ref().map_or(0, |t| t.1);
+        tables + self.slots.iter().map(|s| s.created).sum::<u64>()
     }
 
     /// Receivers per tile of a run of `total` receivers of `variant` on

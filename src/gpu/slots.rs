@@ -9,7 +9,7 @@
 //! and one poll read a whole tile back.
 
 use std::collections::HashMap;
-use std::sync::mpsc::{Receiver, channel};
+use std::sync::{Arc, OnceLock};
 
 use crate::error::{Error, Result};
 use crate::gpu::device::GpuContext;
@@ -27,8 +27,9 @@ const TIMESTAMP_BYTES: u64 = 16;
 /// bytes and its GPU time in timestamp ticks.
 pub(crate) type ReadTile<'f> = dyn FnMut(&InFlight, &[u8], Option<u64>) -> Result<()> + 'f;
 
-/// A pending `map_async`: its callback's result arrives here.
-type MapWait = Receiver<std::result::Result<(), wgpu::BufferAsyncError>>;
+/// A pending `map_async`: its callback's result arrives here (a lock, not a
+/// channel, so that the solver stays `Sync`).
+type MapWait = Arc<OnceLock<std::result::Result<(), wgpu::BufferAsyncError>>>;
 
 /// Where each output of a tile lies in a slot's readback buffer, for tiles
 /// of up to `capacity` receivers.
@@ -115,6 +116,8 @@ pub(crate) struct Slot {
     /// The bind groups were built with this shared table buffer.
     table_id: u64,
     pub(crate) in_flight: Option<InFlight>,
+    /// Buffers created for tiles so far.
+    pub(crate) created: u64,
 }
 
 fn buffer(ctx: &GpuContext, label: &str, size: u64, usage: wgpu::BufferUsages) -> wgpu::Buffer {
@@ -178,6 +181,7 @@ impl Slot {
             bind_groups: HashMap::new(),
             table_id: 0,
             in_flight: None,
+            created: 0,
         }
     }
 
@@ -197,16 +201,16 @@ impl Slot {
         use wgpu::BufferUsages as U;
         let cap = capacity.max(1);
         let label = self.label.clone();
-        let mut grew = false;
+        let mut made = 0;
         if variant.receivers == ReceiverKind::Points {
             let bytes = cap * variant.receiver_stride();
-            grew |= grown(
+            made += u64::from(grown(
                 ctx,
                 &mut self.input,
                 &label,
                 bytes,
                 U::STORAGE | U::COPY_DST,
-            );
+            ));
             let small = match &self.upload {
                 Upload::None => true,
                 Upload::Mapped(b) | Upload::Pending(b, _) => b.size() < bytes,
@@ -219,31 +223,33 @@ impl Slot {
                 }
                 self.upload =
                     Upload::Mapped(buffer(ctx, &label, bytes, U::MAP_WRITE | U::COPY_SRC));
+                made += 1;
             }
         }
         for (i, o) in Output::ALL.iter().enumerate() {
             if variant.has(*o) {
                 let bytes = cap * variant.stride(*o);
-                grew |= grown(
+                made += u64::from(grown(
                     ctx,
                     &mut self.outputs[i],
                     &label,
                     bytes,
                     U::STORAGE | U::COPY_SRC,
-                );
+                ));
             }
         }
         let layout = ReadLayout::new(variant, cap);
-        grew |= grown(
+        made += u64::from(grown(
             ctx,
             &mut self.readback,
             &label,
             layout.size,
             U::MAP_READ | U::COPY_DST,
-        );
-        if grew {
+        ));
+        if made > 0 {
             self.bind_groups.clear();
         }
+        self.created += made;
     }
 
     /// The bind group of `kernel` on this slot's buffers (and `table`, the
@@ -436,27 +442,25 @@ impl Slot {
     }
 }
 
-/// Starts mapping the first `len` bytes of `buffer`; the returned channel
+/// Starts mapping the first `len` bytes of `buffer`; the returned lock
 /// gets the result once the GPU is done with it and the device is polled.
 fn map(buffer: &wgpu::Buffer, mode: wgpu::MapMode, len: u64) -> MapWait {
-    let (tx, rx) = channel();
+    let wait = MapWait::default();
+    let done = Arc::clone(&wait);
     buffer.slice(..len.max(4)).map_async(mode, move |r| {
-        let _ = tx.send(r);
+        let _ = done.set(r);
     });
-    rx
+    wait
 }
 
 /// Waits for a pending map's callback: it has come once the submission
 /// that used the buffer is done, else a wait for the whole queue brings it.
 fn settle(ctx: &GpuContext, wait: &MapWait) -> Result<()> {
-    let result = match wait.try_recv() {
-        Ok(r) => r,
-        Err(std::sync::mpsc::TryRecvError::Empty) => {
-            ctx.wait()?;
-            wait.try_recv()
-                .map_err(|e| Error::Readback(format!("a buffer map did not complete: {e}")))?
-        }
-        Err(e) => return Err(Error::Readback(e.to_string())),
-    };
-    result.map_err(|e| Error::Readback(e.to_string()))
+    if wait.get().is_none() {
+        ctx.wait()?;
+    }
+    match wait.get() {
+        Some(r) => r.clone().map_err(|e| Error::Readback(e.to_string())),
+        None => Err(Error::Readback("a buffer map did not complete".into())),
+    }
 }

@@ -523,6 +523,59 @@ mod tests {
         }
     }
 
+    /// Every row through `read_rows`, as points.
+    fn read_rows_all(path: &Path, chunk_rows: usize, chunk: &mut PointsChunk) -> Vec<DVec3> {
+        let mut reader = PointsReader::open(path).unwrap();
+        let mut all = Vec::new();
+        while reader.read_rows(chunk, chunk_rows).unwrap() {
+            assert!(chunk.len() <= chunk_rows);
+            let rows = chunk.receivers();
+            all.extend((0..rows.len()).map(|i| rows.get(i)));
+        }
+        assert!(chunk.is_empty());
+        all
+    }
+
+    #[test]
+    fn rows_read_as_they_are_in_every_order_dtype_byte_order_and_chunk_type() {
+        let dir = tempfile::tempdir().unwrap();
+        let points: Vec<[f64; 3]> = (0..11)
+            .map(|i| [i as f64 * 0.25, -3.5 * i as f64, 1e30 * i as f64])
+            .collect();
+        let expected: Vec<DVec3> = points.iter().map(|&p| DVec3::from_array(p)).collect();
+        let narrow: Vec<DVec3> = expected.iter().map(|p| p.as_vec3().as_dvec3()).collect();
+        for fortran in [false, true] {
+            for f32 in [false, true] {
+                let path = dir.path().join(format!("r-{fortran}-{f32}.npy"));
+                write(&path, &points, fortran, f32);
+                let want = if f32 { &narrow } else { &expected };
+                for dtype in [PointsDType::F32, PointsDType::F64] {
+                    for chunk_rows in [1, 4, 11, 64] {
+                        let mut chunk = PointsChunk::new(dtype);
+                        let got = read_rows_all(&path, chunk_rows, &mut chunk);
+                        if dtype == PointsDType::F64 || f32 {
+                            assert_eq!(&got, want, "{path:?} {dtype:?} {chunk_rows}");
+                        } else {
+                            // f64 rows into a float32 chunk: rounded once.
+                            assert_eq!(got, narrow, "{path:?} {dtype:?} {chunk_rows}");
+                        }
+                    }
+                }
+            }
+        }
+        // Big-endian float64, C order: read value by value.
+        let path = dir.path().join("big.npy");
+        let header = "{'descr': '>f8', 'fortran_order': False, 'shape': (11, 3), }";
+        let header = format!("{header:<117}\n");
+        let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
+        bytes.extend((header.len() as u16).to_le_bytes());
+        bytes.extend(header.as_bytes());
+        bytes.extend(points.iter().flatten().flat_map(|v| v.to_be_bytes()));
+        std::fs::write(&path, bytes).unwrap();
+        let mut chunk = PointsChunk::new(PointsDType::F64);
+        assert_eq!(read_rows_all(&path, 4, &mut chunk), expected);
+    }
+
     #[test]
     fn a_bad_row_is_named_by_its_row_in_the_file_whatever_the_chunk() {
         let dir = tempfile::tempdir().unwrap();
