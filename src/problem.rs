@@ -339,6 +339,25 @@ pub(crate) fn local_f32(local: DVec3) -> std::result::Result<Vec3, BeyondF32> {
     }
 }
 
+/// The farthest a sphere-local receiver is sent to the f64 kernel as it is,
+/// in radii: the kernel does not rescale (WGSL has no bit casts of f64), and
+/// the squares of a receiver this far stay well within f64's range.
+pub(crate) const MAX_F64_LOCAL_RADII: f64 = 1e150;
+
+/// A finite sphere-local receiver as the f64 kernel takes it: as it is up
+/// to [`MAX_F64_LOCAL_RADII`], else moved along its direction to that
+/// distance. There its reflection differs from the one at its true distance
+/// by about 1e-150 rad (the terms in 1/|S|), far below f64's rounding, so
+/// the f64 kernel takes receivers at any finite distance, as the CPU does.
+pub(crate) fn local_f64(local: DVec3) -> DVec3 {
+    let radii = length_without_overflow(local);
+    if radii <= MAX_F64_LOCAL_RADII {
+        local
+    } else {
+        local * (MAX_F64_LOCAL_RADII / radii)
+    }
+}
+
 /// A light in world coordinates.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

@@ -406,6 +406,51 @@ fn the_gpu_refuses_1e35_radii_in_f32_and_takes_them_in_f64() {
 }
 
 #[test]
+fn the_f64_kernel_agrees_with_the_cpu_at_any_finite_distance() {
+    let Some(mut gpu) = gpu("the_f64_kernel_agrees_with_the_cpu_at_any_finite_distance") else {
+        return;
+    };
+    if !has_f64(&gpu) {
+        eprintln!("adapter has no SHADER_F64: f64 kernel not tested");
+        return;
+    }
+    let setup = setup();
+    let mut rng = Rng(7);
+    // Beyond the f64 kernel's squares (1e154 radii) up to f64's largest.
+    let far: Vec<DVec3> = (0..256)
+        .map(|i| {
+            let r = [1e140, 1e155, 1e200, 1e300, 1.5e308][i % 5];
+            rng.direction() * r
+        })
+        .collect();
+    let cpu = alhazen::solve(&setup, &far, Backend::Cpu, None).unwrap();
+    let wide = alhazen::solve::solve_in(
+        &setup,
+        &far,
+        Backend::Gpu,
+        Some(&mut gpu),
+        Solver::default(),
+        Precision::F64,
+    )
+    .unwrap();
+    assert_eq!(wide.status, cpu.status);
+    assert!(cpu.status.iter().filter(|&&s| s == 0).count() > 100);
+    let (Normals::F64(g), Normals::F64(c)) = (&wide.normals, &cpu.normals) else {
+        panic!("f64 normals from both")
+    };
+    for (a, b) in g.iter().zip(c) {
+        let (a, b) = (DVec3::from_array(*a), DVec3::from_array(*b));
+        assert!(a.is_nan() == b.is_nan(), "{a} {b}");
+        if !a.is_nan() {
+            assert!(
+                (a - b).length() < 1e-12 && (a.length() - 1.0).abs() < 1e-15,
+                "{a} {b}"
+            );
+        }
+    }
+}
+
+#[test]
 fn auto_takes_the_cpu_over_a_software_adapter_and_gpu_takes_the_adapter() {
     let Some(gpu) = gpu("auto_takes_the_cpu_over_a_software_adapter_and_gpu_takes_the_adapter")
     else {

@@ -13,7 +13,7 @@ use crate::gpu::runner::TileBytes;
 use crate::grid::Band;
 use crate::math::optics::optics;
 use crate::math::reference;
-use crate::problem::Status;
+use crate::problem::{Status, local_f64};
 use crate::shader::variant::{LightKind, Output, Precision, ReceiverKind, Solver, Variant};
 use crate::solve::types::{Backend, BandLight, BandResults, BandSolver, SolveTimes, Wanted};
 
@@ -81,7 +81,7 @@ impl BandSolver for GpuBands<'_> {
                 out.write_iter(
                     points
                         .iter()
-                        .map(|p| bytemuck::cast(p.extend(0.0).to_array())),
+                        .map(|&p| bytemuck::cast(local_f64(p).extend(0.0).to_array())),
                 );
             } else {
                 let (out, _) = out.into_chunks::<16>();

@@ -15,7 +15,7 @@ use crate::gpu::RunStats;
 use crate::gpu::params::KernelParams;
 use crate::gpu::runner::TileBytes;
 use crate::math::reference::reflection_points_into;
-use crate::problem::{BeyondF32, LocalLight, Sphere, Status, local_f32};
+use crate::problem::{BeyondF32, LocalLight, Sphere, Status, local_f32, local_f64};
 use crate::shader::variant::{Output, Precision, Variant};
 use crate::solve::types::{NormalsMut, Receivers};
 
@@ -162,7 +162,8 @@ pub(crate) fn gpu_into(
         } else {
             let (out, _) = out.into_chunks::<32>();
             out.write_iter(range.map(|i| {
-                let packed = local(sphere, &receivers, i).map(|l| l.extend(0.0).to_array());
+                let packed =
+                    local(sphere, &receivers, i).map(|l| local_f64(l).extend(0.0).to_array());
                 bytemuck::cast::<[f64; 4], [u8; 32]>(packed.unwrap_or_else(|b| {
                     note(i, b);
                     [0.0; 4]
