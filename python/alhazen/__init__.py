@@ -162,7 +162,7 @@ class Solver:
         ValueError
             Bad input, with the message ``alhazen solve`` gives: a shape
             other than (n, 3), a dtype other than float32/float64, a row
-            that is not finite (named), a receiver beyond 1e30 radii, a
+            that is not finite (named), a receiver beyond 1e30 radii for the f32 GPU kernel, a
             light inside the sphere, r <= 0, an unknown precision.
         RuntimeError
             A GPU failure, or ``precision="f64"`` on a GPU without SHADER_F64.

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import alhazen
-from conftest import run_cli
+from conftest import cli_solve, run_cli, same_bits
 
 GOOD = np.array([[2.0, 0.0, 2.0], [0.0, 0.0, -3.0]])
 
@@ -30,7 +30,6 @@ BAD_POINTS = [
     ("NaN in a late row of a long input", nan_at(1_100_000, 1, np.nan, n=1_200_000), (0, 0, 3), None, False),
     ("int64 dtype", np.zeros((4, 3), dtype=np.int64), (0, 0, 3), None, False),
     ("float16 dtype", np.zeros((4, 3), dtype=np.float16), (0, 0, 3), None, False),
-    ("receiver beyond 1e30 radii", np.array([[2.0, 0, 2], [0, 0, 5], [1e31, 0, 0]]), (0, 0, 3), None, False),
     ("light inside the sphere", GOOD, (0.5, 0, 0), None, False),
     ("light on the sphere", GOOD, (0, 1, 0), None, False),
     ("light inside a world sphere", GOOD, (10, 0, 1), ((10, 0, 0), 2.0), False),
@@ -59,6 +58,23 @@ def test_bad_input_message_is_the_cli_message(cli, tmp_path, points, light, sphe
     assert p.returncode == 2, p.stderr
     expected = p.stderr.strip().removeprefix("error: ").replace(str(src), "points")
     assert str(e.value) == expected
+
+
+def test_beyond_1e30_radii_the_cpu_solves_and_the_f32_gpu_refuses_as_the_cli(cli, tmp_path, gpu_solver):
+    """The f64 backends take receivers at any finite distance; the f32 kernel's
+    range (1e30 radii) is its own, with the CLI's message."""
+    points = np.array([[2.0, 0, 2], [0, 0, 5], [1e31, 0, 0]])
+    normal, status = alhazen.solve(points, (0, 0, 3), backend="cpu")
+    expected_normal, expected_status = cli_solve(cli, tmp_path, points, (0, 0, 3), backend="cpu")
+    assert np.array_equal(status, expected_status)
+    assert same_bits(normal, expected_normal)
+    with pytest.raises(ValueError) as e:
+        gpu_solver.solve(points, (0, 0, 3))
+    src = tmp_path / "far.npy"
+    np.save(src, points)
+    p = run_cli(cli, "solve", "--light", "0,0,3", "--points", str(src), "--out", str(tmp_path / "o.npz"))
+    assert p.returncode == 2, p.stderr
+    assert str(e.value) == p.stderr.strip().removeprefix("error: ").replace(str(src), "points")
 
 
 @pytest.mark.parametrize("radius", [0.0, -1.0])

@@ -26,7 +26,7 @@
 //!
 //! | WGSL | twin | |
 //! |---|---|---|
-//! | `pow2_scale` | [`pow2_scale`] | the same power of two, read off the exponent bits; `reflection_f64.wgsl` scales by 1 (WGSL has no bit casts of f64, and the squares of receivers within the 1e30-radii range check cannot overflow f64), and scaling by a power of two is exact, so the results are the same |
+//! | `pow2_scale` | [`pow2_scale`] | the same power of two, read off the exponent bits; `reflection_f64.wgsl` scales by 1 (WGSL has no bit casts of f64, and the squares of the receivers the host sends it, within 1e150 radii (`problem::local_f64`), cannot overflow f64), and scaling by a power of two is exact, so the results are the same |
 //! | `length_scaled`, `body_terms_from_inv`, `body_terms`, `light_terms` | same names | |
 //! | `PreparedLight`, `prepare_light`, `SigmaFrame`, `sigma_frame` | same names | |
 //! | `PlaneFrame`, `plane_frame`, `is_shadowed` | same names | |
