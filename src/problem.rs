@@ -330,6 +330,10 @@ impl std::fmt::Display for BeyondF32 {
 /// The one range check of sphere-local receivers for the f32 kernel: the
 /// point rounded to f32, or how far out it is.
 pub(crate) fn local_f32(local: DVec3) -> std::result::Result<Vec3, BeyondF32> {
+    // |v| ≤ √3 max|vᵢ| < 2 max|vᵢ|: within the range without the length.
+    if local.abs().max_element() <= MAX_F32_LOCAL_RADII / 2.0 {
+        return Ok(local.as_vec3());
+    }
     let radii = length_without_overflow(local);
     let rounded = local.as_vec3();
     if rounded.is_finite() && radii <= MAX_F32_LOCAL_RADII {
@@ -502,5 +506,21 @@ mod tests {
         use glam::DVec3;
         assert!(local_f32(DVec3::new(2.0, 0.0, 2.0)).is_ok());
         assert!(local_f32(DVec3::new(1e31, 0.0, 0.0)).is_err());
+        // The range is on the length, not on each coordinate.
+        assert!(local_f32(DVec3::splat(5.7e29)).is_ok());
+        assert!(local_f32(DVec3::splat(5.8e29)).is_err());
+        assert!(local_f32(DVec3::new(-1e30, 0.0, 0.0)).is_ok());
+        assert!(local_f32(DVec3::new(f64::NAN, 0.0, 0.0)).is_err());
+    }
+
+    #[test]
+    fn local_f64_keeps_receivers_within_its_range_and_moves_the_others_along_their_direction() {
+        use glam::DVec3;
+        let near = DVec3::new(3e149, -4e149, 0.0);
+        assert_eq!(local_f64(near), near);
+        let far = DVec3::new(3e300, -4e300, 0.0);
+        let moved = local_f64(far);
+        assert!((moved.length() - MAX_F64_LOCAL_RADII).abs() < 1e136);
+        assert!((moved.normalize() - far / 5e300).length() < 1e-15);
     }
 }
