@@ -331,7 +331,7 @@ impl std::fmt::Display for BeyondF32 {
 /// point rounded to f32, or how far out it is.
 pub(crate) fn local_f32(local: DVec3) -> std::result::Result<Vec3, BeyondF32> {
     // |v| ≤ √3 max|vᵢ| < 2 max|vᵢ|: within the range without the length.
-    if local.abs().max_element() <= MAX_F32_LOCAL_RADII / 2.0 {
+    if local.is_finite() && local.abs().max_element() <= MAX_F32_LOCAL_RADII / 2.0 {
         return Ok(local.as_vec3());
     }
     let radii = length_without_overflow(local);
