@@ -117,9 +117,78 @@ impl TileBytes<'_> {
     }
 }
 
-/// What fills a tile's upload: the index of its first receiver, its
-/// receivers, and the mapped bytes to write them into (all of them).
-pub(crate) type Fill<'f> = dyn FnMut(u64, u64, wgpu::WriteOnly<'_, [u8]>) -> Result<()> + 'f;
+/// What fills a tile's upload: the index of its first receiver, and its
+/// mapped upload buffer, to be written row by row (all of them).
+pub(crate) type Fill<'f> = dyn FnMut(u64, &UploadRows<'_>) -> Result<()> + 'f;
+
+/// Rows a thread writes into a mapped upload at a time: a tile's rows are
+/// split among the cores down to pieces of this size.
+const UPLOAD_PIECE: usize = 1 << 14;
+
+/// A tile's mapped upload buffer: `rows` rows of `N` bytes from offset 0,
+/// written through views of disjoint ranges, so that the cores can share
+/// the work.
+pub(crate) struct UploadRows<'a> {
+    buffer: &'a wgpu::Buffer,
+    /// Rows in the tile.
+    pub rows: usize,
+}
+
+impl UploadRows<'_> {
+    /// Writes `row(k)` into row `k` of the upload for every row of the tile,
+    /// on all cores. Returns the first row that `row` refuses, with why
+    /// (that row is zeroed).
+    pub fn write<const N: usize, E: Send>(
+        &self,
+        row: &(dyn Fn(usize) -> std::result::Result<[u8; N], E> + Sync),
+    ) -> Result<Option<(usize, E)>> {
+        self.write_range(0..self.rows, row)
+    }
+
+    fn write_range<const N: usize, E: Send>(
+        &self,
+        rows: std::ops::Range<usize>,
+        row: &(dyn Fn(usize) -> std::result::Result<[u8; N], E> + Sync),
+    ) -> Result<Option<(usize, E)>> {
+        if rows.len() > UPLOAD_PIECE {
+            let mid = rows.start + rows.len() / 2;
+            let (a, b) = rayon::join(
+                || self.write_range(rows.start..mid, row),
+                || self.write_range(mid..rows.end, row),
+            );
+            return Ok(a?.or(b?));
+        }
+        let bytes = (rows.start * N) as u64..(rows.end * N) as u64;
+        if bytes.is_empty() {
+            return Ok(None);
+        }
+        let mut view = self
+            .buffer
+            .slice(bytes)
+            .get_mapped_range_mut()
+            .map_err(|e| Error::Gpu(format!("upload: {e}")))?;
+        let (out, _) = view.slice(..).into_chunks::<N>();
+        let mut refused = None;
+        out.write_iter(rows.map(|k| {
+            row(k).unwrap_or_else(|e| {
+                refused.get_or_insert((k, e));
+                [0; N]
+            })
+        }));
+        Ok(refused)
+    }
+
+    /// Copies `bytes` (the whole tile) into the upload.
+    pub fn copy(&self, bytes: &[u8]) -> Result<()> {
+        let mut view = self
+            .buffer
+            .slice(..bytes.len().max(4) as u64)
+            .get_mapped_range_mut()
+            .map_err(|e| Error::Gpu(format!("upload: {e}")))?;
+        view.slice(..bytes.len()).copy_from_slice(bytes);
+        Ok(())
+    }
+}
 
 /// What takes each tile as it is read back, in order.
 pub(crate) type Read<'f> = dyn FnMut(TileBytes<'_>) -> Result<()> + 'f;
@@ -237,10 +306,9 @@ impl GpuSolver {
             Precision::F32 => job.table.map(bytemuck::cast_slice),
             Precision::F64 => job.wide_table.map(bytemuck::cast_slice),
         };
-        let mut fill = |first: u64, count: u64, mut out: wgpu::WriteOnly<'_, [u8]>| {
+        let mut fill = |first: u64, upload: &UploadRows<'_>| {
             let start = first as usize * stride;
-            out.copy_from_slice(&receivers[start..start + count as usize * stride]);
-            Ok(())
+            upload.copy(&receivers[start..start + upload.rows * stride])
         };
         let mut read = |tile: TileBytes<'_>| {
             let mut data = OutputData::default();
@@ -425,8 +493,11 @@ fn pipeline(
             0
         };
         if upload_bytes > 0 {
-            let mut view = slot.upload_view(ctx, upload_bytes)?;
-            fill(first, count, view.slice(..upload_bytes as usize))?;
+            let upload = UploadRows {
+                buffer: slot.upload_buffer(ctx)?,
+                rows: count as usize,
+            };
+            fill(first, &upload)?;
         }
         let mut params = *tiles.params;
         params.count = count as u32;

@@ -292,11 +292,7 @@ impl Slot {
 
     /// The upload buffer mapped for writing, waiting for its map if the
     /// tile that used it has just been read back.
-    pub(crate) fn upload_view(
-        &mut self,
-        ctx: &GpuContext,
-        bytes: u64,
-    ) -> Result<wgpu::BufferViewMut> {
+    pub(crate) fn upload_buffer(&mut self, ctx: &GpuContext) -> Result<&wgpu::Buffer> {
         if let Upload::Pending(..) = self.upload {
             let Upload::Pending(b, wait) = std::mem::replace(&mut self.upload, Upload::None) else {
                 unreachable!("matched above")
@@ -305,10 +301,7 @@ impl Slot {
             self.upload = Upload::Mapped(b);
         }
         match &self.upload {
-            Upload::Mapped(b) => b
-                .slice(..bytes.max(4))
-                .get_mapped_range_mut()
-                .map_err(|e| Error::Gpu(format!("{}: upload: {e}", self.label))),
+            Upload::Mapped(b) => Ok(b),
             _ => Err(Error::Gpu(format!("{}: no upload buffer", self.label))),
         }
     }

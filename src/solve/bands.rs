@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use crate::error::Result;
 use crate::gpu::GpuSolver;
 use crate::gpu::params::local_f32x4;
-use crate::gpu::runner::TileBytes;
+use crate::gpu::runner::{TileBytes, UploadRows};
 use crate::grid::Band;
 use crate::math::optics::optics;
 use crate::math::reference;
@@ -74,18 +74,14 @@ impl BandSolver for GpuBands<'_> {
             (ReceiverKind::EnvGrid, true) => Some(bytemuck::cast_slice(&band.table_f64)),
             _ => None,
         };
-        let mut fill = |first: u64, count: u64, out: wgpu::WriteOnly<'_, [u8]>| {
-            let points = &band.points[first as usize..(first + count) as usize];
+        let mut fill = |first: u64, upload: &UploadRows<'_>| {
+            let points = &band.points[first as usize..first as usize + upload.rows];
             if wide {
-                let (out, _) = out.into_chunks::<32>();
-                out.write_iter(
-                    points
-                        .iter()
-                        .map(|&p| bytemuck::cast(local_f64(p).extend(0.0).to_array())),
-                );
+                upload.write::<32, ()>(&|k| {
+                    Ok(bytemuck::cast(local_f64(points[k]).extend(0.0).to_array()))
+                })?;
             } else {
-                let (out, _) = out.into_chunks::<16>();
-                out.write_iter(points.iter().map(|&p| bytemuck::cast(local_f32x4(p, 0.0))));
+                upload.write::<16, ()>(&|k| Ok(bytemuck::cast(local_f32x4(points[k], 0.0))))?;
             }
             Ok(())
         };

@@ -8,12 +8,13 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::gpu::GpuSolver;
 use crate::gpu::RunStats;
 use crate::gpu::params::KernelParams;
-use crate::gpu::runner::TileBytes;
+use crate::gpu::runner::{TileBytes, UploadRows};
 use crate::math::reference::reflection_points_into;
 use crate::problem::{BeyondF32, LocalLight, Sphere, Status, local_f32, local_f64};
 use crate::shader::variant::{Output, Precision, Variant};
@@ -140,38 +141,22 @@ pub(crate) fn gpu_into(
         params,
     } = kernel;
     let narrow = variant.precision == Precision::F32;
-    let mut fill = |first: u64, count: u64, out: wgpu::WriteOnly<'_, [u8]>| {
-        let range = first as usize..(first + count) as usize;
-        let mut bad: Option<(usize, Bad)> = None;
-        let mut note = |i: usize, b: Bad| {
-            bad.get_or_insert((i, b));
-        };
-        if narrow {
-            let (out, _) = out.into_chunks::<16>();
-            out.write_iter(range.map(|i| {
-                let packed = local(sphere, &receivers, i).and_then(|l| {
-                    local_f32(l)
-                        .map(|v| [v.x, v.y, v.z, 0.0])
-                        .map_err(Bad::BeyondF32)
-                });
-                bytemuck::cast::<[f32; 4], [u8; 16]>(packed.unwrap_or_else(|b| {
-                    note(i, b);
-                    [0.0; 4]
-                }))
-            }));
+    let mut fill = |first: u64, upload: &UploadRows<'_>| {
+        let first = first as usize;
+        let bad = if narrow {
+            upload.write::<16, Bad>(&|k| {
+                let l = local(sphere, &receivers, first + k)?;
+                let v = local_f32(l).map_err(Bad::BeyondF32)?;
+                Ok(bytemuck::cast([v.x, v.y, v.z, 0.0]))
+            })?
         } else {
-            let (out, _) = out.into_chunks::<32>();
-            out.write_iter(range.map(|i| {
-                let packed =
-                    local(sphere, &receivers, i).map(|l| local_f64(l).extend(0.0).to_array());
-                bytemuck::cast::<[f64; 4], [u8; 32]>(packed.unwrap_or_else(|b| {
-                    note(i, b);
-                    [0.0; 4]
-                }))
-            }));
-        }
+            upload.write::<32, Bad>(&|k| {
+                let l = local_f64(local(sphere, &receivers, first + k)?);
+                Ok(bytemuck::cast(l.extend(0.0).to_array()))
+            })?
+        };
         match bad {
-            Some((i, b)) => Err(rows.error(i, b)),
+            Some((k, b)) => Err(rows.error(first + k, b)),
             None => Ok(()),
         }
     };
@@ -195,22 +180,39 @@ pub(crate) fn gpu_into(
     )
 }
 
-/// The xyz of each `vec4` of `bytes` (the kernel's normals) into `out`.
-fn read_normals<T: bytemuck::Pod, const N: usize>(bytes: &[u8], out: &mut [[T; 3]]) {
-    for (o, b) in out.iter_mut().zip(bytes.as_chunks::<N>().0) {
-        let v: [T; 4] = bytemuck::pod_read_unaligned(b);
-        *o = [v[0], v[1], v[2]];
-    }
+/// Rows a thread unpacks at a time: a tile's rows are split among the
+/// cores down to pieces of this size.
+const PIECE: usize = 1 << 14;
+
+/// The xyz of each `vec4` of `bytes` (the kernel's normals) into `out`, on
+/// all cores.
+fn read_normals<T: bytemuck::Pod + Send, const N: usize>(bytes: &[u8], out: &mut [[T; 3]]) {
+    out.par_chunks_mut(PIECE)
+        .zip(bytes.par_chunks(PIECE * N))
+        .for_each(|(out, bytes)| {
+            for (o, b) in out.iter_mut().zip(bytes.as_chunks::<N>().0) {
+                let v: [T; 4] = bytemuck::pod_read_unaligned(b);
+                *o = [v[0], v[1], v[2]];
+            }
+        });
 }
 
 /// The kernel's `u32` statuses of `bytes` as codes into `out`, each checked
-/// ([`Status::try_from`]).
+/// ([`Status::try_from`]), on all cores.
 fn read_status(bytes: &[u8], out: &mut [u8]) -> Result<()> {
-    let mut worst = 0u32;
-    for (o, b) in out.iter_mut().zip(bytes.as_chunks::<4>().0) {
-        let code = u32::from_ne_bytes(*b);
-        worst = worst.max(code);
-        *o = code as u8;
-    }
+    let worst = out
+        .par_chunks_mut(PIECE)
+        .zip(bytes.par_chunks(PIECE * 4))
+        .map(|(out, bytes)| {
+            let mut worst = 0u32;
+            for (o, b) in out.iter_mut().zip(bytes.as_chunks::<4>().0) {
+                let code = u32::from_ne_bytes(*b);
+                worst = worst.max(code);
+                *o = code as u8;
+            }
+            worst
+        })
+        .max()
+        .unwrap_or(0);
     Status::try_from(worst).map(|_| ())
 }
