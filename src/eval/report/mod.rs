@@ -6,8 +6,9 @@
 //! the timed runs go round all configurations in turn, at least
 //! [`MIN_RUNS`] rounds, and each row gives the median with min and max. GPU
 //! kernel time comes from timestamp queries around the compute pass; wall
-//! time includes buffer creation, upload and readback; pipeline compile time
-//! is reported apart. Receivers generated in the shader (grid) and read from
+//! time includes the upload and the readback into host vectors (the
+//! solver's buffers are kept from run to run, so they are made in the
+//! warm-up); pipeline compile time is reported apart. Receivers generated in the shader (grid) and read from
 //! a buffer (points) are separate rows. The store-only kernel writes the
 //! same outputs and solves nothing: it is the floor on this adapter, and
 //! every GPU row is also given as a ratio to it.
