@@ -154,8 +154,9 @@ class Solver:
             Bad input, with the message ``alhazen solve`` gives: a shape
             other than (n, 3), an ndarray dtype other than float32/float64,
             a row that is not finite (named), a receiver beyond 1e30 radii
-            (f32), a light inside or on the sphere, r <= 0, an unknown
-            precision; a light or centre that is not 3 numbers.
+            (the f32 GPU kernel only), a light inside or on the sphere,
+            r <= 0, an unknown precision; a light or centre that is not 3
+            numbers.
         MemoryError
             The output arrays, or one chunk's working memory, cannot be
             allocated.

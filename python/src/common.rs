@@ -149,29 +149,27 @@ pub fn parse_backend(backend: &str) -> PyResult<Backend> {
     backend.parse().map_err(PyValueError::new_err)
 }
 
-/// Opens the GPU for `backend`: none for the CPU; for `auto`, none (with a
-/// `RuntimeWarning`) when no usable adapter opens. An error that is not the
-/// GPU's absence, such as an unknown name in `ALHAZEN_BACKEND`, is raised
-/// for `auto` too.
+/// Opens the GPU that `backend` resolves to
+/// ([`alhazen::solve::open_backend`], the library's one decision): none for
+/// the CPU; for `auto`, none (with a `RuntimeWarning` that says why) without
+/// a hardware GPU. An error that is not the GPU's absence, such as an
+/// unknown name in `ALHAZEN_BACKEND`, is raised for `auto` too.
 pub fn open_gpu(py: Python<'_>, backend: Backend) -> PyResult<Option<GpuSolver>> {
-    if backend == Backend::Cpu {
-        return Ok(None);
-    }
-    let opened = py.detach(|| catch_unwind(GpuSolver::open));
+    let opened = py
+        .detach(|| catch_unwind(|| alhazen::solve::open_backend(backend, alhazen::Precision::F32)));
     match opened {
-        Ok(Ok(gpu)) => Ok(Some(gpu)),
-        Ok(Err(e)) if backend == Backend::Auto && e.category() == ErrorCategory::NoGpu => {
-            let hint = match e {
-                alhazen::Error::NoAdapter { .. } => format!(" (for the GPU: {NO_ADAPTER_HINT})"),
-                _ => String::new(),
-            };
-            let category = py.get_type::<pyo3::exceptions::PyRuntimeWarning>();
-            warn(
-                py,
-                category.as_any(),
-                &format!("{e}; falling back to the CPU reference{hint}"),
-            )?;
-            Ok(None)
+        Ok(Ok(opened)) => {
+            if let Some(note) = &opened.note {
+                let hint = match &opened.fallback {
+                    Some(alhazen::Error::NoAdapter { .. }) => {
+                        format!(" (for the GPU: {NO_ADAPTER_HINT})")
+                    }
+                    _ => String::new(),
+                };
+                let category = py.get_type::<pyo3::exceptions::PyRuntimeWarning>();
+                warn(py, category.as_any(), &format!("{note}{hint}"))?;
+            }
+            Ok(opened.gpu)
         }
         Ok(Err(e)) => Err(py_err(e)),
         Err(panic) => Err(panic_err(panic)),

@@ -3,12 +3,13 @@
 //! range check.
 
 use glam::DVec3;
-use rayon::prelude::*;
 
 use crate::error::Result;
 use crate::grid::Band;
 use crate::math::reference::{self, Reflection};
-use crate::problem::{BeyondF32, LocalLight, Sphere, Status, local_f32};
+#[cfg(feature = "render")]
+use crate::problem::{BeyondF32, local_f32};
+use crate::problem::{LocalLight, Sphere, Status};
 use crate::shader::variant::Precision;
 use crate::solve::types::{BandLight, BandSolver, Wanted};
 
@@ -51,11 +52,14 @@ pub fn solve_local(
 
 /// World receivers in sphere-local f64, each checked for the f32 kernel's
 /// range ([`local_f32`]); the error gives the first row out of range. Both
-/// passes run on all cores.
+/// passes run on all cores. The maps' points receivers go through it (a
+/// points solve checks each row as it packs it, in `solve::stream`).
+#[cfg(feature = "render")]
 pub(crate) fn local_points(
     sphere: &Sphere,
     points: &[DVec3],
 ) -> std::result::Result<Vec<DVec3>, (usize, BeyondF32)> {
+    use rayon::prelude::*;
     let local: Vec<DVec3> = points.par_iter().map(|&p| sphere.to_local(p)).collect();
     let beyond = local
         .par_iter()

@@ -3,16 +3,14 @@
 use std::time::{Duration, Instant};
 
 use glam::DVec3;
-use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::gpu::GpuSolver;
 use crate::grid::Band;
 use crate::problem::{Setup, StatusCounts};
-use crate::shader::variant::{Precision, Solver};
-use crate::solve::bands::{CpuBands, GpuBands};
-use crate::solve::local::local_points;
-use crate::solve::types::{Backend, BandLight, BandSolver, Normals, Wanted};
+use crate::shader::variant::{LightKind, Output, Precision, ReceiverKind, Solver, Variant};
+use crate::solve::stream::{GpuPoints, Rows, cpu_into, gpu_into};
+use crate::solve::types::{Backend, BandLight, Normals, NormalsMut, Receivers};
 
 /// Results of [`solve`].
 #[derive(Debug, Clone, PartialEq)]
@@ -68,19 +66,29 @@ pub struct SolvedChunk {
 pub struct PointSolve<'a> {
     setup: Setup,
     light: BandLight,
-    solver: Box<dyn BandSolver + Send + 'a>,
+    engine: Engine<'a>,
     precision: Precision,
     rows: usize,
     time: Duration,
+    /// GPU time between the kernel passes' timestamps, summed.
+    kernel_time: Option<Duration>,
     /// The file the receivers come from, named in errors.
     source: Option<std::path::PathBuf>,
+}
+
+/// What solves a [`PointSolve`]'s chunks.
+enum Engine<'a> {
+    /// The kernel: its variant and its parameters, set once.
+    Gpu(Box<GpuPoints<'a>>),
+    /// The fast CPU backend.
+    Cpu,
 }
 
 impl std::fmt::Debug for PointSolve<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("PointSolve")
             .field("setup", &self.setup)
-            .field("backend", &self.solver.backend())
+            .field("backend", &self.backend())
             .field("rows", &self.rows)
             .finish()
     }
@@ -122,20 +130,34 @@ impl<'a> PointSolve<'a> {
             sphere: setup.sphere,
             intensity: 1.0,
         };
-        let solver: Box<dyn BandSolver + Send + 'a> = match (backend, gpu) {
+        let engine = match (backend, gpu) {
             (Backend::Gpu | Backend::Auto, Some(gpu)) => {
-                Box::new(GpuBands::new(gpu, solver).with_precision(precision))
+                let variant = Variant::new(ReceiverKind::Points, &[Output::Mask, Output::Normal])?
+                    .with_light(LightKind::of(&light.light))
+                    .with_solver(solver)
+                    .with_precision(precision);
+                let params = Band::points(Vec::new(), 0).params(
+                    &light.light,
+                    &light.sphere,
+                    light.intensity,
+                );
+                Engine::Gpu(Box::new(GpuPoints {
+                    gpu,
+                    variant,
+                    params,
+                }))
             }
             (Backend::Gpu, None) => return Err(Error::NoGpuGiven),
-            (Backend::Cpu | Backend::Auto, _) => Box::new(CpuBands::at(precision)),
+            (Backend::Cpu | Backend::Auto, _) => Engine::Cpu,
         };
         Ok(PointSolve {
             setup: *setup,
             light,
-            solver,
+            engine,
             precision,
             rows: 0,
             time: Duration::ZERO,
+            kernel_time: None,
             source: None,
         })
     }
@@ -146,47 +168,92 @@ impl<'a> PointSolve<'a> {
         self
     }
 
-    /// Solves the next chunk of world receivers. Rows are numbered on from
-    /// the earlier chunks in errors, e.g. a receiver beyond the f32 range
-    /// (which only the f32 kernel has).
-    pub fn solve_chunk(&mut self, points: &[DVec3]) -> Result<SolvedChunk> {
-        let local = if self.precision == Precision::F32 || self.backend() == Backend::Cpu {
-            local_points(&self.setup.sphere, points).map_err(|(row, e)| {
-                let row = self.rows + row;
-                match &self.source {
-                    Some(path) => Error::bad_file(path, format!("row {row} {e}")),
-                    None => Error::InvalidInput(format!("receiver row {row} {e}")),
-                }
-            })?
-        } else {
-            points
-                .par_iter()
-                .map(|&p| self.setup.sphere.to_local(p))
-                .collect()
-        };
-        let band = Band::points(local, 0);
-        let wanted = Wanted {
-            normal: true,
-            ..Default::default()
+    /// Solves the next chunk of world receivers into the caller's slices:
+    /// `normals` (of [`PointSolve::normal_precision`]: f32 from the f32
+    /// GPU kernel, f64 otherwise) and `status` (codes 0 lit, 1 shadowed,
+    /// 2 inside), one of each per receiver. Each receiver is read once
+    /// from `receivers` and each result written once into the outputs;
+    /// nothing is allocated per call, and the GPU's buffers and pipelines
+    /// are kept in the [`GpuSolver`] from call to call.
+    ///
+    /// A receiver that is not finite is an error naming its row (numbered
+    /// on from the earlier chunks), as is one beyond 1e30 radii for the
+    /// f32 kernel; the f64 kernel and the CPU take any finite distance. On
+    /// an error the outputs are unspecified.
+    ///
+    /// ```
+    /// use alhazen::solve::{NormalsMut, PointSolve, Receivers};
+    /// use alhazen::{Backend, Light, Precision, Setup, Solver, Sphere};
+    /// use glam::DVec3;
+    /// let setup = Setup::new(Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0)?, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
+    /// // Backend::Gpu with Some(&mut gpu) runs the kernel, with f32 normals.
+    /// let mut solve = PointSolve::new(&setup, Backend::Cpu, None, Solver::default())?;
+    /// assert_eq!(solve.normal_precision(), Precision::F64);
+    /// // An (n, 3) float32 array, C order, as numpy holds it.
+    /// let points = [14.0f32, 0.0, 4.0, 10.0, 0.0, -6.0];
+    /// let (mut normals, mut status) = ([0.0f64; 6], [0u8; 2]);
+    /// solve.solve_into(
+    ///     Receivers::F32(points.as_chunks::<3>().0),
+    ///     NormalsMut::F64(normals.as_chunks_mut::<3>().0),
+    ///     &mut status,
+    /// )?;
+    /// assert_eq!(status, [0, 1]);
+    /// assert!((normals[2] - 0.922).abs() < 1e-3 && normals[3].is_nan());
+    /// # Ok::<(), alhazen::Error>(())
+    /// ```
+    pub fn solve_into(
+        &mut self,
+        receivers: Receivers<'_>,
+        normals: NormalsMut<'_>,
+        status: &mut [u8],
+    ) -> Result<()> {
+        let n = receivers.len();
+        if normals.len() != n || status.len() != n {
+            return Err(Error::InvalidInput(format!(
+                "{n} receivers need {n} normals and {n} statuses, given {} and {}",
+                normals.len(),
+                status.len()
+            )));
+        }
+        let want = self.normal_precision();
+        if normals.precision() != want {
+            return Err(Error::InvalidInput(format!(
+                "this solve writes {} normals, given {} ones",
+                want.name(),
+                normals.precision().name()
+            )));
+        }
+        let rows = Rows {
+            source: self.source.as_deref(),
+            first: self.rows,
         };
         let start = Instant::now();
-        let r = self.solver.solve_band(&band, &self.light, wanted)?;
+        let sphere = self.setup.sphere;
+        match (&mut self.engine, normals) {
+            (Engine::Gpu(kernel), normals) => {
+                let stats = gpu_into(kernel, &sphere, receivers, normals, status, rows)?;
+                if let Some(k) = stats.kernel_time {
+                    *self.kernel_time.get_or_insert(Duration::ZERO) += k;
+                }
+            }
+            (Engine::Cpu, NormalsMut::F64(normals)) => {
+                cpu_into(&sphere, &self.light.light, receivers, normals, status, rows)?;
+            }
+            (Engine::Cpu, NormalsMut::F32(_)) => unreachable!("checked against normal_precision"),
+        }
         self.time += start.elapsed();
-        self.rows += points.len();
-        let normals = match self.normal_precision() {
-            // Exact: the f32 values the GPU wrote, widened and narrowed again.
-            Precision::F32 => Normals::F32(
-                r.normal
-                    .par_iter()
-                    .map(|n| n.as_vec3().to_array())
-                    .collect(),
-            ),
-            _ => Normals::F64(r.normal.par_iter().map(|n| n.to_array()).collect()),
-        };
-        Ok(SolvedChunk {
-            normals,
-            status: r.status.par_iter().map(|s| s.code()).collect(),
-        })
+        self.rows += n;
+        Ok(())
+    }
+
+    /// Solves the next chunk of world receivers, into new vectors (see
+    /// [`PointSolve::solve_into`], which writes into the caller's).
+    pub fn solve_chunk(&mut self, points: &[DVec3]) -> Result<SolvedChunk> {
+        let mut normals = Normals::empty(self.normal_precision());
+        normals.resize(points.len());
+        let mut status = vec![0; points.len()];
+        self.solve_into(Receivers::Points(points), normals.as_mut(), &mut status)?;
+        Ok(SolvedChunk { normals, status })
     }
 
     /// Receivers solved so far.
@@ -194,20 +261,32 @@ impl<'a> PointSolve<'a> {
         self.rows
     }
 
-    /// Time spent in [`PointSolve::solve_chunk`]'s solves (upload and
+    /// Time spent in [`PointSolve::solve_into`]'s solves (upload and
     /// readback included for the GPU), summed over the chunks.
     pub fn time(&self) -> Duration {
         self.time
     }
 
+    /// GPU time between the kernel passes' timestamps, summed over the
+    /// chunks: `None` on the CPU, or without timestamp queries.
+    pub fn kernel_time(&self) -> Option<Duration> {
+        self.kernel_time
+    }
+
     /// The backend that runs: [`Backend::Gpu`] or [`Backend::Cpu`].
     pub fn backend(&self) -> Backend {
-        self.solver.backend()
+        match self.engine {
+            Engine::Gpu(_) => Backend::Gpu,
+            Engine::Cpu => Backend::Cpu,
+        }
     }
 
     /// The GPU adapter, for the GPU.
     pub fn adapter(&self) -> Option<String> {
-        self.solver.adapter()
+        match &self.engine {
+            Engine::Gpu(kernel) => Some(kernel.gpu.context.describe()),
+            Engine::Cpu => None,
+        }
     }
 
     /// The element type of the normals this solve gives: f32 from the f32
@@ -261,6 +340,14 @@ pub fn has_f64(gpu: &GpuSolver) -> bool {
         .contains(wgpu::Features::SHADER_F64)
 }
 
+/// The error of an f64 solve on a GPU without `SHADER_F64`.
+pub(crate) fn missing_f64(gpu: &GpuSolver) -> Error {
+    Error::MissingFeature(format!(
+        "SHADER_F64, which --precision f64 on the GPU needs ({})",
+        gpu.context.describe()
+    ))
+}
+
 /// The GPU to use for `precision`: with [`Precision::F64`] an adapter
 /// without `SHADER_F64` is an error ([`Error::MissingFeature`]) for
 /// [`Backend::Gpu`], and for [`Backend::Auto`] is dropped, with that error
@@ -272,10 +359,7 @@ pub fn gpu_for_precision(
 ) -> Result<(Option<GpuSolver>, Option<Error>)> {
     match gpu {
         Some(g) if precision == Precision::F64 && !has_f64(&g) => {
-            let missing = Error::MissingFeature(format!(
-                "SHADER_F64, which the f64 kernel (Precision::F64) needs ({})",
-                g.context.describe()
-            ));
+            let missing = missing_f64(&g);
             if backend == Backend::Auto {
                 Ok((None, Some(missing)))
             } else {
