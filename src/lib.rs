@@ -151,6 +151,7 @@ pub mod grid;
 #[cfg(feature = "render")]
 pub mod io;
 pub mod math;
+pub mod probe;
 mod problem;
 mod progress;
 #[cfg(feature = "render")]
@@ -168,6 +169,8 @@ pub use gpu::device::GpuContext;
 pub use gpu::kernel::{Kernel, KernelBindings};
 pub use gpu::params::KernelParams;
 pub use gpu::runner::GpuSolver;
+pub use probe::ball::ball;
+pub use probe::unwrap::unwrap;
 pub use problem::{Light, LocalLight, LocalPoint, Setup, Sphere, Status, StatusCounts, WorldPoint};
 pub use progress::{NoProgress, Progress};
 pub use shader::variant::{LightKind, Output, Precision, ReceiverKind, Solver, Variant};

@@ -4,5 +4,6 @@
 
 pub(crate) mod chart;
 pub(crate) mod clock;
+pub mod probe;
 pub mod report;
 pub mod stress;
