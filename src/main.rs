@@ -11,6 +11,8 @@ use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
 use glam::DVec3;
 
+mod probe_cli;
+
 use alhazen::io::LiveFiles;
 use alhazen::render::{RenderOptions, render};
 use alhazen::scene::Scene;
@@ -110,6 +112,12 @@ enum Command {
     Render(RenderArgs),
     /// Print the built-in default scene (TOML), a starting point for your own.
     DefaultScene,
+    /// Unwrap photos of a mirrored ball, taken from a finite distance, into
+    /// an equirectangular environment map (EXR), exactly.
+    Unwrap(probe_cli::UnwrapArgs),
+    /// A synthetic photo of a perfect chrome ball in an environment map (the
+    /// inverse of unwrap).
+    Ball(probe_cli::BallArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -547,6 +555,8 @@ fn main() -> ExitCode {
         Some(Command::Report(args)) => run_report(args, cli.verbose),
         Some(Command::Stress(args)) => run_stress(args, cli.verbose),
         Some(Command::Render(args)) => run_render(args.scene.as_ref(), &args.flags, cli.verbose),
+        Some(Command::Unwrap(args)) => probe_cli::run_unwrap(args, cli.verbose),
+        Some(Command::Ball(args)) => probe_cli::run_ball(args),
         Some(Command::DefaultScene) => {
             print!("{}", alhazen::scene::DEFAULT_SCENE_TOML);
             Ok(())

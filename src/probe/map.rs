@@ -25,6 +25,23 @@ pub(crate) fn check_size(what: &str, [w, h]: [u32; 2]) -> Result<()> {
     Ok(())
 }
 
+/// The default map size for a ball of `radius_px` pixels in its photo:
+/// 2:1, its width the power of two nearest π times the radius (the map's
+/// equator then has about as many pixels as the photo has across the
+/// ball's middle), 64 to [`MAX_MAP_SIDE`].
+///
+/// ```
+/// assert_eq!(alhazen::probe::default_map_size(1000.0), [4096, 2048]);
+/// assert_eq!(alhazen::probe::default_map_size(1.0), [64, 32]);
+/// ```
+pub fn default_map_size(radius_px: f64) -> [u32; 2] {
+    let target = (std::f64::consts::PI * radius_px).max(64.0);
+    let w = 2f64
+        .powi(target.log2().round() as i32)
+        .min(f64::from(MAX_MAP_SIDE)) as u32;
+    [w, w / 2]
+}
+
 /// The unit direction of pixel (`i`, `j`) of a map of `size` = [W, H], in
 /// the map's frame.
 ///

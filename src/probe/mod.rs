@@ -37,6 +37,9 @@
 
 pub(crate) mod ball;
 pub(crate) mod camera;
+pub(crate) mod detect;
+#[cfg(feature = "render")]
+pub(crate) mod files;
 pub(crate) mod image;
 pub(crate) mod map;
 pub(crate) mod silhouette;
@@ -44,7 +47,10 @@ pub(crate) mod unwrap;
 
 pub use ball::orthographic_unwrap;
 pub use camera::{Camera, rotation_from_angles, rotation_from_up};
+pub use detect::{Detected, INLIER_PX, detect};
+#[cfg(feature = "render")]
+pub use files::{ImageFormat, read_image, write_image};
 pub use image::Image;
-pub use map::{MAX_MAP_SIDE, map_direction, map_position};
+pub use map::{MAX_MAP_SIDE, default_map_size, map_direction, map_position};
 pub use silhouette::{BallView, Silhouette};
-pub use unwrap::{FAR, MAX_TAPS, Photo, Unwrapped};
+pub use unwrap::{FAR, MAX_TAPS, Photo, Unwrapped, unwrap_in};

@@ -25,7 +25,7 @@ use crate::probe::silhouette::Silhouette;
 use crate::problem::{Light, Setup, Status};
 use crate::shader::variant::{Precision, Solver};
 use crate::solve::types::Backend;
-use crate::solve::{BandLight, BandSolver, CpuBands, GpuBands, Wanted};
+use crate::solve::{BandLight, BandSolver, CpuBands, GpuBands, Wanted, has_f64};
 
 /// Distance of the map's receivers from the ball, in radii.
 pub const FAR: f64 = 1e20;
@@ -187,6 +187,40 @@ pub fn unwrap(
     backend: Backend,
     gpu: Option<&mut GpuSolver>,
 ) -> Result<Unwrapped> {
+    unwrap_in(photos, size, backend, gpu, None)
+}
+
+/// [`unwrap`] with the GPU kernel's precision chosen: `Some(F32)` the f32
+/// kernel, `Some(F64)` the f64 end-to-end kernel (which needs the
+/// adapter's `SHADER_F64`, else [`Error::MissingFeature`]), `None` the
+/// f64 kernel where the adapter has `SHADER_F64` and the f32 one
+/// elsewhere, as [`unwrap`] does. The CPU is f64 in any case.
+///
+/// The f32 kernel's normals carry its rounding, about 1e-7 rad, which
+/// moves a photo point by up to 1e-7 ball radii: invisible in the middle
+/// of the ball, but at its rim, where a photo pixel spans a wide arc of
+/// directions, up to 2e-5 in value on a direction-coded photo (measured
+/// in `tests/unwrap.rs`). The f64 kernel matches the CPU to 1e-6 there.
+///
+/// ```
+/// use alhazen::probe::{BallView, Camera, Image, Photo, unwrap_in};
+/// use alhazen::{Backend, Precision};
+/// let env = Image::new(8, 4, 3, vec![0.5; 96])?;
+/// let camera = Camera::new(64, 64, 110.0)?;
+/// let view = BallView::on_axis(4.0)?;
+/// let image = alhazen::ball(&env, &view, &camera)?;
+/// let photos = [Photo { image: &image, camera, ball: view.silhouette(&camera)? }];
+/// let cpu = unwrap_in(&photos, [16, 8], Backend::Cpu, None, Some(Precision::F32))?;
+/// assert_eq!(cpu.backend, Backend::Cpu);
+/// # Ok::<(), alhazen::Error>(())
+/// ```
+pub fn unwrap_in(
+    photos: &[Photo<'_>],
+    size: [u32; 2],
+    backend: Backend,
+    gpu: Option<&mut GpuSolver>,
+    precision: Option<Precision>,
+) -> Result<Unwrapped> {
     check_size("map size", size)?;
     if photos.is_empty() {
         return Err(Error::InvalidInput(
@@ -200,7 +234,18 @@ pub fn unwrap(
         .collect::<Result<_>>()?;
     let mut solver: Box<dyn BandSolver + '_> = match (backend, gpu) {
         (Backend::Gpu | Backend::Auto, Some(gpu)) => {
-            Box::new(GpuBands::new(gpu, Solver::default()))
+            let precision = precision.unwrap_or(if has_f64(gpu) {
+                Precision::F64
+            } else {
+                Precision::F32
+            });
+            if precision == Precision::F64 && !has_f64(gpu) {
+                return Err(Error::MissingFeature(format!(
+                    "SHADER_F64, which the f64 kernel needs ({})",
+                    gpu.context.describe()
+                )));
+            }
+            Box::new(GpuBands::new(gpu, Solver::default()).with_precision(precision))
         }
         (Backend::Gpu, None) => {
             return Err(Error::NoAdapter {
