@@ -23,12 +23,13 @@ pub struct CameraFlags {
     #[arg(
         long,
         value_delimiter = ',',
+        allow_negative_numbers = true,
         conflicts_with = "fov",
         required_unless_present = "fov"
     )]
     focal: Vec<f64>,
     /// Horizontal field of view in degrees, f = (W/2)/tan(fov/2) (one, or one per photo).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     fov: Vec<f64>,
     /// Yaw of the camera in the map's frame, degrees, + turns left (none, or one per photo).
     #[arg(long, allow_hyphen_values = true)]

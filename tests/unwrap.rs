@@ -180,7 +180,7 @@ fn two_shots_ninety_degrees_apart_fill_each_others_blind_cone() {
 }
 
 #[test]
-fn the_silhouette_is_found_within_half_a_pixel() {
+fn the_silhouette_is_found_within_a_tenth_of_a_pixel() {
     let env = direction_coded([1024, 512]);
     for (distance, w, h, fill) in [
         (4.0, 640, 480, 0.4),
@@ -195,7 +195,8 @@ fn the_silhouette_is_found_within_half_a_pixel() {
         let off = (found.silhouette.centre() - exact.centre()).length();
         let dr = (found.silhouette.major() - exact.major()).abs();
         eprintln!("D = {distance}: centre off by {off:.4} px, radius by {dr:.4} px, {found:?}");
-        assert!(off < 0.5 && dr < 0.5, "D = {distance}: {off} {dr}");
+        // The issue asks for 0.5 px; measured under 0.05.
+        assert!(off < 0.1 && dr < 0.1, "D = {distance}: {off} {dr}");
     }
     // A photo with no ball in it.
     let blank = Image::zeros(64, 64, 3).unwrap();

@@ -100,7 +100,7 @@ fn edges(image: &Image) -> Vec<Edge> {
             };
             let step = DVec2::new(sx as f64, sy as f64);
             found.push(Edge {
-                at: DVec2::new(x as f64 + 0.5, y as f64 + 0.5) - t * step,
+                at: DVec2::new(x as f64 + 0.5, y as f64 + 0.5) + t * step,
                 normal: n,
             });
         }
