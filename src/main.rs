@@ -169,6 +169,19 @@ struct RenderFlags {
     /// Override the scene's GPU precision: f32, or f64 end to end (needs SHADER_F64).
     #[arg(long)]
     precision: Option<Precision>,
+    /// Map files: png (pictures, the default), exr (the data as 32-bit
+    /// float channels, one NAME.exr per set and light), or png,exr.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "png")]
+    format: Vec<MapFormat>,
+}
+
+/// `--format`: what `render` writes the maps as.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum MapFormat {
+    /// PNG pictures with keys.
+    Png,
+    /// 32-bit float OpenEXR data.
+    Exr,
 }
 
 #[derive(Debug, clap::Args)]
@@ -456,6 +469,8 @@ fn run_render(scene: Option<&PathBuf>, args: &RenderFlags, verbose: bool) -> any
     let mut options = RenderOptions::new(out);
     options.live = Arc::clone(&LIVE);
     options.npz = args.npz;
+    options.maps = args.format.contains(&MapFormat::Png);
+    options.exr = args.format.contains(&MapFormat::Exr);
     options.backend = backend_arg;
     if let Some(bar) = Bar::on_terminal("receivers")? {
         options.progress = bar;

@@ -18,12 +18,14 @@
 //! With several lights, every per-light map is `NAME.lightK.OUTPUT.png`
 //! (K from 1), and `NAME.irradiance.png` is the irradiance summed over the
 //! lights (incoherent light adds). `--npz` adds `NAME.npz` (or
-//! `NAME.lightK.npz`) per light. Points sets have no raster: they give
+//! `NAME.lightK.npz`) per light, and `--format exr` `NAME.exr` (or
+//! `NAME.lightK.exr`), the same data as 32-bit float channels. Points sets have no raster: they give
 //! statistics and, with `--npz`, arrays. All files are written atomically.
 
 pub(crate) mod arrays;
 pub(crate) mod bands;
 pub(crate) mod canvas;
+pub(crate) mod exr;
 pub(crate) mod key;
 pub(crate) mod labels;
 pub(crate) mod maps;
@@ -63,6 +65,7 @@ pub use summary::{
 
 use arrays::NpzFiles;
 use bands::Bands;
+use exr::ExrFiles;
 use maps::MapSet;
 use paint::LightResults;
 use plan::Plan;
@@ -286,6 +289,7 @@ impl Renderer<'_, '_> {
             grid.kind,
             [grid.height as u64, grid.width as u64],
         )?;
+        let mut exr = ExrFiles::create(plan, name, grid.width, grid.height, self.options.exr)?;
         let maps = MapSet::new(self.scene, plan, spec, &grid, painters)?;
         let (written, png_time) = maps.stream(&self.options.live, |rows| {
             // Band k is coloured and encoded on another thread while band
@@ -302,7 +306,7 @@ impl Renderer<'_, '_> {
                     &grid,
                     &mut stats,
                     multi.then_some(&mut total),
-                    &mut npz,
+                    (&mut npz, &mut exr),
                     &tx,
                 );
                 drop(tx);
@@ -316,6 +320,9 @@ impl Renderer<'_, '_> {
         self.times.png_s += png_time.as_secs_f64();
         let mut written = written;
         written.extend(self.finish_npz(npz)?);
+        let t = Instant::now();
+        written.extend(exr.finish(&self.options.live)?);
+        self.times.exr_s += t.elapsed().as_secs_f64();
         self.files.extend(written.iter().cloned());
         Ok(SetSummary {
             name: name.to_string(),
@@ -335,7 +342,7 @@ impl Renderer<'_, '_> {
         grid: &Grid,
         stats: &mut [LightStats],
         mut total: Option<&mut ValueRange>,
-        npz: &mut NpzFiles,
+        (npz, exr): (&mut NpzFiles, &mut ExrFiles),
         painter: &SyncSender<(Band, Vec<LightResults>)>,
     ) -> Result<()> {
         let plan = self.plan;
@@ -356,6 +363,9 @@ impl Renderer<'_, '_> {
             let t = Instant::now();
             npz.append(plan, &band, &results)?;
             self.times.npz_s += t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            exr.append(&band, &results)?;
+            self.times.exr_s += t.elapsed().as_secs_f64();
             if painter.send((band, results)).is_err() {
                 // The painter failed; its error is the one to report.
                 break;

@@ -27,6 +27,10 @@ pub struct RenderOptions {
     /// `summary.json` and, with [`RenderOptions::npz`], the arrays: what the
     /// Python package's `render` does when it is given no `out`.
     pub maps: bool,
+    /// Also write each grid's data as a 32-bit float OpenEXR per light
+    /// (`NAME.exr`): normal as RGB, the mask as A, and the status,
+    /// irradiance, path length, incidence and point as channels of their own.
+    pub exr: bool,
     /// Overrides the scene's backend.
     pub backend: Option<Backend>,
     /// Told of the work in all, and of each band solved.
@@ -45,6 +49,7 @@ impl std::fmt::Debug for RenderOptions {
             .field("out_dir", &self.out_dir)
             .field("npz", &self.npz)
             .field("maps", &self.maps)
+            .field("exr", &self.exr)
             .field("backend", &self.backend)
             .field("band_receivers", &self.band_receivers)
             .finish_non_exhaustive()
@@ -58,6 +63,7 @@ impl RenderOptions {
             out_dir: out_dir.into(),
             npz: false,
             maps: true,
+            exr: false,
             backend: None,
             progress: Arc::new(NoProgress),
             band_receivers: BAND_RECEIVERS,

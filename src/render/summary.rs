@@ -241,6 +241,8 @@ pub struct RenderTimes {
     pub png_s: f64,
     /// Raw arrays (`--npz`).
     pub npz_s: f64,
+    /// Float maps (`--format exr`).
+    pub exr_s: f64,
 }
 
 /// Everything a render reports.
