@@ -8,6 +8,8 @@ reaches S leaves it, or says that S is shadowed or inside the sphere.
 * :func:`solve` solves once; :class:`Solver` keeps the GPU device and its
   compiled pipelines across calls (use it when you solve more than once).
 * :func:`render` renders a scene file's highlight maps and returns its arrays.
+* :func:`unwrap` turns photos of a mirrored ball into an environment map,
+  exactly; :func:`ball` makes a synthetic photo of one.
 
 The results are those of ``alhazen solve`` on the same backend, bit for bit:
 the same library does the work. Bad input raises ``ValueError`` with the
@@ -25,8 +27,18 @@ from typing import Any
 import numpy as np
 
 from . import _alhazen
+from ._probe import ball, unwrap
 
-__all__ = ["Solver", "solve", "render", "STATUS_LIT", "STATUS_SHADOWED", "STATUS_INSIDE"]
+__all__ = [
+    "Solver",
+    "solve",
+    "render",
+    "unwrap",
+    "ball",
+    "STATUS_LIT",
+    "STATUS_SHADOWED",
+    "STATUS_INSIDE",
+]
 
 #: ``status`` code of a receiver that sees the reflected light.
 STATUS_LIT = 0

@@ -58,3 +58,4 @@ def render(
     backend: Backend = "gpu",
 ) -> dict[str, Any]:
     """{"summary": dict, NAME[.lightK]: {array name: ndarray}}; see help(alhazen.render)."""
+from ._probe import ball as ball, unwrap as unwrap

@@ -31,3 +31,21 @@ def render(
     resolution: list[int] | None,
     backend: str,
 ) -> tuple[str, list[str]]: ...
+
+def probe_unwrap(
+    photos: list[npt.NDArray[np.float32]],
+    balls: list[list[float]],
+    focals: list[float | None],
+    fovs: list[float | None],
+    angles: list[tuple[float, float, float]],
+    size: tuple[int, int] | None,
+    backend: str,
+) -> npt.NDArray[np.float32]: ...
+def probe_ball(
+    env: npt.NDArray[np.float32],
+    distance: float,
+    focal: float | None,
+    fov: float | None,
+    angles: tuple[float, float, float],
+    size: tuple[int, int],
+) -> npt.NDArray[np.float32]: ...

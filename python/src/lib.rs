@@ -20,6 +20,8 @@
 //! failure), with the library's message, which is what the CLI prints after
 //! `error: `.
 
+mod probe;
+
 use std::ops::Range;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
@@ -386,6 +388,8 @@ fn render(
 fn _alhazen(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySolver>()?;
     m.add_function(wrap_pyfunction!(render, m)?)?;
+    m.add_function(wrap_pyfunction!(probe::probe_unwrap, m)?)?;
+    m.add_function(wrap_pyfunction!(probe::probe_ball, m)?)?;
     m.add("CHUNK_ROWS", CHUNK)?;
     Ok(())
 }
