@@ -4,9 +4,14 @@
 //!
 //! ```sh
 //! cargo run --release --example unwrap_accuracy -- [--photo 2048] [--map 2048x1024] [--cpu] [--distances 3,5,10,20]
+//! cargo run --release --example unwrap_accuracy -- --circle
 //! ```
+//!
+//! `--circle` prints instead the error of reading an off-axis ball's
+//! elliptical outline as a circle.
 
-use alhazen::eval::probe::{RIM_PX, direction_coded, round_trip};
+use alhazen::eval::probe::{RIM_PX, circle_approximation, direction_coded, round_trip};
+use alhazen::probe::Camera;
 use alhazen::{Backend, GpuSolver};
 
 fn main() -> anyhow::Result<()> {
@@ -30,6 +35,29 @@ fn main() -> anyhow::Result<()> {
         Some(v) => v.split(',').map(str::parse).collect::<Result<_, _>>()?,
         None => vec![3.0, 5.0, 10.0, 20.0],
     };
+    if args.iter().any(|a| a == "--circle") {
+        let camera = Camera::from_fov(6000, 4000, 60.0)?;
+        println!(
+            "6000 x 4000 photo, 60° horizontal field of view; a ball of α = 5.74° (10 radii away) read as the circle of its outline's centre and mean radius"
+        );
+        println!(
+            "| off axis | outline a × b | circle's mismatch | direction error p99 | median | max |"
+        );
+        println!("|---|---|---|---|---|---|");
+        for beta in [0.0, 5.0, 10.0, 20.0, 25.0] {
+            let c = circle_approximation(&camera, 5.739170477266787, beta)?;
+            println!(
+                "| {beta}° | {:.1} × {:.1} px | {:.2} px | {:.2e} rad | {:.2e} rad | {:.2e} rad |",
+                c.semi_axes[0],
+                c.semi_axes[1],
+                c.mismatch_px,
+                c.error.p99,
+                c.error.median,
+                c.error.max
+            );
+        }
+        return Ok(());
+    }
     let (backend, mut gpu) = if args.iter().any(|a| a == "--cpu") {
         (Backend::Cpu, None)
     } else {

@@ -139,6 +139,9 @@ mod docs {
     mod gnss_r {}
     #[doc = include_str!("../docs/performance.md")]
     mod performance {}
+    #[cfg(feature = "render")]
+    #[doc = include_str!("../docs/unwrap.md")]
+    mod unwrap {}
 }
 
 #[cfg(feature = "render")]

@@ -164,3 +164,81 @@ pub fn round_trip(
         backend: exact.backend,
     })
 }
+
+/// The error of the circle approximation off the optical axis: a ball at
+/// angle `off_axis_deg` from the axis (along +x), `view`'s angular radius,
+/// whose exact outline is an ellipse, read instead as the circle a user
+/// would mark (the ellipse's centre, radius (a + b)/2).
+#[derive(Debug, Clone, Serialize)]
+pub struct CircleApproximation {
+    /// Angle of the ball's centre from the optical axis, degrees.
+    pub off_axis_deg: f64,
+    /// The exact outline's semi-axes, pixels.
+    pub semi_axes: [f64; 2],
+    /// [`crate::probe::Silhouette::mismatch`] of the circle, pixels.
+    pub mismatch_px: f64,
+    /// The angle between the directions the circle's sphere and the exact
+    /// sphere give each photo pixel that shows the ball more than
+    /// [`RIM_PX`] inside its outline (radians).
+    pub error: ErrorStats,
+}
+
+/// The reflected direction of the ray through `(u, v)` on the unit
+/// sphere of `view`, if the ray meets it.
+fn reflected(camera: &Camera, view: &BallView, u: f64, v: f64) -> Option<DVec3> {
+    let ray = camera.ray(u, v);
+    let centre = view.direction * view.distance();
+    let p = crate::probe::ball::first_hit(ray, centre)?;
+    let n = p - centre;
+    Some(ray - 2.0 * ray.dot(n) * n)
+}
+
+/// [`CircleApproximation`] in `camera`'s photo for a ball of angular
+/// radius `alpha_deg` at `off_axis_deg` from the axis.
+pub fn circle_approximation(
+    camera: &Camera,
+    alpha_deg: f64,
+    off_axis_deg: f64,
+) -> Result<CircleApproximation> {
+    let b = off_axis_deg.to_radians();
+    let view = BallView {
+        direction: DVec3::new(b.sin(), 0.0, -b.cos()),
+        angular_radius: alpha_deg.to_radians(),
+    };
+    let exact = view.silhouette(camera)?;
+    let (major, minor) = (exact.major(), exact.minor());
+    let circle = crate::probe::Silhouette::Circle {
+        centre: exact.centre().to_array(),
+        radius: (major + minor) / 2.0,
+    };
+    let approx = circle.view(camera)?;
+    let c = exact.centre();
+    let reach = major.ceil() as i64 + 2;
+    let mut errors = Vec::new();
+    for dj in -reach..=reach {
+        for di in -reach..=reach {
+            let (u, v) = (
+                (c.x + di as f64).floor() + 0.5,
+                (c.y + dj as f64).floor() + 0.5,
+            );
+            let inside = [(RIM_PX, 0.0), (-RIM_PX, 0.0), (0.0, RIM_PX), (0.0, -RIM_PX)]
+                .iter()
+                .all(|(du, dv)| reflected(camera, &view, u + du, v + dv).is_some());
+            if !inside {
+                continue;
+            }
+            if let (Some(d), Some(a)) = (
+                reflected(camera, &view, u, v),
+                reflected(camera, &approx, u, v),
+            ) {
+                errors.push(angle_between(d, a));
+            }
+        }
+    }
+    Ok(CircleApproximation {
+        off_axis_deg,
+        semi_axes: [major, minor],
+        mismatch_px: circle.mismatch(camera)?,
+        error: ErrorStats::from_values(&errors),
+    })
+}
