@@ -51,6 +51,40 @@ fn round_trip_at_2048_on_the_gpu_meets_the_bounds() {
     }
 }
 
+/// The round trip on the CPU (f64), which runs without a GPU too, at a
+/// size a debug build does in seconds: 512² photos into 512 × 256 maps.
+/// Bilinear sampling of a coarser photo gives larger errors than at 2048;
+/// the bounds sit at the measured level with a margin.
+#[test]
+fn round_trip_at_512_on_the_cpu_meets_its_bounds() {
+    let env = direction_coded([2048, 1024]);
+    for distance in [4.0] {
+        let r = round_trip(&env, distance, 512, [512, 256], Backend::Cpu, None).unwrap();
+        eprintln!("{r:?}");
+        assert_eq!(r.backend, Backend::Cpu);
+        assert!(
+            r.exact.p99 <= P99_512,
+            "D = {distance}: p99 {}",
+            r.exact.p99
+        );
+        assert!(
+            r.exact.median <= MEDIAN_512,
+            "D = {distance}: median {}",
+            r.exact.median
+        );
+        assert_eq!(
+            (r.seen_in_blind_cone, r.unseen_outside),
+            (0, 0),
+            "D = {distance}"
+        );
+    }
+}
+
+/// Measured 6.4e-4 at D = 4 (7.1e-4 at D = 10).
+const P99_512: f64 = 1.5e-3;
+/// Measured 2.1e-5 at D = 4 (2.0e-5 at D = 10).
+const MEDIAN_512: f64 = 5e-5;
+
 /// A small photo and map for the comparisons below.
 fn small_photo(distance: f64, side: u32) -> (Image, Camera, Silhouette) {
     let env = direction_coded([1024, 512]);

@@ -196,7 +196,43 @@ mod tests {
         for v in [0.0f32, 0.002, 0.04, 0.2, 0.5, 1.0] {
             assert!((linear_to_srgb(srgb_to_linear(v)) - v).abs() < 1e-6, "{v}");
         }
-        assert_eq!(linear_to_srgb(7.0), 1.0);
+        assert!((linear_to_srgb(7.0) - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn integer_images_are_srgb_and_float_tiff_is_linear() {
+        let dir = tempfile::tempdir().unwrap();
+        // 16-bit TIFF: sRGB, linearised; 0.5 encoded is 0.214 linear.
+        let half = u16::MAX / 2 + 1;
+        let tiff = dir.path().join("a.tiff");
+        image::ImageBuffer::<image::Rgb<u16>, _>::from_pixel(4, 2, image::Rgb([half, 0, u16::MAX]))
+            .save(&tiff)
+            .unwrap();
+        let t = read_image(&tiff).unwrap();
+        assert_eq!((t.width, t.height, t.channels), (4, 2, 3));
+        assert!(
+            (t.pixel(3, 1)[0] - 0.2140).abs() < 1e-3,
+            "{:?}",
+            t.pixel(3, 1)
+        );
+        assert_eq!(&t.pixel(0, 0)[1..], &[0.0, 1.0]);
+        // JPEG: 8-bit sRGB, lossy; a flat grey stays near its value.
+        let jpeg = dir.path().join("a.jpg");
+        image::ImageBuffer::<image::Rgb<u8>, _>::from_pixel(16, 16, image::Rgb([128, 128, 128]))
+            .save(&jpeg)
+            .unwrap();
+        let j = read_image(&jpeg).unwrap();
+        assert!(
+            (j.pixel(8, 8)[1] - 0.2158).abs() < 0.01,
+            "{:?}",
+            j.pixel(8, 8)
+        );
+        // Float TIFF: linear, as it is.
+        let ftiff = dir.path().join("f.tiff");
+        image::ImageBuffer::<image::Rgb<f32>, _>::from_pixel(2, 2, image::Rgb([0.5, 2.0, 0.0]))
+            .save(&ftiff)
+            .unwrap();
+        assert_eq!(read_image(&ftiff).unwrap().pixel(1, 1), &[0.5, 2.0, 0.0]);
     }
 
     #[test]

@@ -198,12 +198,7 @@ fn write_exr(
         .iter()
         .map(|c| ChannelDescription::new(c.name(), SampleType::F32, true))
         .collect();
-    let header = Header::new(
-        "alhazen".try_into().map_err(std::io::Error::other)?,
-        (width, height),
-        list,
-    )
-    .with_encoding(
+    let header = Header::new("alhazen".into(), (width, height), list).with_encoding(
         Compression::ZIP16,
         exr::meta::BlockDescription::ScanLines,
         LineOrder::Increasing,
