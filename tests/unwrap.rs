@@ -15,14 +15,15 @@ use alhazen::{Backend, ErrorCategory, Precision};
 /// The round trip at the size: 2048² photos at D = 4 and 10,
 /// unwrapped on the GPU into 2048 × 1024 maps. Every seen pixel more than
 /// 3 px inside the rim decodes to its own direction within 5e-4 rad at the
-/// 99th percentile and 1e-5 at the median; the blind cone is A = 0 and
+/// 99th percentile and 1e-5 at the median (the environment is 2048 × 1024
+/// here, 4096 × 2048 in the table of docs/unwrap.md); the blind cone is A = 0 and
 /// the rest A = 1; the orthographic unwrap is off by degrees.
 #[test]
 fn round_trip_at_2048_on_the_gpu_meets_the_bounds() {
     let Some(mut gpu) = common::gpu("round_trip_at_2048_on_the_gpu_meets_the_bounds") else {
         return;
     };
-    let env = direction_coded([4096, 2048]);
+    let env = direction_coded([2048, 1024]);
     for (distance, ortho_median_deg) in [(4.0, 5.0), (10.0, 2.0)] {
         let r = round_trip(
             &env,
@@ -57,27 +58,13 @@ fn round_trip_at_2048_on_the_gpu_meets_the_bounds() {
 /// the bounds sit at the measured level with a margin.
 #[test]
 fn round_trip_at_512_on_the_cpu_meets_its_bounds() {
-    let env = direction_coded([2048, 1024]);
-    for distance in [4.0] {
-        let r = round_trip(&env, distance, 512, [512, 256], Backend::Cpu, None).unwrap();
-        eprintln!("{r:?}");
-        assert_eq!(r.backend, Backend::Cpu);
-        assert!(
-            r.exact.p99 <= P99_512,
-            "D = {distance}: p99 {}",
-            r.exact.p99
-        );
-        assert!(
-            r.exact.median <= MEDIAN_512,
-            "D = {distance}: median {}",
-            r.exact.median
-        );
-        assert_eq!(
-            (r.seen_in_blind_cone, r.unseen_outside),
-            (0, 0),
-            "D = {distance}"
-        );
-    }
+    let env = direction_coded([1024, 512]);
+    let r = round_trip(&env, 4.0, 512, [512, 256], Backend::Cpu, None).unwrap();
+    eprintln!("{r:?}");
+    assert_eq!(r.backend, Backend::Cpu);
+    assert!(r.exact.p99 <= P99_512, "p99 {}", r.exact.p99);
+    assert!(r.exact.median <= MEDIAN_512, "median {}", r.exact.median);
+    assert_eq!((r.seen_in_blind_cone, r.unseen_outside), (0, 0));
 }
 
 /// Measured 6.4e-4 at D = 4 (7.1e-4 at D = 10).

@@ -11,6 +11,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::gpu::GpuSolver;
 use crate::math::compare::{ErrorStats, angle_between};
+use crate::probe::ball::reflected_ray;
 use crate::probe::{BallView, Camera, Image, Photo, map_direction, orthographic_unwrap};
 use crate::solve::types::Backend;
 
@@ -120,13 +121,13 @@ pub fn round_trip(
         f64::from(photo) / 2.0 + radius_px - RIM_PX,
         f64::from(photo) / 2.0,
     );
-    let hit = crate::probe::ball::first_hit(edge, centre).ok_or_else(|| {
-        Error::InvalidInput(format!(
-            "a {photo} px photo leaves no pixel {RIM_PX} px inside the rim"
-        ))
-    })?;
-    let n = hit - centre;
-    let limit = (edge - 2.0 * edge.dot(n) * n).angle_between(DVec3::Z);
+    let limit = reflected_ray(edge, centre)
+        .ok_or_else(|| {
+            Error::InvalidInput(format!(
+                "a {photo} px photo leaves no pixel {RIM_PX} px inside the rim"
+            ))
+        })?
+        .angle_between(DVec3::Z);
     let alpha = view.angular_radius;
     let margin = 2.0 * std::f64::consts::PI / f64::from(map[0]) * 2.0;
     let [w, h] = map;
@@ -186,11 +187,7 @@ pub struct CircleApproximation {
 /// The reflected direction of the ray through `(u, v)` on the unit
 /// sphere of `view`, if the ray meets it.
 fn reflected(camera: &Camera, view: &BallView, u: f64, v: f64) -> Option<DVec3> {
-    let ray = camera.ray(u, v);
-    let centre = view.direction * view.distance();
-    let p = crate::probe::ball::first_hit(ray, centre)?;
-    let n = p - centre;
-    Some(ray - 2.0 * ray.dot(n) * n)
+    reflected_ray(camera.ray(u, v), view.direction * view.distance())
 }
 
 /// [`CircleApproximation`] in `camera`'s photo for a ball of angular

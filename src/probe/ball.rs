@@ -6,11 +6,12 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::probe::camera::Camera;
 use crate::probe::image::Image;
 use crate::probe::map::{check_size, map_direction, map_position};
 use crate::probe::silhouette::{BallView, Silhouette};
+use crate::probe::unwrap::check_photo;
 
 /// The first point where the unit ray `ray` from the origin meets the unit
 /// sphere centred at `centre`, if it does.
@@ -24,6 +25,14 @@ pub(crate) fn first_hit(ray: DVec3, centre: DVec3) -> Option<DVec3> {
     // The near root, without the cancellation of b − √disc.
     let t = c / (b + disc.sqrt());
     Some(t * ray)
+}
+
+/// The direction the unit ray `ray` from the origin leaves in after its
+/// mirror reflection off the unit sphere centred at `centre`, if it meets
+/// it.
+pub(crate) fn reflected_ray(ray: DVec3, centre: DVec3) -> Option<DVec3> {
+    let n = first_hit(ray, centre)? - centre;
+    Some(ray - 2.0 * ray.dot(n) * n)
 }
 
 /// A photo of a perfect mirrored ball seen as `view` by `camera`, in the
@@ -56,11 +65,9 @@ pub fn ball(env: &Image, view: &BallView, camera: &Camera) -> Result<Image> {
     data.par_chunks_mut(w * 4).enumerate().for_each(|(j, row)| {
         for (i, pixel) in row.chunks_mut(4).enumerate() {
             let ray = camera.ray(i as f64 + 0.5, j as f64 + 0.5);
-            let Some(p) = first_hit(ray, centre) else {
+            let Some(reflected) = reflected_ray(ray, centre) else {
                 continue;
             };
-            let n = p - centre;
-            let reflected = ray - 2.0 * ray.dot(n) * n;
             let at = map_position(size, camera.rotation * reflected);
             let rgb = env.bilinear_wrapped(at.x, at.y);
             pixel.copy_from_slice(&[rgb[0] as f32, rgb[1] as f32, rgb[2] as f32, 1.0]);
@@ -94,13 +101,7 @@ pub fn orthographic_unwrap(
     size: [u32; 2],
 ) -> Result<Image> {
     check_size("map size", size)?;
-    if (photo.width, photo.height) != (camera.width, camera.height) {
-        return Err(Error::InvalidInput(format!(
-            "the photo is {} x {} but its camera {} x {}",
-            photo.width, photo.height, camera.width, camera.height
-        )));
-    }
-    photo.check_finite("photo")?;
+    check_photo(photo, camera, "photo")?;
     ball.check(camera)?;
     let (centre, r) = (ball.centre(), ball.minor());
     let [w, h] = size;

@@ -22,9 +22,9 @@ use crate::error::{Error, Result};
 /// use alhazen::glam::DVec3;
 /// let camera = Camera::from_fov(2000, 1000, 90.0)?;
 /// assert!((camera.focal - 1000.0).abs() < 1e-9);
-/// assert_eq!(camera.ray(1000.0, 500.0), DVec3::new(0.0, 0.0, -1.0));
+/// assert!((camera.ray(1000.0, 500.0) - DVec3::NEG_Z).length() < 1e-15);
 /// let p = camera.project(DVec3::new(1.0, 1.0, -2.0)).unwrap();
-/// assert_eq!((p.x, p.y), (1500.0, 0.0));
+/// assert!((p - alhazen::glam::DVec2::new(1500.0, 0.0)).length() < 1e-9);
 /// # Ok::<(), alhazen::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]

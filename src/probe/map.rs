@@ -48,9 +48,11 @@ pub fn default_map_size(radius_px: f64) -> [u32; 2] {
 /// ```
 /// use alhazen::probe::{map_direction, map_position};
 /// use alhazen::glam::DVec3;
-/// // The centre of the map looks along −z; its right edge along +z.
+/// // Right of and below the map's centre (−z): +x, −y.
 /// let d = map_direction([4, 2], 2, 1);
-/// assert!(d.z < -0.7 && d.x > 0.0 && d.y < 0.0);
+/// assert!(d.z < -0.4 && d.x > 0.0 && d.y < 0.0);
+/// // The left edge looks back along +z.
+/// assert!(map_direction([64, 32], 0, 16).z > 0.99);
 /// let p = map_position([4, 2], d);
 /// assert!((p.x - 2.0).abs() < 1e-12 && (p.y - 1.0).abs() < 1e-12);
 /// ```

@@ -34,6 +34,18 @@ pub const FAR: f64 = 1e20;
 /// antialiasing, see [`unwrap`]).
 pub const MAX_TAPS: u32 = 8;
 
+/// Fails, naming `what`, unless `image` has `camera`'s size and only
+/// finite samples.
+pub(crate) fn check_photo(image: &Image, camera: &Camera, what: &str) -> Result<()> {
+    if (image.width, image.height) != (camera.width, camera.height) {
+        return Err(Error::InvalidInput(format!(
+            "{what}: the image is {} x {} but its camera {} x {}",
+            image.width, image.height, camera.width, camera.height
+        )));
+    }
+    image.check_finite(what)
+}
+
 /// One photo of the ball: its pixels, its camera (with its orientation in
 /// the map's frame) and the ball's silhouette in it.
 #[derive(Debug, Clone, Copy)]
@@ -70,20 +82,8 @@ impl<'a> Prepared<'a> {
             Error::InvalidInput(m) => Error::InvalidInput(format!("photo {}: {m}", index + 1)),
             e => e,
         };
-        let (image, camera) = (photo.image, photo.camera);
-        if (image.width, image.height) != (camera.width, camera.height) {
-            return Err(Error::InvalidInput(format!(
-                "photo {}: the image is {} x {} but its camera {} x {}",
-                index + 1,
-                image.width,
-                image.height,
-                camera.width,
-                camera.height
-            )));
-        }
-        image
-            .check_finite(&format!("photo {}", index + 1))
-            .map_err(name)?;
+        let camera = photo.camera;
+        check_photo(photo.image, &camera, &format!("photo {}", index + 1))?;
         let view = photo.ball.view(&camera).map_err(name)?;
         let sphere = view.sphere()?;
         let setup = Setup::new(sphere, Light::Point(DVec3::ZERO))?;
