@@ -36,6 +36,9 @@
 //! * [`grid::Grid`]: plane and environment grids generated in the shader.
 //! * [`math`]: the kernel's CPU twin ([`math::twin`]) and the fast f64
 //!   reference ([`math::reference`]).
+//! * [`unwrap()`] and [`ball()`]: mirror-ball light probes, a photo of a
+//!   chrome ball taken from a finite distance unwrapped exactly into an
+//!   environment map, and back; the conventions are in [`probe`].
 //! * With the `render` feature, `render::render` turns a
 //!   `scene::Scene` (TOML) into highlight maps; with `eval`, the stress
 //!   suite (`eval::stress`) and the report (`eval::report`).
@@ -48,13 +51,13 @@
 //! | feature | default | what it adds | dependencies it brings |
 //! |---|---|---|---|
 //! | `cli` | yes | the `alhazen` binary; implies `render` and `eval` | clap, indicatif, anyhow, env_logger, signal-hook |
-//! | `render` | with `cli` | `render`, `scene`, `io` (`.npy` in, `.npz` out, all-or-nothing writes), `batch` | serde_json, toml, npyz, png, colorous, font8x8, tempfile |
+//! | `render` | with `cli` | `render`, `scene`, `io` (`.npy` in, `.npz` out, all-or-nothing writes), `batch`, the image files of [`probe`] | serde_json, toml, npyz, png, colorous, font8x8, tempfile, image, exr |
 //! | `eval` | with `cli` | `eval` (stress suite, report, charts), `math::truth`, `math::eberly`, `math::baseline`; implies `render` | roots, twofloat, plotters |
 //! | `web` | no | `web`, the generator of the browser page's files; implies `render` | – |
 //!
 //! With `default-features = false` the library is the kernel: the WGSL
-//! text, [`Kernel`], [`GpuSolver`], [`solve()`], and the CPU twin and
-//! reference, on wgpu, naga, glam, bytemuck, rayon, pollster, serde and
+//! text, [`Kernel`], [`GpuSolver`], [`solve()`], the CPU twin and
+//! reference, and the mirror-ball unwrap on image buffers, on wgpu, naga, glam, bytemuck, rayon, pollster, serde and
 //! thiserror.
 //!
 //! ## Layers
@@ -63,7 +66,7 @@
 //! nothing from those below: the problem types ([`Sphere`], [`Light`],
 //! [`Setup`], [`Status`], [`WorldPoint`], [`LocalPoint`]); [`math`]; the
 //! shader text ([`shader`]); the GPU host ([`gpu`]); [`grid`]; [`mod@solve`];
-//! `scene`; `render` and `eval`; the binary.
+//! [`probe`]; `scene`; `render` and `eval`; the binary.
 //!
 //! ## Embedding in an engine
 //!
