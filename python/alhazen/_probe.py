@@ -64,7 +64,7 @@ def _size(value: Any, name: str) -> tuple[int, int]:
 
 def _per_photo(value: Any, n: int, name: str) -> list[Any]:
     """`value` for each of `n` photos: one value for all, or a list of n."""
-    if isinstance(value, (list, tuple)) and n > 1:
+    if isinstance(value, (list, tuple)):
         if len(value) != n:
             raise ValueError(f"{name}: {len(value)} values for {n} photos: give one, or one per photo")
         return list(value)
@@ -140,13 +140,14 @@ def unwrap(
     photo, r <= 0, a focal length <= 0, a NaN pixel, ...); wrong types
     ``TypeError``.
     """
-    photos = photo if isinstance(photo, (list, tuple)) else [photo]
+    several = isinstance(photo, (list, tuple))
+    photos = photo if several else [photo]
     n = len(photos)
     if n == 0:
         raise ValueError("photo: no photos given")
-    names = ["photo"] if n == 1 else [f"photo[{k}]" for k in range(n)]
+    names = [f"photo[{k}]" for k in range(n)] if several else ["photo"]
     images = [_image(p, name) for p, name in zip(photos, names)]
-    if n == 1:
+    if not several:
         balls = [_silhouette(ball, "ball")]
     else:
         if not isinstance(ball, (list, tuple)) or len(ball) != n:

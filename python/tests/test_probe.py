@@ -74,6 +74,11 @@ def test_two_photos_ninety_degrees_apart_see_everything(env: np.ndarray) -> None
     assert np.all(merged[..., 3] == 1.0)
     one = alhazen.unwrap(a, BALL, FOCAL, (128, 64), backend="cpu")
     assert np.any(one[..., 3] == 0.0)
+    # A list of one photo takes lists of one silhouette and one rotation.
+    listed = alhazen.unwrap([a], ball=[BALL], focal=[FOCAL], size=(128, 64), yaw=[0], backend="cpu")
+    assert same_bits(listed, one)
+    with pytest.raises(ValueError, match="yaw: 2 values for 1 photos"):
+        alhazen.unwrap(a, BALL, FOCAL, (128, 64), yaw=[0, 90], backend="cpu")
 
 
 def test_fov_is_the_same_camera_as_its_focal_length(env: np.ndarray) -> None:

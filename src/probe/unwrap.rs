@@ -200,7 +200,7 @@ pub fn unwrap(
 /// moves a photo point by up to 1e-7 ball radii: invisible in the middle
 /// of the ball, but at its rim, where a photo pixel spans a wide arc of
 /// directions, up to 2e-5 in value on a direction-coded photo (measured
-/// in `tests/unwrap.rs`). The f64 kernel matches the CPU to 1e-6 there.
+/// in `tests/unwrap.rs`). The f64 kernel's map equalled the CPU's there.
 ///
 /// ```
 /// use alhazen::probe::{BallView, Camera, Image, Photo, unwrap_in};
