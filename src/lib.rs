@@ -36,6 +36,9 @@
 //! * [`grid::Grid`]: plane and environment grids generated in the shader.
 //! * [`math`]: the kernel's CPU twin ([`math::twin`]) and the fast f64
 //!   reference ([`math::reference`]).
+//! * [`unwrap()`] and [`ball()`]: mirror-ball light probes, a photo of a
+//!   chrome ball taken from a finite distance unwrapped exactly into an
+//!   environment map, and back; the conventions are in [`probe`].
 //! * With the `render` feature, `render::render` turns a
 //!   `scene::Scene` (TOML) into highlight maps; with `eval`, the stress
 //!   suite (`eval::stress`) and the report (`eval::report`).
@@ -48,13 +51,13 @@
 //! | feature | default | what it adds | dependencies it brings |
 //! |---|---|---|---|
 //! | `cli` | yes | the `alhazen` binary; implies `render` and `eval` | clap, indicatif, anyhow, env_logger, signal-hook |
-//! | `render` | with `cli` | `render`, `scene`, `io` (`.npy` in, `.npz` out, all-or-nothing writes), `batch` | serde_json, toml, npyz, png, colorous, font8x8, tempfile |
+//! | `render` | with `cli` | `render`, `scene`, `io` (`.npy` in, `.npz` out, all-or-nothing writes), `batch`, the image files of [`probe`] | serde_json, toml, npyz, png, colorous, font8x8, tempfile, image, exr |
 //! | `eval` | with `cli` | `eval` (stress suite, report, charts), `math::truth`, `math::eberly`, `math::baseline`; implies `render` | roots, twofloat, plotters |
 //! | `web` | no | `web`, the generator of the browser page's files; implies `render` | – |
 //!
 //! With `default-features = false` the library is the kernel: the WGSL
-//! text, [`Kernel`], [`GpuSolver`], [`solve()`], and the CPU twin and
-//! reference, on wgpu, naga, glam, bytemuck, rayon, pollster, serde and
+//! text, [`Kernel`], [`GpuSolver`], [`solve()`], the CPU twin and
+//! reference, and the mirror-ball unwrap on image buffers, on wgpu, naga, glam, bytemuck, rayon, pollster, serde and
 //! thiserror.
 //!
 //! ## Layers
@@ -63,7 +66,7 @@
 //! nothing from those below: the problem types ([`Sphere`], [`Light`],
 //! [`Setup`], [`Status`], [`WorldPoint`], [`LocalPoint`]); [`math`]; the
 //! shader text ([`shader`]); the GPU host ([`gpu`]); [`grid`]; [`mod@solve`];
-//! `scene`; `render` and `eval`; the binary.
+//! [`probe`]; `scene`; `render` and `eval`; the binary.
 //!
 //! ## Embedding in an engine
 //!
@@ -139,6 +142,9 @@ mod docs {
     mod gnss_r {}
     #[doc = include_str!("../docs/performance.md")]
     mod performance {}
+    #[cfg(feature = "render")]
+    #[doc = include_str!("../docs/unwrap.md")]
+    mod unwrap {}
 }
 
 #[cfg(feature = "render")]
@@ -151,6 +157,7 @@ pub mod grid;
 #[cfg(feature = "render")]
 pub mod io;
 pub mod math;
+pub mod probe;
 mod problem;
 mod progress;
 #[cfg(feature = "render")]
@@ -168,6 +175,8 @@ pub use gpu::device::GpuContext;
 pub use gpu::kernel::{Kernel, KernelBindings};
 pub use gpu::params::KernelParams;
 pub use gpu::runner::GpuSolver;
+pub use probe::ball::ball;
+pub use probe::unwrap::unwrap;
 pub use problem::{Light, LocalLight, LocalPoint, Setup, Sphere, Status, StatusCounts, WorldPoint};
 pub use progress::{NoProgress, Progress};
 pub use shader::variant::{LightKind, Output, Precision, ReceiverKind, Solver, Variant};

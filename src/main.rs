@@ -11,6 +11,8 @@ use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
 use glam::DVec3;
 
+mod probe_cli;
+
 use alhazen::io::LiveFiles;
 use alhazen::render::{RenderOptions, render};
 use alhazen::scene::Scene;
@@ -111,6 +113,12 @@ enum Command {
     Render(RenderArgs),
     /// Print the built-in default scene (TOML), a starting point for your own.
     DefaultScene,
+    /// Unwrap photos of a mirrored ball, taken from a finite distance, into
+    /// an equirectangular environment map (EXR), exactly.
+    Unwrap(probe_cli::UnwrapArgs),
+    /// A synthetic photo of a perfect chrome ball in an environment map (the
+    /// inverse of unwrap).
+    Ball(probe_cli::BallArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -162,6 +170,19 @@ struct RenderFlags {
     /// Override the scene's GPU precision: f32, or f64 end to end (needs SHADER_F64).
     #[arg(long)]
     precision: Option<Precision>,
+    /// Map files: png (pictures, the default), exr (the data as 32-bit
+    /// float channels, one NAME.exr per set and light), or png,exr.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "png")]
+    format: Vec<MapFormat>,
+}
+
+/// `--format`: what `render` writes the maps as.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum MapFormat {
+    /// PNG pictures with keys.
+    Png,
+    /// 32-bit float OpenEXR data.
+    Exr,
 }
 
 #[derive(Debug, clap::Args)]
@@ -444,6 +465,8 @@ fn run_render(scene: Option<&PathBuf>, args: &RenderFlags, verbose: bool) -> any
     let mut options = RenderOptions::new(out);
     options.live = Arc::clone(&LIVE);
     options.npz = args.npz;
+    options.maps = args.format.contains(&MapFormat::Png);
+    options.exr = args.format.contains(&MapFormat::Exr);
     options.backend = backend_arg;
     if let Some(bar) = Bar::on_terminal("receivers")? {
         options.progress = bar;
@@ -543,6 +566,8 @@ fn main() -> ExitCode {
         Some(Command::Report(args)) => run_report(args, cli.verbose),
         Some(Command::Stress(args)) => run_stress(args, cli.verbose),
         Some(Command::Render(args)) => run_render(args.scene.as_ref(), &args.flags, cli.verbose),
+        Some(Command::Unwrap(args)) => probe_cli::run_unwrap(args, cli.verbose),
+        Some(Command::Ball(args)) => probe_cli::run_ball(args),
         Some(Command::DefaultScene) => {
             print!("{}", alhazen::scene::DEFAULT_SCENE_TOML);
             Ok(())

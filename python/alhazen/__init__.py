@@ -8,6 +8,8 @@ reaches S leaves it, or says that S is shadowed or inside the sphere.
 * :func:`solve` solves once; :class:`Solver` keeps the GPU device and its
   compiled pipelines across calls (use it when you solve more than once).
 * :func:`render` renders a scene's highlight maps and returns its arrays.
+* :func:`unwrap` turns photos of a mirrored ball into an environment map,
+  exactly; :func:`ball` makes a synthetic photo of one.
 
 The results are those of ``alhazen solve`` on the same backend, bit for bit:
 the same library does the work. A wrong kind of argument raises
@@ -35,8 +37,18 @@ from typing import Any  # noqa: E402
 import numpy as np  # noqa: E402
 
 from . import _alhazen, _checks  # noqa: E402
+from ._probe import ball, unwrap  # noqa: E402
 
-__all__ = ["Solver", "solve", "render", "STATUS_LIT", "STATUS_SHADOWED", "STATUS_INSIDE"]
+__all__ = [
+    "Solver",
+    "solve",
+    "render",
+    "unwrap",
+    "ball",
+    "STATUS_LIT",
+    "STATUS_SHADOWED",
+    "STATUS_INSIDE",
+]
 
 #: The package's version (that of its native module).
 __version__: str = _alhazen.__version__

@@ -63,3 +63,4 @@ def render(
     backend: _Backend = "gpu",
 ) -> dict[str, Any]:
     """{"summary": dict, NAME[.lightK]: {array name: ndarray}}; see help(alhazen.render)."""
+from ._probe import ball as ball, unwrap as unwrap

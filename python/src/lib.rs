@@ -17,6 +17,7 @@
 //!   caller's line. No panic crosses into Python.
 
 mod common;
+mod probe;
 mod render;
 mod solver;
 
@@ -29,5 +30,7 @@ fn _alhazen(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CHUNK_ROWS", solver::CHUNK)?;
     m.add_class::<solver::PySolver>()?;
     m.add_function(wrap_pyfunction!(render::render, m)?)?;
+    m.add_function(wrap_pyfunction!(probe::probe_unwrap, m)?)?;
+    m.add_function(wrap_pyfunction!(probe::probe_ball, m)?)?;
     Ok(())
 }
