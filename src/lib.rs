@@ -29,8 +29,10 @@
 //! * [`solve()`]: world points in, normals and statuses out, on the GPU
 //!   ([`GpuSolver`]) or the CPU.
 //! * [`Kernel`]: the compute kernel on your own `wgpu::Device`, recorded
-//!   into your encoder with your buffers ([`Kernel::record`]); the buffer
-//!   helpers and layouts are in [`gpu`].
+//!   into your encoder with your buffers ([`Kernel::record`]), or bound
+//!   once ([`Kernel::bind`]) and dispatched every frame into a compute pass
+//!   you already have ([`KernelBindGroup::dispatch`]); the buffer helpers
+//!   and layouts are in [`gpu`].
 //! * [`shader::REFLECTION_WGSL`]: the WGSL functions alone, for your own
 //!   shaders (`reflection_point`).
 //! * [`grid::Grid`]: plane and environment grids generated in the shader.
@@ -81,7 +83,10 @@
 //!    [`gpu`] module docs; [`gpu::receivers_buffer`] and
 //!    [`gpu::output_buffer`] create them with the right usages.
 //! 4. **Record.** [`Kernel::record`] adds one compute pass to your encoder.
-//!    It never submits, never blocks, and keeps no global state. World
+//!    It never submits, never blocks, and keeps no global state. An engine
+//!    that dispatches every frame binds its buffers once ([`Kernel::bind`])
+//!    and dispatches the [`KernelBindGroup`] into its own compute pass,
+//!    which writes the parameters through the queue and creates nothing. World
 //!    points ([`WorldPoint`]) become sphere-local ([`LocalPoint`]) through
 //!    [`Sphere::local`] in f64 first; the receivers buffer takes only the
 //!    local type.
@@ -172,6 +177,7 @@ pub mod web;
 pub use error::{Error, ErrorCategory, Result};
 pub use glam;
 pub use gpu::device::GpuContext;
+pub use gpu::bind::KernelBindGroup;
 pub use gpu::kernel::{Kernel, KernelBindings};
 pub use gpu::params::KernelParams;
 pub use gpu::runner::GpuSolver;

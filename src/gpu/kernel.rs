@@ -18,9 +18,10 @@ use crate::error::{Error, Result};
 use crate::gpu::params::KernelParams;
 use crate::gpu::params::local_f32x4;
 use crate::problem::LocalPoint;
-use crate::shader::bindings::{Binding, Role, input_name, reflect};
+use crate::gpu::bind::KernelBindGroup;
+use crate::shader::bindings::{Binding, Role, reflect};
 use crate::shader::validate::validate_wgsl;
-use crate::shader::variant::{LightKind, Output, Precision, ReceiverKind, Solver, Variant};
+use crate::shader::variant::{Output, Precision, Solver, Variant};
 
 /// Invocations per workgroup: `WORKGROUP_SIZE` in `shaders/kernel.wgsl` (a
 /// test checks that they agree).
@@ -67,7 +68,7 @@ impl<'a> KernelBindings<'a> {
     }
 }
 
-fn output_index(output: Output) -> usize {
+pub(crate) fn output_index(output: Output) -> usize {
     Output::ALL.iter().position(|&o| o == output).unwrap_or(0)
 }
 
@@ -101,12 +102,6 @@ fn layout_entry(b: &Binding) -> wgpu::BindGroupLayoutEntry {
         ty,
         count: None,
     }
-}
-
-/// Bytes a buffer binding covers.
-fn binding_len(b: &wgpu::BufferBinding<'_>) -> u64 {
-    b.size
-        .map_or(b.buffer.size().saturating_sub(b.offset), |s| s.get())
 }
 
 impl Kernel {
@@ -227,15 +222,18 @@ impl Kernel {
     /// # Ok::<(), alhazen::Error>(())
     /// ```
     ///
-    /// Creates one 160-byte uniform buffer for `params` (mapped at creation,
-    /// so no queue write is needed) and one bind group. `count` may be up to
-    /// 65535 × 65535 × 64. Every binding must hold `count` elements (the
-    /// grid table: `width` + the rows up to the last one dispatched), or it
-    /// is refused, as is a binding the variant does not have (a receivers
-    /// buffer for a plane grid, an output it lacks); all must be within the
-    /// device's storage-binding limit, which [`crate::gpu::GpuSolver`]
-    /// ensures by tiling. An empty dispatch (`count` 0) records an empty
-    /// pass and checks no sizes.
+    /// Opens a compute pass of its own. Each call creates a uniform buffer
+    /// for `params` (the size of the variant's `struct Params`, mapped at
+    /// creation, so no queue write is needed) and a bind group, checked as
+    /// [`Kernel::bind`] checks them; an engine that dispatches every frame
+    /// makes a [`KernelBindGroup`] once instead and dispatches it into its
+    /// own pass. `count` may be up to 65535 × 65535 × 64. Every binding must
+    /// hold `count` elements (the grid table: `width` + the rows up to the
+    /// last one dispatched), or it is refused, as is a binding the variant
+    /// does not have (a receivers buffer for a plane grid, an output it
+    /// lacks); all must be within the device's storage-binding limit, which
+    /// [`crate::gpu::GpuSolver`] ensures by tiling. An empty dispatch
+    /// (`count` 0) records an empty pass.
     pub fn record(
         &self,
         device: &wgpu::Device,
@@ -266,54 +264,6 @@ impl Kernel {
         self.record_pass(device, encoder, params, bindings, Some(writes))
     }
 
-    /// Elements binding `b` must hold for a dispatch of `params`.
-    fn needed_elements(&self, b: &Binding, params: &KernelParams) -> u64 {
-        match (b.role, self.variant.receivers) {
-            (Role::Input, ReceiverKind::EnvGrid) => {
-                let rows = (params.count / params.width.max(1)) as u64;
-                params.width as u64 + params.first as u64 + rows
-            }
-            _ => params.count as u64,
-        }
-    }
-
-    /// The bind-group entry of one reflected binding, checked for size.
-    fn entry<'b>(
-        &self,
-        b: &Binding,
-        params: &KernelParams,
-        bindings: &KernelBindings<'b>,
-        uniform: &'b wgpu::Buffer,
-    ) -> Result<wgpu::BindGroupEntry<'b>> {
-        let label = format!("alhazen {}", self.variant.name());
-        let buffer = match b.role {
-            Role::Params => uniform.as_entire_buffer_binding(),
-            Role::Input => bindings.receivers.clone().ok_or_else(|| {
-                Error::InvalidInput(format!("{label}: the `{}` binding is missing", b.name))
-            })?,
-            Role::Output(o) => bindings.outputs[output_index(o)].clone().ok_or_else(|| {
-                Error::InvalidInput(format!(
-                    "{label}: the {} output binding is missing",
-                    o.name()
-                ))
-            })?,
-        };
-        if b.role != Role::Params && params.count > 0 {
-            let need = self.needed_elements(b, params) * b.size;
-            let have = binding_len(&buffer);
-            if have < need {
-                return Err(Error::InvalidInput(format!(
-                    "{label}: the `{}` binding holds {have} bytes; {} receivers need {need}",
-                    b.name, params.count
-                )));
-            }
-        }
-        Ok(wgpu::BindGroupEntry {
-            binding: b.binding,
-            resource: wgpu::BindingResource::Buffer(buffer),
-        })
-    }
-
     fn record_pass(
         &self,
         device: &wgpu::Device,
@@ -323,86 +273,53 @@ impl Kernel {
         timestamp_writes: Option<wgpu::ComputePassTimestampWrites<'_>>,
     ) -> Result<()> {
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(&format!("alhazen {}", self.variant.name())),
+            label: Some(&self.label()),
             contents: bytemuck::bytes_of(params),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        let bind_group = self.bind_group(device, &uniform, params, bindings)?;
-        self.record_bound(encoder, params, &bind_group, timestamp_writes)
+        let group = self.bind_with_uniform(device, bindings, uniform)?;
+        self.record_bound(encoder, params, &group, timestamp_writes)
     }
 
-    /// The bind group of `bindings` with `uniform` (a buffer of one
-    /// [`KernelParams`]) as the params, each binding checked against a
-    /// dispatch of `params`. A runner that keeps its buffers builds it once
-    /// and records every dispatch whose parameters it writes into `uniform`
-    /// and whose count the bindings hold with [`Kernel::record_bound`].
-    pub(crate) fn bind_group(
-        &self,
-        device: &wgpu::Device,
-        uniform: &wgpu::Buffer,
-        params: &KernelParams,
-        bindings: &KernelBindings<'_>,
-    ) -> Result<wgpu::BindGroup> {
-        let label = format!("alhazen {}", self.variant.name());
-        for (output, binding) in Output::ALL.iter().zip(&bindings.outputs) {
-            if binding.is_some() && !self.variant.has(*output) {
-                return Err(Error::InvalidInput(format!(
-                    "{label}: this variant has no {} output",
-                    output.name()
-                )));
-            }
-        }
-        if bindings.receivers.is_some() && input_name(self.variant.receivers).is_none() {
-            return Err(Error::InvalidInput(format!(
-                "{label}: a plane grid reads no receivers buffer"
-            )));
-        }
-        let entries = self
-            .bindings
-            .iter()
-            .map(|b| self.entry(b, params, bindings, uniform))
-            .collect::<Result<Vec<_>>>()?;
-        Ok(device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(&label),
-            layout: &self.layout,
-            entries: &entries,
-        }))
-    }
-
-    /// Records one dispatch over `params.count` receivers with a bind group
-    /// of [`Kernel::bind_group`], whose uniform holds `params`.
+    /// Checks a dispatch of `params` against `group` (whose uniform holds
+    /// `params`) and records it in a compute pass of its own.
     pub(crate) fn record_bound(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         params: &KernelParams,
-        bind_group: &wgpu::BindGroup,
+        group: &KernelBindGroup,
         timestamp_writes: Option<wgpu::ComputePassTimestampWrites<'_>>,
     ) -> Result<()> {
-        let label = format!("alhazen {}", self.variant.name());
-        let directional = params.light[3] == 0.0;
-        if directional != (self.variant.light == LightKind::Directional) {
-            return Err(Error::InvalidInput(format!(
-                "{label}: compiled for a {:?} light, given light w = {}",
-                self.variant.light, params.light[3]
-            )));
-        }
-        let (x, y) = if params.count == 0 {
-            (0, 0)
-        } else if self.variant.receivers == ReceiverKind::Points {
-            workgroup_grid(params.count)?
-        } else {
-            grid_workgroups(params)?
-        };
+        let groups = group.check(params)?;
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some(&label),
+            label: Some(group.label()),
             timestamp_writes,
         });
-        if params.count > 0 {
-            pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, bind_group, &[]);
-            pass.dispatch_workgroups(x, y, 1);
-        }
+        group.record_checked(&mut pass, groups);
         Ok(())
+    }
+
+    /// `alhazen ` and the variant's name: the label of its GPU objects.
+    pub(crate) fn label(&self) -> String {
+        format!("alhazen {}", self.variant.name())
+    }
+
+    /// The bind-group layout (group 0), read from the module: for an
+    /// engine that builds its own bind group on it (the binding table is in
+    /// the [`crate::gpu`] docs).
+    pub fn layout(&self) -> &wgpu::BindGroupLayout {
+        &self.layout
+    }
+
+    /// The compute pipeline (entry point `main`), for an engine that
+    /// dispatches it with its own bind group.
+    pub fn pipeline(&self) -> &wgpu::ComputePipeline {
+        &self.pipeline
+    }
+
+    /// The uniform `params` binding of the layout.
+    pub(crate) fn params_binding(&self) -> Option<&Binding> {
+        self.bindings.iter().find(|b| b.role == Role::Params)
     }
 }
 

@@ -36,6 +36,7 @@
 //! Only the bindings of the variant's outputs exist in its layout.
 //! [`Kernel::record`](crate::Kernel::record) refuses a binding too small for the dispatch.
 
+pub(crate) mod bind;
 pub(crate) mod device;
 pub(crate) mod job;
 pub(crate) mod kernel;

@@ -13,6 +13,7 @@ use std::sync::{Arc, OnceLock};
 
 use crate::error::{Error, Result};
 use crate::gpu::device::GpuContext;
+use crate::gpu::bind::KernelBindGroup;
 use crate::gpu::kernel::{Kernel, KernelBindings};
 use crate::gpu::params::KernelParams;
 use crate::shader::variant::{Output, ReceiverKind, Variant};
@@ -112,7 +113,7 @@ pub(crate) struct Slot {
     uniform: wgpu::Buffer,
     queries: Option<(wgpu::QuerySet, wgpu::Buffer)>,
     /// Built for the buffers above; cleared when one of them grows.
-    bind_groups: HashMap<Variant, wgpu::BindGroup>,
+    bind_groups: HashMap<Variant, KernelBindGroup>,
     /// The bind groups were built with this shared table buffer.
     table_id: u64,
     pub(crate) in_flight: Option<InFlight>,
@@ -285,7 +286,8 @@ impl Slot {
                 bindings = bindings.with_output(*o, b.as_entire_buffer_binding());
             }
         }
-        let group = kernel.bind_group(&ctx.device, &self.uniform, check, &bindings)?;
+        let group = kernel.bind_with_uniform(&ctx.device, &bindings, self.uniform.clone())?;
+        group.check(check)?;
         self.bind_groups.insert(variant.clone(), group);
         Ok(())
     }
