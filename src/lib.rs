@@ -176,8 +176,8 @@ pub mod web;
 
 pub use error::{Error, ErrorCategory, Result};
 pub use glam;
-pub use gpu::device::GpuContext;
 pub use gpu::bind::KernelBindGroup;
+pub use gpu::device::GpuContext;
 pub use gpu::kernel::{Kernel, KernelBindings};
 pub use gpu::params::KernelParams;
 pub use gpu::runner::GpuSolver;

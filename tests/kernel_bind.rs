@@ -5,8 +5,8 @@ mod common;
 
 use alhazen::gpu::{self, PlaneGrid};
 use alhazen::{
-    Kernel, KernelBindGroup, KernelBindings, KernelParams, Light, LocalLight, Output,
-    ReceiverKind, Setup, Sphere, Variant, WorldPoint,
+    Kernel, KernelBindGroup, KernelBindings, KernelParams, Light, LocalLight, Output, ReceiverKind,
+    Setup, Sphere, Variant, WorldPoint,
 };
 use glam::{DVec3, DVec4};
 
@@ -21,7 +21,9 @@ fn read(device: &wgpu::Device, queue: &wgpu::Queue, buffer: &wgpu::Buffer) -> Ve
     let mut encoder = device.create_command_encoder(&Default::default());
     encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, buffer.size());
     queue.submit([encoder.finish()]);
-    staging.slice(..).map_async(wgpu::MapMode::Read, |r| r.unwrap());
+    staging
+        .slice(..)
+        .map_async(wgpu::MapMode::Read, |r| r.unwrap());
     device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
     let bytes = staging.slice(..).get_mapped_range().unwrap().to_vec();
     bytes
@@ -83,7 +85,13 @@ fn bindings_at_aligned_offsets_give_the_results_at_offset_zero() {
     let whole = KernelBindings::points(&input)
         .with_output(Output::Normal, normal.as_entire_buffer_binding())
         .with_output(Output::Mask, mask.as_entire_buffer_binding());
-    dispatch(device, queue, &kernel.bind(device, &whole).unwrap(), &params).unwrap();
+    dispatch(
+        device,
+        queue,
+        &kernel.bind(device, &whole).unwrap(),
+        &params,
+    )
+    .unwrap();
 
     let align = u64::from(device.limits().min_storage_buffer_offset_alignment);
     let (in_bytes, n_bytes, m_bytes) = (16 * count as u64, 16 * count as u64, 4 * count as u64);
@@ -93,11 +101,13 @@ fn bindings_at_aligned_offsets_give_the_results_at_offset_zero() {
     queue.write_buffer(&big_input, in_at, bytemuck::cast_slice(&receivers));
     let big_normal = storage(device, n_at + n_bytes + align);
     let big_mask = storage(device, m_at + m_bytes + align);
-    let at = |buffer: &wgpu::Buffer, offset: u64, size: u64| wgpu::BufferBinding {
-        buffer,
-        offset,
-        size: wgpu::BufferSize::new(size),
-    };
+    fn at(buffer: &wgpu::Buffer, offset: u64, size: u64) -> wgpu::BufferBinding<'_> {
+        wgpu::BufferBinding {
+            buffer,
+            offset,
+            size: wgpu::BufferSize::new(size),
+        }
+    }
     let shifted = KernelBindings {
         receivers: Some(at(&big_input, in_at, in_bytes)),
         ..Default::default()
@@ -111,7 +121,10 @@ fn bindings_at_aligned_offsets_give_the_results_at_offset_zero() {
     let expected_normal = read(device, queue, &normal);
     let expected_mask = read(device, queue, &mask);
     let masks: &[u32] = bytemuck::cast_slice(&expected_mask);
-    assert!(masks.contains(&0) && masks.contains(&1), "lit and shadowed receivers");
+    assert!(
+        masks.contains(&0) && masks.contains(&1),
+        "lit and shadowed receivers"
+    );
     let got_normal = read(device, queue, &big_normal);
     let got_mask = read(device, queue, &big_mask);
     let range = |at: u64, len: u64| at as usize..(at + len) as usize;
@@ -119,7 +132,11 @@ fn bindings_at_aligned_offsets_give_the_results_at_offset_zero() {
     assert_eq!(got_mask[range(m_at, m_bytes)], expected_mask[..]);
     // Nothing was written outside the bound ranges.
     assert!(got_mask[..m_at as usize].iter().all(|&b| b == 0));
-    assert!(got_normal[(n_at + n_bytes) as usize..].iter().all(|&b| b == 0));
+    assert!(
+        got_normal[(n_at + n_bytes) as usize..]
+            .iter()
+            .all(|&b| b == 0)
+    );
 }
 
 /// Misuse returns an error with a message, not a device error sent to the
@@ -134,7 +151,7 @@ fn misaligned_small_and_unusable_bindings_are_errors() {
     let variant = Variant::new(ReceiverKind::PlaneGrid, &[Output::Normal]).unwrap();
     let kernel = Kernel::new(device, &variant).unwrap();
     let align = u64::from(device.limits().min_storage_buffer_offset_alignment);
-    let buffer = storage(device, 4 * align);
+    let buffer = storage(device, (4 * align).max(1024));
     let bind = |offset: u64, size: Option<u64>, buffer: &wgpu::Buffer| {
         let binding = wgpu::BufferBinding {
             buffer,
@@ -152,11 +169,17 @@ fn misaligned_small_and_unusable_bindings_are_errors() {
         "{e}"
     );
     let e = bind(0, Some(8), &buffer).unwrap_err().to_string();
-    assert!(e.contains("holds 8 bytes, less than one 16-byte element"), "{e}");
-    let e = bind(2 * align, Some(3 * align), &buffer)
+    assert!(
+        e.contains("holds 8 bytes, less than one 16-byte element"),
+        "{e}"
+    );
+    let e = bind(align, Some(buffer.size()), &buffer)
         .unwrap_err()
         .to_string();
-    assert!(e.contains("of a"), "{e}");
+    assert!(
+        e.contains(&format!("of a {}-byte buffer", buffer.size())),
+        "{e}"
+    );
     // A buffer without STORAGE usage: wgpu's own validation, in a scope.
     let not_storage = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("test not storage"),
@@ -165,7 +188,10 @@ fn misaligned_small_and_unusable_bindings_are_errors() {
         mapped_at_creation: false,
     });
     let e = bind(0, None, &not_storage).unwrap_err().to_string();
-    assert!(e.contains("alhazen") && e.to_lowercase().contains("usage"), "{e}");
+    assert!(
+        e.contains("alhazen") && e.to_lowercase().contains("usage"),
+        "{e}"
+    );
 
     // Bound for 16 receivers: a dispatch of 17 is refused, 16 is not.
     let group = kernel
@@ -256,7 +282,13 @@ fn a_hundred_frames_in_the_callers_pass_create_nothing() {
         let angle = frame as f64 * 0.05;
         let light = DVec3::new(2.5 * angle.cos(), 2.5 * angle.sin(), 3.0);
         let setup = Setup::new(sphere, Light::Point(light)).unwrap();
-        KernelParams::plane_grid(&setup.local_light().unwrap(), &sphere, 10.0, &floor, 0..width)
+        KernelParams::plane_grid(
+            &setup.local_light().unwrap(),
+            &sphere,
+            10.0,
+            &floor,
+            0..width,
+        )
     };
     let cells = width * width;
     let irradiance = gpu::output_buffer(device, Output::Irradiance, cells);
@@ -319,7 +351,11 @@ fn a_hundred_frames_in_the_callers_pass_create_nothing() {
     let params = params_at(99);
     let mut encoder = device.create_command_encoder(&Default::default());
     let by_hand = created_by(device, || {
-        queue.write_buffer(&uniform, 0, &bytemuck::bytes_of(&params)[..params_size as usize]);
+        queue.write_buffer(
+            &uniform,
+            0,
+            &bytemuck::bytes_of(&params)[..params_size as usize],
+        );
         let mut pass = encoder.begin_compute_pass(&Default::default());
         let (x, y) = gpu::grid_workgroups(&params).unwrap();
         pass.set_pipeline(kernel.pipeline());
@@ -339,6 +375,10 @@ fn a_hundred_frames_in_the_callers_pass_create_nothing() {
     wait();
     let record_frame = read(device, queue, &irradiance);
 
+    eprintln!(
+        "created (buffers, bind groups): a frame {:?}, by hand {by_hand:?}, record {by_record:?}",
+        created[1]
+    );
     assert!(
         by_record.0 >= 1 && by_record.1 == 1,
         "record creates its uniform and bind group: {by_record:?}"

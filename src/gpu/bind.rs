@@ -204,7 +204,12 @@ fn check_range(
     align: u64,
     max: u64,
 ) -> Result<Bound> {
-    let err = |m: String| Err(Error::InvalidInput(format!("{label}: the `{}` binding {m}", b.name)));
+    let err = |m: String| {
+        Err(Error::InvalidInput(format!(
+            "{label}: the `{}` binding {m}",
+            b.name
+        )))
+    };
     if !buffer.offset.is_multiple_of(align) {
         return err(format!(
             "is at offset {}, not a multiple of the device's \

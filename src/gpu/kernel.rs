@@ -15,10 +15,10 @@ use glam::DVec3;
 use wgpu::util::DeviceExt;
 
 use crate::error::{Error, Result};
+use crate::gpu::bind::KernelBindGroup;
 use crate::gpu::params::KernelParams;
 use crate::gpu::params::local_f32x4;
 use crate::problem::LocalPoint;
-use crate::gpu::bind::KernelBindGroup;
 use crate::shader::bindings::{Binding, Role, reflect};
 use crate::shader::validate::validate_wgsl;
 use crate::shader::variant::{Output, Precision, Solver, Variant};

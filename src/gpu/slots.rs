@@ -12,8 +12,8 @@ use std::collections::HashMap;
 use std::sync::{Arc, OnceLock};
 
 use crate::error::{Error, Result};
-use crate::gpu::device::GpuContext;
 use crate::gpu::bind::KernelBindGroup;
+use crate::gpu::device::GpuContext;
 use crate::gpu::kernel::{Kernel, KernelBindings};
 use crate::gpu::params::KernelParams;
 use crate::shader::variant::{Output, ReceiverKind, Variant};
