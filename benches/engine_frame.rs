@@ -45,8 +45,7 @@ impl Frame<'_> {
         let angle = f64::from(frame) * 0.01;
         let light = DVec3::new(2.5 * angle.cos(), 2.5 * angle.sin(), 3.0);
         let setup = Setup::new(self.sphere, Light::Point(light)).expect("a valid light");
-        let local = setup.local_light().expect("a local light");
-        KernelParams::plane_grid(&local, &self.sphere, 10.0, &self.floor, 0..WIDTH)
+        KernelParams::plane_grid(&setup, 10.0, &self.floor, 0..WIDTH).expect("parameters")
     }
 
     /// One frame's host time.
@@ -109,11 +108,9 @@ fn main() -> alhazen::Result<()> {
     let (rounds, frames) = (arg("--rounds", 7), arg("--frames", 200) as u32);
     let ctx = GpuContext::new()?;
     let device = &ctx.device;
-    let kernel = Kernel::new(
-        device,
-        &Variant::new(ReceiverKind::PlaneGrid, &[Output::Irradiance])?,
-    )?;
-    let output = gpu::output_buffer(device, Output::Irradiance, WIDTH * WIDTH);
+    let variant = Variant::new(ReceiverKind::PlaneGrid, &[Output::Irradiance])?;
+    let kernel = Kernel::new(device, &variant)?;
+    let output = gpu::output_buffer(device, &variant, Output::Irradiance, WIDTH * WIDTH);
     let bindings = KernelBindings::default()
         .with_output(Output::Irradiance, output.as_entire_buffer_binding());
     let group = kernel.bind(device, &bindings)?;

@@ -163,13 +163,7 @@ fn main() -> Result<()> {
         step_v: DVec3::Y * cell,
         width: FLOOR_RES,
     };
-    let params = KernelParams::plane_grid(
-        &setup.local_light()?,
-        &sphere,
-        intensity,
-        &floor,
-        0..FLOOR_RES,
-    );
+    let params = KernelParams::plane_grid(&setup, intensity, &floor, 0..FLOOR_RES)?;
     let floor_light = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("engine floor light"),
         size: (FLOOR_RES * FLOOR_RES * 4) as u64,

@@ -9,12 +9,12 @@
 
 use alhazen::GpuSolver;
 use alhazen::Precision;
+use alhazen::gpu::pack_receivers;
 use alhazen::gpu::{Job, OutputData};
-use alhazen::gpu::{pack_receivers, pack_receivers_f64};
 use alhazen::math::optics::optics;
 use alhazen::{
-    KernelParams, Light, LightKind, LocalLight, Output, ReceiverKind, Setup, Sphere, Variant,
-    WorldPoint, math::reference, math::truth,
+    KernelParams, Light, LightKind, Output, ReceiverKind, Setup, Sphere, Variant, WorldPoint,
+    math::reference, math::truth,
 };
 use glam::DVec3;
 
@@ -32,23 +32,15 @@ struct Answer {
 fn run_gpu(
     gpu: &mut GpuSolver,
     precision: Precision,
-    light: &LocalLight,
-    earth: &Sphere,
+    setup: &Setup,
     s: WorldPoint,
 ) -> anyhow::Result<Answer> {
-    let local = [earth.local(s)];
-    let (f32_points, f64_points) = (pack_receivers(&local), pack_receivers_f64(&local));
+    let local = [setup.sphere.local(s)];
+    let packed = pack_receivers(&local, precision);
     let variant = Variant::new(ReceiverKind::Points, &[Output::Point, Output::PathLength])?
-        .with_light(LightKind::of(light))
+        .with_light(LightKind::of(&setup.local_light()?))
         .with_precision(precision);
-    let job = Job {
-        params: KernelParams::points(light, earth, 1.0, 0),
-        total: 1,
-        receivers: (precision == Precision::F32).then_some(&f32_points[..]),
-        wide_receivers: (precision == Precision::F64).then_some(&f64_points[..]),
-        table: None,
-        wide_table: None,
-    };
+    let job = Job::points(KernelParams::points(setup, 1.0, 0)?, &packed);
     let (data, _): (OutputData, _) = gpu.run_collect(&variant, &job)?;
     Ok(match precision {
         Precision::F32 => Answer {
@@ -104,12 +96,12 @@ fn main() -> anyhow::Result<()> {
         };
         let mut rows = vec![(
             "gpu f32",
-            Some(run_gpu(&mut gpu, Precision::F32, &light, &earth, s)?),
+            Some(run_gpu(&mut gpu, Precision::F32, &setup, s)?),
         )];
         rows.push((
             "gpu f64 end to end",
             if has_f64 {
-                Some(run_gpu(&mut gpu, Precision::F64, &light, &earth, s)?)
+                Some(run_gpu(&mut gpu, Precision::F64, &setup, s)?)
             } else {
                 None
             },

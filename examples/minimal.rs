@@ -7,7 +7,7 @@
 use alhazen::glam::{DVec3, Vec3};
 use alhazen::gpu::{download, output_buffer, pack_receivers, receivers_buffer};
 use alhazen::{
-    Backend, GpuContext, Kernel, KernelBindings, KernelParams, Light, Normals, Output,
+    Backend, GpuContext, Kernel, KernelBindings, KernelParams, Light, Normals, Output, Precision,
     ReceiverKind, Setup, Sphere, Variant, WorldPoint,
 };
 
@@ -16,16 +16,14 @@ fn main() -> anyhow::Result<()> {
     let sphere = Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0)?;
     let setup = Setup::new(sphere, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
     let receiver = WorldPoint(DVec3::new(14.0, 0.0, 4.0));
-    let kernel = Kernel::new(
-        &gpu.device,
-        &Variant::new(ReceiverKind::Points, &[Output::Normal])?,
-    )?;
-    let receivers = pack_receivers(&[sphere.local(receiver)]);
+    let variant = Variant::new(ReceiverKind::Points, &[Output::Normal])?;
+    let kernel = Kernel::new(&gpu.device, &variant)?;
+    let receivers = pack_receivers(&[sphere.local(receiver)], Precision::F32);
     let input = receivers_buffer(&gpu.device, &receivers);
-    let normals = output_buffer(&gpu.device, Output::Normal, 1);
+    let normals = output_buffer(&gpu.device, &variant, Output::Normal, 1);
     let bindings = KernelBindings::points(&input)
         .with_output(Output::Normal, normals.as_entire_buffer_binding());
-    let params = KernelParams::points(&setup.local_light()?, &sphere, 1.0, 1);
+    let params = KernelParams::points(&setup, 1.0, 1)?;
     let mut encoder = gpu.device.create_command_encoder(&Default::default());
     kernel.record(&gpu.device, &mut encoder, &params, &bindings)?;
     gpu.queue.submit([encoder.finish()]); // your submit: the kernel never submits

@@ -15,7 +15,7 @@ use std::ops::Range;
 use glam::{DVec3, Vec3};
 
 use crate::gpu::kernel::pack_local;
-use crate::gpu::params::{EnvGrid, KernelParams, PlaneGrid, env_grid_table, env_grid_table_f64};
+use crate::gpu::params::{EnvGrid, KernelParams, PlaneGrid, env_table_f32, env_table_f64};
 use crate::problem::{LocalLight, Sphere, WorldPoint};
 use crate::shader::variant::ReceiverKind;
 
@@ -212,8 +212,8 @@ impl Grid {
             // entries, at most 256 KiB.
             let lon: Vec<f64> = (0..self.width).map(|c| self.longitude(c)).collect();
             let lat: Vec<f64> = (0..self.height).map(|r| self.latitude(r)).collect();
-            table = env_grid_table(&lon, &lat);
-            table_f64 = env_grid_table_f64(&lon, &lat);
+            table = env_table_f32(&lon, &lat);
+            table_f64 = env_table_f64(&lon, &lat);
         } else {
             let grid = PlaneGrid {
                 corner,
@@ -292,7 +292,7 @@ impl Band {
 
     /// The kernel parameters of this band for one light.
     pub fn params(&self, light: &LocalLight, sphere: &Sphere, intensity: f64) -> KernelParams {
-        KernelParams::points(light, sphere, intensity as f32, 0).with_geometry_of(&self.geometry)
+        KernelParams::local(light, sphere, intensity as f32, 0).with_geometry_of(&self.geometry)
     }
 
     /// Points: the receivers rounded to f32 and padded, as uploaded.

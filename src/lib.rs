@@ -95,7 +95,7 @@
 //! use alhazen::glam::DVec3;
 //! use alhazen::gpu::{download, output_buffer, pack_receivers, receivers_buffer};
 //! use alhazen::{GpuContext, Kernel, KernelBindings, KernelParams};
-//! use alhazen::{Light, Output, ReceiverKind, Setup, Sphere, Variant, WorldPoint};
+//! use alhazen::{Light, Output, Precision, ReceiverKind, Setup, Sphere, Variant, WorldPoint};
 //!
 //! # fn main() -> alhazen::Result<()> {
 //! let gpu = GpuContext::new()?;
@@ -103,14 +103,14 @@
 //! let setup = Setup::new(sphere, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
 //! let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])?;
 //! let kernel = Kernel::new(&gpu.device, &variant)?;
-//! let receivers = pack_receivers(&[sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)))]);
+//! let receivers = pack_receivers(&[sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)))], Precision::F32);
 //! let input = receivers_buffer(&gpu.device, &receivers);
-//! let normal = output_buffer(&gpu.device, Output::Normal, 1);
-//! let mask = output_buffer(&gpu.device, Output::Mask, 1);
+//! let normal = output_buffer(&gpu.device, &variant, Output::Normal, 1);
+//! let mask = output_buffer(&gpu.device, &variant, Output::Mask, 1);
 //! let bindings = KernelBindings::points(&input)
 //!     .with_output(Output::Normal, normal.as_entire_buffer_binding())
 //!     .with_output(Output::Mask, mask.as_entire_buffer_binding());
-//! let params = KernelParams::points(&setup.local_light()?, &setup.sphere, 1.0, 1);
+//! let params = KernelParams::points(&setup, 1.0, 1)?;
 //! let mut encoder = gpu.device.create_command_encoder(&Default::default());
 //! kernel.record(&gpu.device, &mut encoder, &params, &bindings)?;
 //! gpu.queue.submit([encoder.finish()]);

@@ -258,7 +258,7 @@ impl Sphere {
 /// use alhazen::gpu::pack_receivers;
 /// use alhazen::WorldPoint;
 /// use glam::DVec3;
-/// pack_receivers(&[WorldPoint(DVec3::new(14.0, 0.0, 4.0))]); // error: expected LocalPoint
+/// pack_receivers(&[WorldPoint(DVec3::new(14.0, 0.0, 4.0))], alhazen::Precision::F32); // error: expected LocalPoint
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct WorldPoint(pub DVec3);

@@ -125,8 +125,10 @@ fn reflection_function_composes_into_an_engine_shader() {
 #[test]
 fn record_refuses_bindings_that_do_not_fit_the_dispatch() {
     use alhazen::KernelBindings;
+    use alhazen::Variant;
     use alhazen::gpu;
-    use alhazen::{Kernel, KernelParams, Output, ReceiverKind, Sphere, Variant};
+    use alhazen::gpu::PackedReceivers;
+    use alhazen::{Kernel, KernelParams, Light, Output, ReceiverKind, Setup, Sphere};
     let Some(gpu) = common::gpu("record_refuses_bindings_that_do_not_fit_the_dispatch") else {
         return;
     };
@@ -135,13 +137,15 @@ fn record_refuses_bindings_that_do_not_fit_the_dispatch() {
     let kernel = Kernel::new(device, &variant).unwrap();
     assert_eq!(kernel.binding(Output::Normal), Some(2));
     assert_eq!(kernel.binding(Output::Point), None);
-    let light = LocalLight(DVec4::new(0.0, 0.0, 3.0, 1.0));
-    let receivers = gpu::receivers_buffer(device, &[[2.0, 0.0, 2.0, 0.0]; 4]);
-    let normal = gpu::output_buffer(device, Output::Normal, 4);
-    let mask = gpu::output_buffer(device, Output::Mask, 3); // one short
-    let point = gpu::output_buffer(device, Output::Point, 4);
+    let setup = Setup::new(Sphere::UNIT, Light::Point(DVec3::new(0.0, 0.0, 3.0))).unwrap();
+    let receivers =
+        gpu::receivers_buffer(device, &PackedReceivers::F32(vec![[2.0, 0.0, 2.0, 0.0]; 4]));
+    let normal = gpu::output_buffer(device, &variant, Output::Normal, 4);
+    let mask = gpu::output_buffer(device, &variant, Output::Mask, 3); // one short
+    let with_point = Variant::new(ReceiverKind::Points, &[Output::Point]).unwrap();
+    let point = gpu::output_buffer(device, &with_point, Output::Point, 4);
     let record = |count: u32, bindings: &KernelBindings<'_>| {
-        let params = KernelParams::points(&light, &Sphere::UNIT, 1.0, count);
+        let params = KernelParams::points(&setup, 1.0, count).unwrap();
         let mut encoder = device.create_command_encoder(&Default::default());
         kernel.record(device, &mut encoder, &params, bindings)
     };
@@ -171,12 +175,8 @@ fn record_refuses_bindings_that_do_not_fit_the_dispatch() {
             .contains("no point output")
     );
     // A directional light on a pipeline compiled for a point light.
-    let params = KernelParams::points(
-        &LocalLight(DVec4::new(0.0, 0.0, 1.0, 0.0)),
-        &Sphere::UNIT,
-        1.0,
-        1,
-    );
+    let sun = Setup::new(Sphere::UNIT, Light::Directional(DVec3::Z)).unwrap();
+    let params = KernelParams::points(&sun, 1.0, 1).unwrap();
     let mut encoder = device.create_command_encoder(&Default::default());
     assert!(
         kernel

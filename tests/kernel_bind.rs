@@ -3,12 +3,13 @@
 
 mod common;
 
+use alhazen::gpu::PackedReceivers;
 use alhazen::gpu::{self, PlaneGrid};
 use alhazen::{
-    Kernel, KernelBindGroup, KernelBindings, KernelParams, Light, LocalLight, Output, ReceiverKind,
-    Setup, Sphere, Variant, WorldPoint,
+    Kernel, KernelBindGroup, KernelBindings, KernelParams, Light, Output, ReceiverKind, Setup,
+    Sphere, Variant, WorldPoint,
 };
-use glam::{DVec3, DVec4};
+use glam::DVec3;
 
 /// Every byte of `buffer` (`COPY_SRC`), read back.
 fn read(device: &wgpu::Device, queue: &wgpu::Queue, buffer: &wgpu::Buffer) -> Vec<u8> {
@@ -25,8 +26,8 @@ fn read(device: &wgpu::Device, queue: &wgpu::Queue, buffer: &wgpu::Buffer) -> Ve
         .slice(..)
         .map_async(wgpu::MapMode::Read, |r| r.unwrap());
     device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
-    let bytes = staging.slice(..).get_mapped_range().unwrap().to_vec();
-    bytes
+    let view = staging.slice(..).get_mapped_range().unwrap();
+    view.to_vec()
 }
 
 /// Dispatches `group` with `params` alone in a pass of a new encoder and
@@ -76,12 +77,12 @@ fn bindings_at_aligned_offsets_give_the_results_at_offset_zero() {
             [p.x, p.y, p.z, 0.0]
         })
         .collect();
-    let light = LocalLight(DVec4::new(1.0, 2.0, 3.0, 1.0));
-    let params = KernelParams::points(&light, &Sphere::UNIT, 1.0, count);
+    let setup = Setup::new(Sphere::UNIT, Light::Point(DVec3::new(1.0, 2.0, 3.0))).unwrap();
+    let params = KernelParams::points(&setup, 1.0, count).unwrap();
 
-    let input = gpu::receivers_buffer(device, &receivers);
-    let normal = gpu::output_buffer(device, Output::Normal, count);
-    let mask = gpu::output_buffer(device, Output::Mask, count);
+    let input = gpu::receivers_buffer(device, &PackedReceivers::F32(receivers.clone()));
+    let normal = gpu::output_buffer(device, &variant, Output::Normal, count);
+    let mask = gpu::output_buffer(device, &variant, Output::Mask, count);
     let whole = KernelBindings::points(&input)
         .with_output(Output::Normal, normal.as_entire_buffer_binding())
         .with_output(Output::Mask, mask.as_entire_buffer_binding());
@@ -209,10 +210,7 @@ fn misaligned_small_and_unusable_bindings_are_errors() {
         .unwrap();
     assert_eq!(group.capacity(), 16);
     let sphere = Sphere::UNIT;
-    let light = Setup::new(sphere, Light::Point(DVec3::new(0.0, 0.0, 3.0)))
-        .unwrap()
-        .local_light()
-        .unwrap();
+    let light = Setup::new(sphere, Light::Point(DVec3::new(0.0, 0.0, 3.0))).unwrap();
     let grid = |width: u32| PlaneGrid {
         corner: WorldPoint(DVec3::new(-2.0, -2.0, -1.5)),
         step_u: DVec3::X * 0.25,
@@ -220,7 +218,7 @@ fn misaligned_small_and_unusable_bindings_are_errors() {
         width,
     };
     let params = |width: u32, rows: u32| {
-        KernelParams::plane_grid(&light, &sphere, 1.0, &grid(width), 0..rows)
+        KernelParams::plane_grid(&light, 1.0, &grid(width), 0..rows).unwrap()
     };
     dispatch(device, queue, &group, &params(4, 4)).unwrap();
     let e = dispatch(device, queue, &group, &params(17, 1))
@@ -231,11 +229,8 @@ fn misaligned_small_and_unusable_bindings_are_errors() {
         "{e}"
     );
     // A directional light on a point-light pipeline.
-    let sun = Setup::new(sphere, Light::Directional(DVec3::Z))
-        .unwrap()
-        .local_light()
-        .unwrap();
-    let directional = KernelParams::plane_grid(&sun, &sphere, 1.0, &grid(4), 0..4);
+    let sun = Setup::new(sphere, Light::Directional(DVec3::Z)).unwrap();
+    let directional = KernelParams::plane_grid(&sun, 1.0, &grid(4), 0..4).unwrap();
     assert!(dispatch(device, queue, &group, &directional).is_err());
     device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
 }
@@ -282,21 +277,15 @@ fn a_hundred_frames_in_the_callers_pass_create_nothing() {
         let angle = frame as f64 * 0.05;
         let light = DVec3::new(2.5 * angle.cos(), 2.5 * angle.sin(), 3.0);
         let setup = Setup::new(sphere, Light::Point(light)).unwrap();
-        KernelParams::plane_grid(
-            &setup.local_light().unwrap(),
-            &sphere,
-            10.0,
-            &floor,
-            0..width,
-        )
+        KernelParams::plane_grid(&setup, 10.0, &floor, 0..width).unwrap()
     };
     let cells = width * width;
-    let irradiance = gpu::output_buffer(device, Output::Irradiance, cells);
+    let irradiance = gpu::output_buffer(device, &variant, Output::Irradiance, cells);
     let bindings = KernelBindings::default()
         .with_output(Output::Irradiance, irradiance.as_entire_buffer_binding());
     // The caller's own work in the same pass: a copy of the kernel's
     // pipeline on a buffer of its own.
-    let own = gpu::output_buffer(device, Output::Irradiance, cells);
+    let own = gpu::output_buffer(device, &variant, Output::Irradiance, cells);
     let own_group = kernel
         .bind(
             device,

@@ -16,7 +16,7 @@ use alhazen::render::Layout;
 use alhazen::render::{RenderOptions, render};
 use alhazen::scene::{ReceiverSpec, Scene};
 use alhazen::{Backend, Error, ErrorCategory, LocalPoint};
-use alhazen::{KernelParams, LightKind, Output, ReceiverKind, Solver, Variant};
+use alhazen::{KernelParams, LightKind, Output, Precision, ReceiverKind, Solver, Variant};
 use alhazen::{Light, Setup, Sphere, Status};
 use glam::DVec3;
 
@@ -650,25 +650,19 @@ fn irradiance_agrees_with_monte_carlo_at_several_incidences() {
             "{deg} deg: Monte Carlo is {:+.2}% off",
             100.0 * rel
         );
-        cases.push((local_light, intensity, s_local, cpu.irradiance));
+        cases.push((setup, intensity, s_local, cpu.irradiance));
     }
     // The GPU kernel computes the same irradiance, in f32.
     let Some(mut gpu) = gpu("irradiance_agrees_with_monte_carlo_at_several_incidences") else {
         return;
     };
-    for (light, intensity, s, cpu) in cases {
+    for (setup, intensity, s, cpu) in cases {
         let variant = Variant::new(ReceiverKind::Points, &[Output::Irradiance])
             .unwrap()
-            .with_light(LightKind::of(&light));
-        let packed = pack_receivers(&[LocalPoint::from_local(s)]);
-        let job = Job {
-            params: KernelParams::points(&light, &sphere, intensity as f32, 0),
-            total: 1,
-            receivers: Some(&packed),
-            wide_receivers: None,
-            table: None,
-            wide_table: None,
-        };
+            .with_light(LightKind::of(&setup.local_light().unwrap()));
+        let packed = pack_receivers(&[LocalPoint::from_local(s)], Precision::F32);
+        let params = KernelParams::points(&setup, intensity as f32, 0).unwrap();
+        let job = Job::points(params, &packed);
         let (data, _) = gpu.run_collect(&variant, &job).unwrap();
         let rel = data.irradiance[0] as f64 / cpu - 1.0;
         assert!(
@@ -693,7 +687,8 @@ fn irradiance_is_finite_and_non_negative_up_to_the_shadow_boundary() {
         Light::Point(DVec3::new(0.0, 0.0, 4.0)),
         Light::Directional(DVec3::Z),
     ] {
-        let local = Setup::new(sphere, light).unwrap().local_light().unwrap();
+        let setup = Setup::new(sphere, light).unwrap();
+        let local = setup.local_light().unwrap();
         let l = (!local.is_directional()).then(|| local.xyz());
         let mut receivers = Vec::new();
         for k in 0..200 {
@@ -712,15 +707,8 @@ fn irradiance_is_finite_and_non_negative_up_to_the_shadow_boundary() {
             .iter()
             .map(|&r| LocalPoint::from_local(r))
             .collect();
-        let packed = pack_receivers(&local_receivers);
-        let job = Job {
-            params: KernelParams::points(&local, &sphere, 1.0, 0),
-            total: packed.len() as u64,
-            receivers: Some(&packed),
-            wide_receivers: None,
-            table: None,
-            wide_table: None,
-        };
+        let packed = pack_receivers(&local_receivers, Precision::F32);
+        let job = Job::points(KernelParams::points(&setup, 1.0, 0).unwrap(), &packed);
         let (data, _) = gpu.run_collect(&variant, &job).unwrap();
         let mut lit = 0;
         for (i, (&e, &m)) in data.irradiance.iter().zip(&data.mask).enumerate() {

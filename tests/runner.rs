@@ -6,7 +6,7 @@
 
 mod common;
 
-use alhazen::gpu::{Job, pack_receivers, pack_receivers_f64};
+use alhazen::gpu::{Job, pack_receivers};
 use alhazen::grid::Grid;
 use alhazen::math::reference::reflection_point;
 use alhazen::solve::{NormalsMut, PointSolve, Receivers, has_f64};
@@ -81,7 +81,6 @@ fn tiles_in_flight_give_the_bits_of_one_tile() {
         .into_iter()
         .map(|p| setup.sphere.local(alhazen::WorldPoint(p)))
         .collect();
-    let (narrow, wide) = (pack_receivers(&local), pack_receivers_f64(&local));
     let precisions: &[Precision] = if has_f64(&gpu) {
         &[Precision::F32, Precision::F64]
     } else {
@@ -104,14 +103,8 @@ fn tiles_in_flight_give_the_bits_of_one_tile() {
                 .unwrap()
                 .with_light(LightKind::of(&light))
                 .with_precision(precision);
-            let job = Job {
-                params: KernelParams::points(&light, &setup.sphere, 1.0, 0),
-                total: local.len() as u64,
-                receivers: (!f64).then_some(&narrow[..]),
-                wide_receivers: f64.then_some(&wide[..]),
-                table: None,
-                wide_table: None,
-            };
+            let packed = pack_receivers(&local, precision);
+            let job = Job::points(KernelParams::points(&setup, 1.0, 0).unwrap(), &packed);
             assert_tiles_change_no_bit(&mut gpu, &points, &job, 999);
             let env = Variant::new(ReceiverKind::EnvGrid, outputs)
                 .unwrap()

@@ -9,7 +9,7 @@ mod common;
 
 use alhazen::Precision;
 use alhazen::gpu::Job;
-use alhazen::gpu::pack_receivers;
+use alhazen::gpu::{PackedReceivers, pack_receivers};
 use alhazen::math::optics::optics;
 use alhazen::math::reference::{self, Reflection};
 use alhazen::{
@@ -98,9 +98,20 @@ fn random_cases() -> Vec<(LocalLight, Vec<DVec3>)> {
 
 /// Receivers already sphere-local (these tests use the unit sphere or
 /// build local coordinates directly).
-fn pack_local(local: &[DVec3]) -> Vec<[f32; 4]> {
+fn pack_local(local: &[DVec3], precision: Precision) -> PackedReceivers {
     let local: Vec<LocalPoint> = local.iter().map(|&p| LocalPoint::from_local(p)).collect();
-    pack_receivers(&local)
+    pack_receivers(&local, precision)
+}
+
+/// The setup of a light given in the unit sphere's coordinates (a
+/// directional one is normalised again, to within an ulp).
+fn unit_setup(light: &LocalLight) -> Setup {
+    let light = if light.is_directional() {
+        Light::Directional(light.xyz())
+    } else {
+        Light::Point(light.xyz())
+    };
+    Setup::new(Sphere::UNIT, light).unwrap()
 }
 
 fn unit_error(n: DVec3) -> f64 {
@@ -235,23 +246,17 @@ fn gpu_normals_are_unit_near_sigma_pi_and_everywhere() {
     }
     let mut lit = 0;
     for (light, receivers) in sigma_near_pi_cases().iter().chain(&random_cases()) {
-        let packed = pack_local(receivers);
-        let wide: Vec<[f64; 4]> = receivers.iter().map(|r| r.extend(0.0).to_array()).collect();
+        // The light as the kernel's parameters take it, for the reference too.
+        let setup = unit_setup(light);
+        let light = &setup.local_light().unwrap();
         for &(solver, precision, bound) in &solvers {
             let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])
                 .unwrap()
                 .with_light(LightKind::of(light))
                 .with_solver(solver)
                 .with_precision(precision);
-            let f64_in = precision == Precision::F64;
-            let job = Job {
-                params: KernelParams::points(light, &Sphere::UNIT, 1.0, 0),
-                total: packed.len() as u64,
-                receivers: (!f64_in).then_some(&packed[..]),
-                wide_receivers: f64_in.then_some(&wide[..]),
-                table: None,
-                wide_table: None,
-            };
+            let packed = pack_local(receivers, precision);
+            let job = Job::points(KernelParams::points(&setup, 1.0, 0).unwrap(), &packed);
             let (data, _) = gpu.run_collect(&variant, &job).unwrap();
             let results: Vec<_> = data
                 .normals()
@@ -312,10 +317,8 @@ fn exact_grazing_gives_zero_irradiance_and_incidence() {
 fn directional_path_length_is_non_negative_on_cpu_and_gpu() {
     let mut rng = Rng(5);
     let sphere = Sphere::new(DVec3::new(1.0, -2.0, 0.5), 3.0).unwrap();
-    let sun = Setup::new(sphere, Light::Directional(DVec3::new(0.2, -0.4, 0.9)))
-        .unwrap()
-        .local_light()
-        .unwrap();
+    let sun_setup = Setup::new(sphere, Light::Directional(DVec3::new(0.2, -0.4, 0.9))).unwrap();
+    let sun = sun_setup.local_light().unwrap();
     let receivers: Vec<DVec3> = (0..2000)
         .map(|_| {
             let d = rng.direction();
@@ -338,18 +341,11 @@ fn directional_path_length_is_non_negative_on_cpu_and_gpu() {
     let Some(mut gpu) = gpu("directional_path_length_is_non_negative_on_cpu_and_gpu") else {
         return;
     };
-    let packed = pack_local(&receivers);
+    let packed = pack_local(&receivers, Precision::F32);
     let variant = Variant::new(ReceiverKind::Points, &[Output::PathLength, Output::Mask])
         .unwrap()
         .with_light(LightKind::Directional);
-    let job = Job {
-        params: KernelParams::points(&sun, &sphere, 1.0, 0),
-        total: packed.len() as u64,
-        receivers: Some(&packed),
-        wide_receivers: None,
-        table: None,
-        wide_table: None,
-    };
+    let job = Job::points(KernelParams::points(&sun_setup, 1.0, 0).unwrap(), &packed);
     let (data, _) = gpu.run_collect(&variant, &job).unwrap();
     for (i, (&p, &m)) in data.path_length.iter().zip(&data.mask).enumerate() {
         if m == 0 {

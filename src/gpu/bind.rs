@@ -62,8 +62,9 @@ impl Kernel {
     /// use alhazen::{GpuContext, Kernel, KernelBindings, KernelParams, Light, Output, ReceiverKind, Setup, Sphere, Variant, WorldPoint};
     /// use glam::DVec3;
     /// let gpu = GpuContext::new()?;
-    /// let kernel = Kernel::new(&gpu.device, &Variant::new(ReceiverKind::PlaneGrid, &[Output::Irradiance])?)?;
-    /// let irradiance = gpu::output_buffer(&gpu.device, Output::Irradiance, 64 * 64);
+    /// let variant = Variant::new(ReceiverKind::PlaneGrid, &[Output::Irradiance])?;
+    /// let kernel = Kernel::new(&gpu.device, &variant)?;
+    /// let irradiance = gpu::output_buffer(&gpu.device, &variant, Output::Irradiance, 64 * 64);
     /// let group = kernel.bind(
     ///     &gpu.device,
     ///     &KernelBindings::default().with_output(Output::Irradiance, irradiance.as_entire_buffer_binding()),
@@ -78,7 +79,7 @@ impl Kernel {
     /// for frame in 0..3 {
     ///     let light = DVec3::new(2.0 + frame as f64 * 0.1, 1.0, 3.0);
     ///     let setup = Setup::new(sphere, Light::Point(light))?;
-    ///     let params = KernelParams::plane_grid(&setup.local_light()?, &sphere, 10.0, &floor, 0..64);
+    ///     let params = KernelParams::plane_grid(&setup, 10.0, &floor, 0..64)?;
     ///     let mut encoder = gpu.device.create_command_encoder(&Default::default());
     ///     {
     ///         let mut pass = encoder.begin_compute_pass(&Default::default());
@@ -287,8 +288,9 @@ impl KernelBindGroup {
     /// # use alhazen::{GpuContext, Kernel, KernelBindings, Output, ReceiverKind, Variant};
     /// # use alhazen::gpu;
     /// # let gpu = GpuContext::new()?;
-    /// # let kernel = Kernel::new(&gpu.device, &Variant::new(ReceiverKind::PlaneGrid, &[Output::Mask])?)?;
-    /// let mask = gpu::output_buffer(&gpu.device, Output::Mask, 100);
+    /// # let variant = Variant::new(ReceiverKind::PlaneGrid, &[Output::Mask])?;
+    /// # let kernel = Kernel::new(&gpu.device, &variant)?;
+    /// let mask = gpu::output_buffer(&gpu.device, &variant, Output::Mask, 100);
     /// let group = kernel.bind(&gpu.device, &KernelBindings::default().with_output(Output::Mask, mask.as_entire_buffer_binding()))?;
     /// assert_eq!(group.capacity(), 100);
     /// # Ok::<(), alhazen::Error>(())

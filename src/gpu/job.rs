@@ -6,6 +6,7 @@ use std::time::Duration;
 use glam::DVec3;
 
 use crate::error::{Error, Result};
+use crate::gpu::kernel::PackedReceivers;
 use crate::gpu::params::KernelParams;
 use crate::problem::Status;
 use crate::shader::variant::{Output, Precision, ReceiverKind, Variant};
@@ -137,6 +138,35 @@ pub struct Job<'a> {
     pub table: Option<&'a [[f32; 2]]>,
     /// Grid table in f64 (environment grid variants of [`Precision::F64`]).
     pub wide_table: Option<&'a [[f64; 2]]>,
+}
+
+impl<'a> Job<'a> {
+    /// A points job: every one of `receivers`, in their precision, with
+    /// `params` (whose `count` the runner sets per tile).
+    ///
+    /// ```
+    /// use alhazen::gpu::{Job, pack_receivers};
+    /// use alhazen::{KernelParams, Light, LocalPoint, Precision, Setup, Sphere};
+    /// use glam::DVec3;
+    /// let setup = Setup::new(Sphere::UNIT, Light::Point(DVec3::new(0.0, 0.0, 3.0))).unwrap();
+    /// let packed = pack_receivers(&[LocalPoint::from_local(DVec3::new(2.0, 0.0, 2.0))], Precision::F64);
+    /// let job = Job::points(KernelParams::points(&setup, 1.0, 0).unwrap(), &packed);
+    /// assert_eq!((job.total, job.receivers, job.wide_receivers.map(<[_]>::len)), (1, None, Some(1)));
+    /// ```
+    pub fn points(params: KernelParams, receivers: &'a PackedReceivers) -> Job<'a> {
+        let (narrow, wide) = match receivers {
+            PackedReceivers::F32(v) => (Some(&v[..]), None),
+            PackedReceivers::F64(v) => (None, Some(&v[..])),
+        };
+        Job {
+            params,
+            total: receivers.len() as u64,
+            receivers: narrow,
+            wide_receivers: wide,
+            table: None,
+            wide_table: None,
+        }
+    }
 }
 
 /// Timings of one run.

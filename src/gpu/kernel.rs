@@ -17,7 +17,7 @@ use wgpu::util::DeviceExt;
 use crate::error::{Error, Result};
 use crate::gpu::bind::KernelBindGroup;
 use crate::gpu::params::KernelParams;
-use crate::gpu::params::local_f32x4;
+use crate::gpu::params::{GridTable, local_f32x4};
 use crate::problem::LocalPoint;
 use crate::shader::bindings::{Binding, Role, reflect};
 use crate::shader::validate::validate_wgsl;
@@ -38,14 +38,16 @@ pub const MAX_WORKGROUPS_PER_DIMENSION: u32 = 65535;
 /// # use alhazen::KernelBindings;
 /// # use alhazen::gpu;
 /// # let gpu = GpuContext::new()?;
-/// let input = gpu::receivers_buffer(&gpu.device, &[[2.0, 0.0, 2.0, 0.0]]);
-/// let mask = gpu::output_buffer(&gpu.device, Output::Mask, 1);
+/// # let variant = alhazen::Variant::new(alhazen::ReceiverKind::Points, &[Output::Mask])?;
+/// let input = gpu::receivers_buffer(&gpu.device, &gpu::PackedReceivers::F32(vec![[2.0, 0.0, 2.0, 0.0]]));
+/// let mask = gpu::output_buffer(&gpu.device, &variant, Output::Mask, 1);
 /// let bindings = KernelBindings::points(&input).with_output(Output::Mask, mask.as_entire_buffer_binding());
 /// # Ok::<(), alhazen::Error>(())
 /// ```
 #[derive(Debug, Default)]
 pub struct KernelBindings<'a> {
-    /// Sphere-local receivers (points mode) or the grid table (env grid);
+    /// Sphere-local receivers (points mode, [`KernelBindings::points`]) or
+    /// the grid table (environment grid, [`KernelBindings::env_grid`]);
     /// `None` for a plane grid.
     pub receivers: Option<wgpu::BufferBinding<'a>>,
     /// One binding per output of the variant, indexed like [`Output::ALL`].
@@ -53,10 +55,20 @@ pub struct KernelBindings<'a> {
 }
 
 impl<'a> KernelBindings<'a> {
-    /// Bindings whose receivers (or grid table) are the whole of `receivers`.
+    /// Bindings of a points kernel whose receivers are the whole of
+    /// `receivers` ([`receivers_buffer`]).
     pub fn points(receivers: &'a wgpu::Buffer) -> Self {
         KernelBindings {
             receivers: Some(receivers.as_entire_buffer_binding()),
+            ..Default::default()
+        }
+    }
+
+    /// Bindings of an environment-grid kernel whose grid table is the whole
+    /// of `table` ([`grid_table_buffer`]).
+    pub fn env_grid(table: &'a wgpu::Buffer) -> Self {
+        KernelBindings {
+            receivers: Some(table.as_entire_buffer_binding()),
             ..Default::default()
         }
     }
@@ -203,19 +215,20 @@ impl Kernel {
     /// ```no_run
     /// use alhazen::KernelBindings;
     /// use alhazen::gpu;
-    /// use alhazen::{GpuContext, Kernel, KernelParams, Light, Output, ReceiverKind, Setup, Sphere, Variant, WorldPoint};
+    /// use alhazen::{GpuContext, Kernel, KernelParams, Light, Output, Precision, ReceiverKind, Setup, Sphere, Variant, WorldPoint};
     /// use glam::DVec3;
     /// let gpu = GpuContext::new()?;
     /// let sphere = Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0)?;
     /// let setup = Setup::new(sphere, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
-    /// let kernel = Kernel::new(&gpu.device, &Variant::new(ReceiverKind::Points, &[Output::Mask])?)?;
+    /// let variant = Variant::new(ReceiverKind::Points, &[Output::Mask])?;
+    /// let kernel = Kernel::new(&gpu.device, &variant)?;
     /// let input = gpu::receivers_buffer(
     ///     &gpu.device,
-    ///     &gpu::pack_receivers(&[sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)))]),
+    ///     &gpu::pack_receivers(&[sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)))], Precision::F32),
     /// );
-    /// let mask = gpu::output_buffer(&gpu.device, Output::Mask, 1);
+    /// let mask = gpu::output_buffer(&gpu.device, &variant, Output::Mask, 1);
     /// let bindings = KernelBindings::points(&input).with_output(Output::Mask, mask.as_entire_buffer_binding());
-    /// let params = KernelParams::points(&setup.local_light()?, &sphere, 1.0, 1);
+    /// let params = KernelParams::points(&setup, 1.0, 1)?;
     /// let mut encoder = gpu.device.create_command_encoder(&Default::default());
     /// kernel.record(&gpu.device, &mut encoder, &params, &bindings)?;
     /// gpu.queue.submit([encoder.finish()]);
@@ -355,81 +368,121 @@ pub fn grid_workgroups(params: &KernelParams) -> Result<(u32, u32)> {
     Ok((x, y))
 }
 
-/// Sphere-local receivers rounded to f32 and padded to `vec4<f32>`, the
-/// layout of the `receivers` binding in points mode. It takes only
-/// [`LocalPoint`]s: world points go through
-/// [`Sphere::local`](crate::Sphere::local) first.
+/// Receivers in the layout of the `receivers` binding (points mode), in one
+/// precision: `vec4<f32>` (xyz rounded to f32) or, for an f64 end-to-end
+/// kernel ([`Precision::F64`]), `vec4<f64>`; w is 0.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PackedReceivers {
+    /// `vec4<f32>`, 16 bytes each.
+    F32(Vec<[f32; 4]>),
+    /// `vec4<f64>`, 32 bytes each.
+    F64(Vec<[f64; 4]>),
+}
+
+impl PackedReceivers {
+    /// The precision of the layout.
+    pub fn precision(&self) -> Precision {
+        match self {
+            PackedReceivers::F32(_) => Precision::F32,
+            PackedReceivers::F64(_) => Precision::F64,
+        }
+    }
+
+    /// Receivers held.
+    pub fn len(&self) -> usize {
+        match self {
+            PackedReceivers::F32(v) => v.len(),
+            PackedReceivers::F64(v) => v.len(),
+        }
+    }
+
+    /// True when there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The bytes to upload.
+    pub fn as_bytes(&self) -> &[u8] {
+        match self {
+            PackedReceivers::F32(v) => bytemuck::cast_slice(v),
+            PackedReceivers::F64(v) => bytemuck::cast_slice(v),
+        }
+    }
+}
+
+/// Sphere-local receivers packed for the `receivers` binding of a points
+/// kernel of `precision`. It takes only [`LocalPoint`]s: world points go
+/// through [`Sphere::local`](crate::Sphere::local) first, in f64.
 ///
 /// ```
-/// use alhazen::gpu::pack_receivers;
-/// use alhazen::{Sphere, WorldPoint};
+/// use alhazen::gpu::{PackedReceivers, pack_receivers};
+/// use alhazen::{Precision, Sphere, WorldPoint};
 /// use glam::DVec3;
 /// let sphere = Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0).unwrap();
-/// let packed = pack_receivers(&[sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)))]);
-/// assert_eq!(packed, [[2.0, 0.0, 2.0, 0.0]]);
-/// ```
-pub fn pack_receivers(local: &[LocalPoint]) -> Vec<[f32; 4]> {
-    pack_local(local.iter().map(|p| p.get()))
-}
-
-/// Sphere-local receivers in f64, padded to `vec4<f64>`: the `receivers`
-/// binding of an f64 end-to-end points kernel ([`Precision::F64`]).
-///
-/// ```
-/// use alhazen::gpu::pack_receivers_f64;
-/// use alhazen::{Sphere, WorldPoint};
-/// use glam::DVec3;
+/// let s = sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)));
+/// assert_eq!(pack_receivers(&[s], Precision::F32), PackedReceivers::F32(vec![[2.0, 0.0, 2.0, 0.0]]));
 /// let earth = Sphere::new(DVec3::ZERO, 6.371e6).unwrap();
 /// let s = earth.local(WorldPoint(DVec3::new(0.0, 0.0, 6.371e6 + 10.0)));
-/// assert_eq!(pack_receivers_f64(&[s])[0][2], 1.0 + 10.0 / 6.371e6);
+/// let PackedReceivers::F64(wide) = pack_receivers(&[s], Precision::F64) else { unreachable!() };
+/// assert_eq!(wide[0][2], 1.0 + 10.0 / 6.371e6);
 /// ```
-pub fn pack_receivers_f64(local: &[LocalPoint]) -> Vec<[f64; 4]> {
-    local
-        .iter()
-        .map(|p| p.get().extend(0.0).to_array())
-        .collect()
+pub fn pack_receivers(local: &[LocalPoint], precision: Precision) -> PackedReceivers {
+    match precision {
+        Precision::F32 => PackedReceivers::F32(pack_local(local.iter().map(|p| p.get()))),
+        Precision::F64 => PackedReceivers::F64(
+            local
+                .iter()
+                .map(|p| p.get().extend(0.0).to_array())
+                .collect(),
+        ),
+    }
 }
 
-/// [`pack_receivers`] of coordinates known to be sphere-local (the crate's
-/// own bands).
+/// [`pack_receivers`] in f32 of coordinates known to be sphere-local (the
+/// crate's own bands).
 pub(crate) fn pack_local(local: impl Iterator<Item = DVec3>) -> Vec<[f32; 4]> {
     local.map(|p| local_f32x4(p, 0.0)).collect()
 }
 
-/// A storage buffer of receivers for the `receivers` binding, in the layout of
-/// [`pack_receivers`]. Usage: `STORAGE | COPY_DST`.
-pub fn receivers_buffer(device: &wgpu::Device, receivers: &[[f32; 4]]) -> wgpu::Buffer {
-    // A zero-sized binding is invalid; keep one element for empty input.
-    let contents: &[u8] = if receivers.is_empty() {
-        &[0; 16]
-    } else {
-        bytemuck::cast_slice(receivers)
-    };
+/// A storage buffer holding `data` (at least one element of `stride`
+/// bytes: a zero-sized binding is invalid). Usage: `STORAGE | COPY_DST`.
+fn input_buffer(device: &wgpu::Device, label: &str, data: &[u8], stride: usize) -> wgpu::Buffer {
+    let empty = vec![0u8; stride];
+    let contents = if data.is_empty() { &empty[..] } else { data };
     device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some("alhazen receivers"),
+        label: Some(label),
         contents,
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
     })
 }
 
-/// A storage buffer of f64 receivers ([`pack_receivers_f64`]) for an f64
-/// end-to-end points kernel. Usage: `STORAGE | COPY_DST`.
-pub fn receivers_buffer_f64(device: &wgpu::Device, receivers: &[[f64; 4]]) -> wgpu::Buffer {
-    let contents: &[u8] = if receivers.is_empty() {
-        &[0; 32]
-    } else {
-        bytemuck::cast_slice(receivers)
-    };
-    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some("alhazen receivers f64"),
-        contents,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-    })
+/// A storage buffer of packed receivers for the `receivers` binding (one
+/// zeroed element when there are none). Usage: `STORAGE | COPY_DST`.
+pub fn receivers_buffer(device: &wgpu::Device, receivers: &PackedReceivers) -> wgpu::Buffer {
+    let stride = 4 * receivers.precision().bytes() as usize;
+    input_buffer(device, "alhazen receivers", receivers.as_bytes(), stride)
+}
+
+/// A storage buffer of an environment grid's table for the `grid_table`
+/// binding ([`KernelBindings::env_grid`]). Usage: `STORAGE | COPY_DST`.
+pub fn grid_table_buffer(device: &wgpu::Device, table: &GridTable) -> wgpu::Buffer {
+    let stride = 2 * table.precision().bytes() as usize;
+    input_buffer(device, "alhazen grid table", table.as_bytes(), stride)
 }
 
 /// A storage buffer for `count` receivers of `output` in `variant`'s
-/// precision ([`Variant::stride`]). Usage: `STORAGE | COPY_SRC`.
-pub fn variant_output_buffer(
+/// precision ([`Variant::stride`]; at least one element). Usage:
+/// `STORAGE | COPY_SRC`, so that it can be read back or copied on.
+///
+/// ```no_run
+/// # use alhazen::{GpuContext, Output, Precision, ReceiverKind, Variant};
+/// # let gpu = GpuContext::new()?;
+/// let variant = Variant::new(ReceiverKind::Points, &[Output::Normal])?.with_precision(Precision::F64);
+/// let normals = alhazen::gpu::output_buffer(&gpu.device, &variant, Output::Normal, 10);
+/// assert_eq!(normals.size(), 320);
+/// # Ok::<(), alhazen::Error>(())
+/// ```
+pub fn output_buffer(
     device: &wgpu::Device,
     variant: &Variant,
     output: Output,
@@ -437,18 +490,7 @@ pub fn variant_output_buffer(
 ) -> wgpu::Buffer {
     device.create_buffer(&wgpu::BufferDescriptor {
         label: Some(&format!("alhazen {} output", output.name())),
-        size: count.max(1) as u64 * variant.stride(output),
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-        mapped_at_creation: false,
-    })
-}
-
-/// A storage buffer for `count` f32 receivers of `output`. Usage:
-/// `STORAGE | COPY_SRC`, so that it can be read back or copied on.
-pub fn output_buffer(device: &wgpu::Device, output: Output, count: u32) -> wgpu::Buffer {
-    device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some(&format!("alhazen {} output", output.name())),
-        size: count.max(1) as u64 * output.stride(),
+        size: u64::from(count.max(1)) * variant.stride(output),
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
         mapped_at_creation: false,
     })

@@ -30,8 +30,9 @@
 //! With [`Precision::F64`](crate::Precision::F64) (f64 end to end) every
 //! `f32` above is `f64` and every stride doubles (the mask stays `u32`): `receivers` and
 //! `out_normal` are `vec4<f64>` of 32 bytes and `grid_table` `vec2<f64>` of
-//! 16, see [`pack_receivers_f64`], [`env_grid_table_f64`] and
-//! [`Variant::stride`](crate::Variant::stride).
+//! 16: [`pack_receivers`], [`env_grid_table`] and [`output_buffer`] take
+//! the precision (or the variant), and [`Variant::stride`](crate::Variant::stride)
+//! gives each stride.
 //!
 //! Only the bindings of the variant's outputs exist in its layout.
 //! [`Kernel::record`](crate::Kernel::record) refuses a binding too small for the dispatch.
@@ -47,11 +48,10 @@ pub(crate) mod slots;
 pub use device::{BACKEND_ENV, DEFAULT_POLL_TIMEOUT, requested_backends};
 pub use job::{Job, OutputData, RunStats, Tile, WideOutputData};
 pub use kernel::{
-    MAX_WORKGROUPS_PER_DIMENSION, WORKGROUP_SIZE, grid_workgroups, output_buffer, pack_receivers,
-    pack_receivers_f64, receivers_buffer, receivers_buffer_f64, variant_output_buffer,
-    workgroup_grid,
+    MAX_WORKGROUPS_PER_DIMENSION, PackedReceivers, WORKGROUP_SIZE, grid_table_buffer,
+    grid_workgroups, output_buffer, pack_receivers, receivers_buffer, workgroup_grid,
 };
-pub use params::{EnvGrid, PlaneGrid, env_grid_table, env_grid_table_f64};
+pub use params::{EnvGrid, GridTable, PlaneGrid, env_grid_table};
 pub use runner::{MAX_TILE_RECEIVERS, TILES_IN_FLIGHT, download};
 
 pub(crate) use runner::GpuSolver;

@@ -8,8 +8,10 @@ use std::ops::Range;
 use bytemuck::{Pod, Zeroable};
 use glam::DVec3;
 
+use crate::error::Result;
 use crate::math::reference::{self, prepared_f32};
-use crate::problem::{LocalLight, Sphere, WorldPoint};
+use crate::problem::{LocalLight, Setup, Sphere, WorldPoint};
+use crate::shader::variant::Precision;
 
 /// Uniform parameters of one dispatch: the host's twin of `struct Params` in
 /// `shaders/kernel.wgsl` (the size is asserted here and checked against the
@@ -19,11 +21,11 @@ use crate::problem::{LocalLight, Sphere, WorldPoint};
 pub struct KernelParams {
     /// Sphere-local light, homogeneous: w = 1 point, w = 0 directional.
     /// Set it, and the three prepared fields after it, with
-    /// [`KernelParams::set_light`] (or a constructor): the kernel
+    /// `KernelParams::set_light` (or a constructor): the kernel
     /// reads the prepared fields, not this one, for the solve.
     pub(crate) light: [f32; 4],
     /// The prepared light's scaled direction, w = 0 (see
-    /// [`crate::math::twin::PreparedLight`]). Set with [`KernelParams::set_light`].
+    /// [`crate::math::twin::PreparedLight`]). Set with `KernelParams::set_light`.
     pub(crate) light_dir: [f32; 4],
     /// The prepared light's unit direction, w = 0.
     pub(crate) light_u: [f32; 4],
@@ -71,19 +73,27 @@ mod wide {
 
 impl KernelParams {
     /// Parameters for a points dispatch of `count` receivers (read from the
-    /// `receivers` binding, see
-    /// [`pack_receivers`](crate::gpu::pack_receivers)).
+    /// `receivers` binding, see [`pack_receivers`](crate::gpu::pack_receivers)),
+    /// with the sphere and the light of `setup`, the light made local to
+    /// the sphere here in f64.
     ///
     /// ```
     /// use alhazen::{KernelParams, Light, Setup, Sphere};
     /// use glam::DVec3;
     /// let sphere = Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0).unwrap();
     /// let setup = Setup::new(sphere, Light::Point(DVec3::new(10.0, 0.0, 6.0))).unwrap();
-    /// let params = KernelParams::points(&setup.local_light().unwrap(), &sphere, 1.0, 4);
+    /// let params = KernelParams::points(&setup, 1.0, 4).unwrap();
     /// assert_eq!(params.count(), 4);
     /// assert_eq!(params.light(), [0.0, 0.0, 3.0, 1.0]);
     /// ```
-    pub fn points(light: &LocalLight, sphere: &Sphere, intensity: f32, count: u32) -> Self {
+    pub fn points(setup: &Setup, intensity: f32, count: u32) -> Result<Self> {
+        let light = setup.local_light()?;
+        Ok(KernelParams::local(&light, &setup.sphere, intensity, count))
+    }
+
+    /// [`KernelParams::points`] of a light already made local to `sphere`
+    /// (the crate's own callers, which prepare it once).
+    pub(crate) fn local(light: &LocalLight, sphere: &Sphere, intensity: f32, count: u32) -> Self {
         let mut params = KernelParams {
             sphere: sphere_f32(sphere),
             count,
@@ -105,57 +115,55 @@ impl KernelParams {
     /// use alhazen::{KernelParams, Light, Setup, Sphere, WorldPoint};
     /// use glam::DVec3;
     /// let sphere = Sphere::new(DVec3::new(0.0, 0.0, 1.0), 2.0).unwrap();
-    /// let light = Setup::new(sphere, Light::Directional(DVec3::Z)).unwrap().local_light().unwrap();
+    /// let setup = Setup::new(sphere, Light::Directional(DVec3::Z)).unwrap();
     /// let floor = PlaneGrid {
     ///     corner: WorldPoint(DVec3::new(-4.0, -4.0, 0.0)),
     ///     step_u: DVec3::new(0.5, 0.0, 0.0),
     ///     step_v: DVec3::new(0.0, 0.5, 0.0),
     ///     width: 16,
     /// };
-    /// let params = KernelParams::plane_grid(&light, &sphere, 1.0, &floor, 0..16);
+    /// let params = KernelParams::plane_grid(&setup, 1.0, &floor, 0..16).unwrap();
     /// assert_eq!((params.count(), params.width(), params.first_row()), (256, 16, 0));
     /// ```
     pub fn plane_grid(
-        light: &LocalLight,
-        sphere: &Sphere,
+        setup: &Setup,
         intensity: f32,
         grid: &PlaneGrid,
         rows: Range<u32>,
-    ) -> Self {
-        let mut params = KernelParams::points(light, sphere, intensity, 0);
-        params.set_plane_geometry(sphere, grid, rows);
-        params
+    ) -> Result<Self> {
+        let mut params = KernelParams::points(setup, intensity, 0)?;
+        params.set_plane_geometry(&setup.sphere, grid, rows);
+        Ok(params)
     }
 
     /// Parameters for an environment-grid dispatch over the grid rows
     /// `rows`. The `grid_table` binding holds the (cos, sin) of each
     /// column's longitude, then of each row's latitude
-    /// ([`env_grid_table`]).
+    /// ([`env_grid_table`]); receiver (col, row) is at `centre +
+    /// cos(lat) (cos(lon) axes[0] + sin(lon) axes[1]) + sin(lat) axes[2]`.
     ///
     /// ```
     /// use alhazen::gpu::EnvGrid;
     /// use alhazen::{KernelParams, Light, Setup, Sphere, WorldPoint};
     /// use glam::DVec3;
-    /// let sphere = Sphere::UNIT;
-    /// let light = Setup::new(sphere, Light::Directional(DVec3::Z)).unwrap().local_light().unwrap();
+    /// let setup = Setup::new(Sphere::UNIT, Light::Directional(DVec3::Z)).unwrap();
     /// let sky = EnvGrid {
     ///     centre: WorldPoint(DVec3::ZERO),
     ///     axes: [DVec3::X * 10.0, DVec3::Y * 10.0, DVec3::Z * 10.0],
     ///     width: 64,
     /// };
-    /// let params = KernelParams::env_grid(&light, &sphere, 1.0, &sky, 8..16);
+    /// let params = KernelParams::env_grid(&setup, 1.0, &sky, 8..16).unwrap();
     /// assert_eq!((params.count(), params.first_row()), (512, 8));
     /// ```
     pub fn env_grid(
-        light: &LocalLight,
-        sphere: &Sphere,
+        setup: &Setup,
         intensity: f32,
         grid: &EnvGrid,
         rows: Range<u32>,
-    ) -> Self {
-        let mut params = KernelParams::points(light, sphere, intensity, 0);
-        params.set_env_geometry(sphere, grid, rows);
-        params
+    ) -> Result<Self> {
+        let mut params = KernelParams::points(setup, intensity, 0)?;
+        params.set_env_geometry(&setup.sphere, grid, rows);
+        Ok(params)
     }
 
     /// Sets the plane-grid fields (origin, axes, width, first row, count).
@@ -239,7 +247,7 @@ impl KernelParams {
     /// Sets the light and its terms, prepared on the host in f64 from the
     /// f32-rounded light ([`prepared_f32`]) and rounded to f32, and for the
     /// f64 end-to-end kernel prepared in f64 from the light as given.
-    pub fn set_light(&mut self, light: &LocalLight) {
+    pub(crate) fn set_light(&mut self, light: &LocalLight) {
         let w = reference::prepared(light);
         let v4 = |v: crate::math::real::V3<f64>, w: f64| [v.x, v.y, v.z, w];
         let t = w.terms;
@@ -313,21 +321,76 @@ pub struct EnvGrid {
     pub width: u32,
 }
 
-/// The `grid_table` binding of an environment grid: the (cos, sin) of each
-/// longitude, then of each latitude, rounded to f32.
+/// The `grid_table` binding of an environment grid, in one precision: the
+/// (cos, sin) of each column's longitude, then of each row's latitude, as
+/// `vec2<f32>` or, for an f64 end-to-end kernel, `vec2<f64>`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum GridTable {
+    /// `vec2<f32>`, 8 bytes each.
+    F32(Vec<[f32; 2]>),
+    /// `vec2<f64>`, 16 bytes each.
+    F64(Vec<[f64; 2]>),
+}
+
+impl GridTable {
+    /// The precision of the layout.
+    pub fn precision(&self) -> Precision {
+        match self {
+            GridTable::F32(_) => Precision::F32,
+            GridTable::F64(_) => Precision::F64,
+        }
+    }
+
+    /// Entries: columns, then rows.
+    pub fn len(&self) -> usize {
+        match self {
+            GridTable::F32(v) => v.len(),
+            GridTable::F64(v) => v.len(),
+        }
+    }
+
+    /// True when there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The bytes to upload.
+    pub fn as_bytes(&self) -> &[u8] {
+        match self {
+            GridTable::F32(v) => bytemuck::cast_slice(v),
+            GridTable::F64(v) => bytemuck::cast_slice(v),
+        }
+    }
+}
+
+/// The `grid_table` binding of an environment grid of `precision` from the
+/// longitudes of its columns and the latitudes of its rows (radians;
+/// longitude 0 along the grid's `axes[0]`, +90° along `axes[1]`, latitude
+/// +90° along `axes[2]`, see [`EnvGrid`]).
 ///
 /// ```
-/// let table = alhazen::gpu::env_grid_table(&[0.0], &[std::f64::consts::FRAC_PI_2]);
-/// assert_eq!(table[0], [1.0, 0.0]);
+/// use alhazen::Precision;
+/// use alhazen::gpu::{GridTable, env_grid_table};
+/// let table = env_grid_table(&[0.0], &[std::f64::consts::FRAC_PI_2], Precision::F32);
+/// let GridTable::F32(entries) = &table else { unreachable!() };
+/// assert_eq!(entries[0], [1.0, 0.0]);
 /// assert_eq!(table.len(), 2);
 /// ```
-pub fn env_grid_table(longitudes: &[f64], latitudes: &[f64]) -> Vec<[f32; 2]> {
+pub fn env_grid_table(longitudes: &[f64], latitudes: &[f64], precision: Precision) -> GridTable {
+    match precision {
+        Precision::F32 => GridTable::F32(env_table_f32(longitudes, latitudes)),
+        Precision::F64 => GridTable::F64(env_table_f64(longitudes, latitudes)),
+    }
+}
+
+/// The entries of [`env_grid_table`] in f32 (the crate's bands keep both).
+pub(crate) fn env_table_f32(longitudes: &[f64], latitudes: &[f64]) -> Vec<[f32; 2]> {
     let cos_sin = |a: &f64| [a.cos() as f32, a.sin() as f32];
     longitudes.iter().chain(latitudes).map(cos_sin).collect()
 }
 
-/// [`env_grid_table`] in f64, for the f64 end-to-end kernel.
-pub fn env_grid_table_f64(longitudes: &[f64], latitudes: &[f64]) -> Vec<[f64; 2]> {
+/// The entries of [`env_grid_table`] in f64.
+pub(crate) fn env_table_f64(longitudes: &[f64], latitudes: &[f64]) -> Vec<[f64; 2]> {
     let cos_sin = |a: &f64| [a.cos(), a.sin()];
     longitudes.iter().chain(latitudes).map(cos_sin).collect()
 }

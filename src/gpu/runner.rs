@@ -40,7 +40,7 @@ pub const MAX_TILE_RECEIVERS: u32 = 1 << 22;
 /// use alhazen::GpuSolver;
 /// use alhazen::gpu::Job;
 /// use alhazen::Precision;
-/// use alhazen::gpu::pack_receivers_f64;
+/// use alhazen::gpu::pack_receivers;
 /// use alhazen::{KernelParams, Light, LightKind, Output, ReceiverKind, Setup, Sphere, Variant, WorldPoint};
 /// use glam::DVec3;
 /// let earth = Sphere::new(DVec3::ZERO, 6.371e6)?;
@@ -51,15 +51,8 @@ pub const MAX_TILE_RECEIVERS: u32 = 1 << 22;
 /// let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])?
 ///     .with_light(LightKind::of(&light))
 ///     .with_precision(Precision::F64);
-/// let receivers = pack_receivers_f64(&[earth.local(WorldPoint(DVec3::new(0.0, 0.0, 6.371e6 + 10.0)))]);
-/// let job = Job {
-///     params: KernelParams::points(&light, &earth, 1.0, 0),
-///     total: 1,
-///     receivers: None,
-///     wide_receivers: Some(&receivers),
-///     table: None,
-///     wide_table: None,
-/// };
+/// let receivers = pack_receivers(&[earth.local(WorldPoint(DVec3::new(0.0, 0.0, 6.371e6 + 10.0)))], Precision::F64);
+/// let job = Job::points(KernelParams::points(&setup, 1.0, 0)?, &receivers);
 /// let (data, stats) = gpu.run_collect(&variant, &job)?;
 /// println!("N = {:?} in {:?}", data.wide.normal[0], stats.wall_time);
 /// # Ok::<(), alhazen::Error>(())
