@@ -14,7 +14,11 @@
 // solver_closed_form, solver_f64, or store_only (the timing floor: writes
 // the same outputs, solves nothing), and precision_f64: f64 end to end
 // (f64 receivers, light, grid and grid table in, f64 outputs; every receiver kind,
-// the robust solve of reflection_f64.wgsl; needs SHADER_F64).
+// the robust solve of reflection_f64.wgsl; needs SHADER_F64). The storage of
+// the maps: textures (grids: the normal, irradiance and mask maps into 2-D
+// storage textures, texel (col, row) = grid receiver (col, row); with
+// textures_rgba16float the float maps are rgba16float, else rgba32float) and
+// packed_normal (each normal in one u32: octahedral, 2 x 16-bit snorm).
 //
 // The bindings below are the one copy of the binding numbers: the host reads
 // the bind-group layout of each variant from its naga module by these names
@@ -90,10 +94,26 @@ struct Params {
 @group(0) @binding(1) var<storage, read> grid_table: array<vec2<real>>;
 //#endif
 //#if out_normal
+//#if textures
+//#if textures_rgba16float
+@group(0) @binding(2) var out_normal: texture_storage_2d<rgba16float, write>;
+//#else
+@group(0) @binding(2) var out_normal: texture_storage_2d<rgba32float, write>;
+//#endif
+//#else
+//#if packed_normal
+@group(0) @binding(2) var<storage, read_write> out_normal: array<u32>;
+//#else
 @group(0) @binding(2) var<storage, read_write> out_normal: array<vec4<real>>;
 //#endif
+//#endif
+//#endif
 //#if out_mask
+//#if textures
+@group(0) @binding(3) var out_mask: texture_storage_2d<r32uint, write>;
+//#else
 @group(0) @binding(3) var<storage, read_write> out_mask: array<u32>;
+//#endif
 //#endif
 //#if out_point
 @group(0) @binding(4) var<storage, read_write> out_point: array<vec4<real>>;
@@ -105,7 +125,15 @@ struct Params {
 @group(0) @binding(6) var<storage, read_write> out_incidence: array<real>;
 //#endif
 //#if out_irradiance
+//#if textures
+//#if textures_rgba16float
+@group(0) @binding(7) var out_irradiance: texture_storage_2d<rgba16float, write>;
+//#else
+@group(0) @binding(7) var out_irradiance: texture_storage_2d<rgba32float, write>;
+//#endif
+//#else
 @group(0) @binding(7) var<storage, read_write> out_irradiance: array<real>;
+//#endif
 //#endif
 
 const WORKGROUP_SIZE: u32 = 64u;
@@ -151,6 +179,18 @@ fn grid_origin() -> vec3<f32> {
 }
 fn grid_axes() -> mat3x3<f32> {
     return mat3x3<f32>(params.axis_u.xyz, params.axis_v.xyz, params.axis_w.xyz);
+}
+//#endif
+
+//#if packed_normal
+// A unit vector in 4 bytes: its octahedral map (the L1 sphere folded onto
+// the square [-1, 1]^2), each coordinate a 16-bit snorm. The host's decoder
+// is `unpack_normal` in src/gpu/packed.rs.
+fn pack_normal(n: vec3<f32>) -> u32 {
+    let p = n.xy / (abs(n.x) + abs(n.y) + abs(n.z));
+    let sign_p = select(vec2<f32>(-1.0), vec2<f32>(1.0), p >= vec2<f32>(0.0));
+    let folded = select(p, (1.0 - abs(p.yx)) * sign_p, n.z < 0.0);
+    return pack2x16snorm(folded);
 }
 //#endif
 
@@ -255,11 +295,26 @@ fn main(
 //#endif
 //#endif
 //#endif
+//#if textures
+    let texel = vec2<u32>(col, row);
+//#endif
 //#if out_mask
+//#if textures
+    textureStore(out_mask, texel, vec4<u32>(status, 0u, 0u, 0u));
+//#else
     out_mask[i] = status;
 //#endif
+//#endif
 //#if out_normal
+//#if textures
+    textureStore(out_normal, texel, vec4<f32>(n, 0.0));
+//#else
+//#if packed_normal
+    out_normal[i] = select(0u, pack_normal(n), status == STATUS_LIT);
+//#else
     out_normal[i] = vec4<real>(n, 0.0);
+//#endif
+//#endif
 //#endif
 //#if needs_world
     // Its f64 twin is `optics` in src/math/optics.rs.
@@ -311,6 +366,11 @@ fn main(
     }
     let tangential = cos_incidence * (1.0 + d2 * inv_d1) + 2.0 * d2;
     let sagittal = 1.0 + d2 * (inv_d1 + 2.0 * cos_incidence);
-    out_irradiance[i] = select(0.0, e0 * cos_incidence / tangential / sagittal, lit);
+    let e = select(0.0, e0 * cos_incidence / tangential / sagittal, lit);
+//#if textures
+    textureStore(out_irradiance, texel, vec4<f32>(e, 0.0, 0.0, 1.0));
+//#else
+    out_irradiance[i] = e;
+//#endif
 //#endif
 }

@@ -185,6 +185,8 @@ pub use probe::ball::ball;
 pub use probe::unwrap::unwrap;
 pub use problem::{Light, LocalLight, LocalPoint, Setup, Sphere, Status, StatusCounts, WorldPoint};
 pub use progress::{NoProgress, Progress};
-pub use shader::variant::{LightKind, Output, Precision, ReceiverKind, Solver, Variant};
+pub use shader::variant::{
+    LightKind, MapTextures, Output, Precision, ReceiverKind, Solver, Variant,
+};
 pub use solve::points::{Solved, solve};
 pub use solve::types::{Backend, Normals};

@@ -19,6 +19,9 @@ struct Bound {
     stride: u64,
     /// The environment grid's table (its length depends on rows, not count).
     table: bool,
+    /// A storage texture of this width and height (then `bytes` and
+    /// `stride` are 0).
+    texels: Option<(u32, u32)>,
 }
 
 /// A [`Kernel`]'s bind group on the caller's buffers, with its own uniform
@@ -122,17 +125,36 @@ impl Kernel {
         let mut bound = Vec::new();
         let mut entries = Vec::new();
         for b in self.bindings() {
-            let buffer = match b.role {
-                Role::Params => uniform.as_entire_buffer_binding(),
+            let resource = match (b.role, b.texture) {
+                (Role::Params, _) => {
+                    wgpu::BindingResource::Buffer(uniform.as_entire_buffer_binding())
+                }
+                (Role::Output(o), Some(_)) => {
+                    let view = bindings.textures[output_index(o)].ok_or_else(|| {
+                        Error::InvalidInput(format!(
+                            "{label}: the {} output texture is missing",
+                            o.name()
+                        ))
+                    })?;
+                    let size = view.texture().size();
+                    bound.push(Bound {
+                        name: b.name.clone(),
+                        bytes: 0,
+                        stride: 0,
+                        table: false,
+                        texels: Some((size.width, size.height)),
+                    });
+                    wgpu::BindingResource::TextureView(view)
+                }
                 _ => {
                     let buffer = self.binding_of(b, bindings)?;
                     bound.push(check_range(&label, b, &buffer, align, max)?);
-                    buffer
+                    wgpu::BindingResource::Buffer(buffer)
                 }
             };
             entries.push(wgpu::BindGroupEntry {
                 binding: b.binding,
-                resource: wgpu::BindingResource::Buffer(buffer),
+                resource,
             });
         }
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
@@ -159,10 +181,21 @@ impl Kernel {
     /// grid.
     pub(crate) fn check_presence(&self, bindings: &KernelBindings<'_>) -> Result<()> {
         let variant = self.variant();
-        for (output, binding) in Output::ALL.iter().zip(&bindings.outputs) {
-            if binding.is_some() && !variant.has(*output) {
+        let textures = variant.textures.is_some();
+        for (i, output) in Output::ALL.iter().enumerate() {
+            let (buffer, texture) = (&bindings.outputs[i], &bindings.textures[i]);
+            let wrong = if (buffer.is_some() || texture.is_some()) && !variant.has(*output) {
+                Some("has no")
+            } else if buffer.is_some() && textures {
+                Some("writes into a texture, not a buffer, its")
+            } else if texture.is_some() && !textures {
+                Some("writes into a buffer, not a texture, its")
+            } else {
+                None
+            };
+            if let Some(wrong) = wrong {
                 return Err(Error::InvalidInput(format!(
-                    "{}: this variant has no {} output",
+                    "{}: this variant {wrong} {} output",
                     self.label(),
                     output.name()
                 )));
@@ -243,6 +276,7 @@ fn check_range(
         bytes,
         stride: b.size,
         table: b.role == Role::Input && input_name(ReceiverKind::EnvGrid) == Some(&b.name),
+        texels: None,
     })
 }
 
@@ -281,8 +315,10 @@ impl KernelBindGroup {
         &self.uniform
     }
 
-    /// The largest `count` the bindings hold (the grid table aside, which
-    /// depends on the rows).
+    /// The largest `count` the buffer bindings hold (the grid table aside,
+    /// which depends on the rows, and textures, which are checked against
+    /// the grid's columns and rows); `u64::MAX` when every output is a
+    /// texture.
     ///
     /// ```no_run
     /// # use alhazen::{GpuContext, Kernel, KernelBindings, Output, ReceiverKind, Variant};
@@ -296,8 +332,8 @@ impl KernelBindGroup {
     /// # Ok::<(), alhazen::Error>(())
     /// ```
     pub fn capacity(&self) -> u64 {
-        let counts = self.bound.iter().filter(|b| !b.table);
-        counts.map(|b| b.bytes / b.stride).min().unwrap_or(0)
+        let counts = self.bound.iter().filter(|b| !b.table && b.texels.is_none());
+        counts.map(|b| b.bytes / b.stride).min().unwrap_or(u64::MAX)
     }
 
     /// Checks a dispatch of `params` against the bindings and the pipeline:
@@ -314,6 +350,18 @@ impl KernelBindGroup {
             return Ok((0, 0));
         }
         for b in &self.bound {
+            if let Some((w, h)) = b.texels {
+                let rows = params.count / params.width.max(1);
+                let last = u64::from(params.first) + u64::from(rows);
+                if params.width > w || last > u64::from(h) {
+                    return Err(Error::InvalidInput(format!(
+                        "{}: the `{}` texture is {w} × {h}; the dispatch writes {} columns \
+                         and rows {}..{last}",
+                        self.label, b.name, params.width, params.first
+                    )));
+                }
+                continue;
+            }
             let elements = if b.table {
                 let rows = u64::from(params.count / params.width.max(1));
                 u64::from(params.width) + u64::from(params.first) + rows

@@ -183,6 +183,13 @@ pub struct RunStats {
 
 /// Checks that `job` gives what `variant` reads.
 pub(crate) fn check_job(variant: &Variant, job: &Job<'_>) -> Result<()> {
+    if variant.textures.is_some() || variant.packed_normals {
+        return Err(Error::InvalidInput(format!(
+            "{}: the GPU solver reads back buffers of unpacked maps; texture outputs and \
+             packed normals are for `Kernel` on your device",
+            variant.name()
+        )));
+    }
     match variant.receivers {
         ReceiverKind::Points => {
             let n = match variant.precision {

@@ -52,6 +52,10 @@ pub struct KernelBindings<'a> {
     pub receivers: Option<wgpu::BufferBinding<'a>>,
     /// One binding per output of the variant, indexed like [`Output::ALL`].
     pub outputs: [Option<wgpu::BufferBinding<'a>>; 6],
+    /// Texture-output variants ([`Variant::with_textures`]): a 2-D view of
+    /// a texture with `STORAGE_BINDING` usage, of the variant's format and
+    /// at least the grid's size, per map, indexed like [`Output::ALL`].
+    pub textures: [Option<&'a wgpu::TextureView>; 6],
 }
 
 impl<'a> KernelBindings<'a> {
@@ -78,6 +82,12 @@ impl<'a> KernelBindings<'a> {
         self.outputs[output_index(output)] = Some(binding);
         self
     }
+
+    /// Sets the storage texture of one map (texture-output variants).
+    pub fn with_texture(mut self, output: Output, view: &'a wgpu::TextureView) -> Self {
+        self.textures[output_index(output)] = Some(view);
+        self
+    }
 }
 
 pub(crate) fn output_index(output: Output) -> usize {
@@ -93,14 +103,30 @@ pub struct Kernel {
     pipeline: wgpu::ComputePipeline,
 }
 
+/// The wgpu format of a storage texture the kernel declares.
+pub(crate) fn texture_format(format: naga::StorageFormat) -> Option<wgpu::TextureFormat> {
+    match format {
+        naga::StorageFormat::Rgba16Float => Some(wgpu::TextureFormat::Rgba16Float),
+        naga::StorageFormat::Rgba32Float => Some(wgpu::TextureFormat::Rgba32Float),
+        naga::StorageFormat::R32Uint => Some(wgpu::TextureFormat::R32Uint),
+        _ => None,
+    }
+}
+
 fn layout_entry(b: &Binding) -> wgpu::BindGroupLayoutEntry {
-    let ty = match b.role {
-        Role::Params => wgpu::BindingType::Buffer {
+    let texture = b.texture.and_then(texture_format);
+    let ty = match (b.role, texture) {
+        (Role::Output(_), Some(format)) => wgpu::BindingType::StorageTexture {
+            access: wgpu::StorageTextureAccess::WriteOnly,
+            format,
+            view_dimension: wgpu::TextureViewDimension::D2,
+        },
+        (Role::Params, _) => wgpu::BindingType::Buffer {
             ty: wgpu::BufferBindingType::Uniform,
             has_dynamic_offset: false,
             min_binding_size: wgpu::BufferSize::new(b.size),
         },
-        Role::Input | Role::Output(_) => wgpu::BindingType::Buffer {
+        (Role::Input | Role::Output(_), _) => wgpu::BindingType::Buffer {
             ty: wgpu::BufferBindingType::Storage {
                 read_only: !b.writable,
             },

@@ -41,6 +41,7 @@ pub(crate) mod bind;
 pub(crate) mod device;
 pub(crate) mod job;
 pub(crate) mod kernel;
+pub(crate) mod packed;
 pub(crate) mod params;
 pub(crate) mod runner;
 pub(crate) mod slots;
@@ -51,6 +52,7 @@ pub use kernel::{
     MAX_WORKGROUPS_PER_DIMENSION, PackedReceivers, WORKGROUP_SIZE, grid_table_buffer,
     grid_workgroups, output_buffer, pack_receivers, receivers_buffer, workgroup_grid,
 };
+pub use packed::{pack_normal, unpack_normal};
 pub use params::{EnvGrid, GridTable, PlaneGrid, env_grid_table};
 pub use runner::{MAX_TILE_RECEIVERS, TILES_IN_FLIGHT, download};
 

@@ -56,11 +56,17 @@ pub enum Feature {
     StoreOnly,
     /// f64 end to end: f64 receivers, light, grid and outputs.
     PrecisionF64,
+    /// Grid maps into storage textures rather than buffers.
+    Textures,
+    /// The float textures are `rgba16float` (else `rgba32float`).
+    TexturesHalf,
+    /// Normals packed into one `u32` (octahedral, 2 × 16-bit snorm).
+    PackedNormal,
 }
 
 impl Feature {
     /// Every feature.
-    pub const ALL: [Feature; 17] = [
+    pub const ALL: [Feature; 20] = [
         Feature::ReceiversPoints,
         Feature::ReceiversPlane,
         Feature::ReceiversEnv,
@@ -78,6 +84,9 @@ impl Feature {
         Feature::SolverF64,
         Feature::StoreOnly,
         Feature::PrecisionF64,
+        Feature::Textures,
+        Feature::TexturesHalf,
+        Feature::PackedNormal,
     ];
 
     /// The name used in `//#if` lines.
@@ -100,6 +109,9 @@ impl Feature {
             Feature::SolverF64 => "solver_f64",
             Feature::StoreOnly => "store_only",
             Feature::PrecisionF64 => "precision_f64",
+            Feature::Textures => "textures",
+            Feature::TexturesHalf => "textures_rgba16float",
+            Feature::PackedNormal => "packed_normal",
         }
     }
 

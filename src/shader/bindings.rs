@@ -29,10 +29,13 @@ pub struct Binding {
     /// What it holds.
     pub role: Role,
     /// Uniform: the struct's size in bytes. Storage: the array's element
-    /// stride in bytes.
+    /// stride in bytes. Storage texture: 0.
     pub size: u64,
     /// The kernel writes it.
     pub writable: bool,
+    /// A write-only 2-D storage texture of this format (texture-output
+    /// variants), rather than a buffer.
+    pub texture: Option<naga::StorageFormat>,
 }
 
 fn err(variant: &str, message: String) -> Error {
@@ -85,15 +88,29 @@ pub fn reflect(variant: &str, module: &naga::Module) -> Result<Vec<Binding>> {
         let role =
             role_of(&name).ok_or_else(|| err(variant, format!("unknown binding `{name}`")))?;
         let ty = &module.types[global.ty].inner;
+        let mut texture = None;
         let (size, writable) = match (global.space, ty) {
             (naga::AddressSpace::Uniform, inner) => (inner.size(module.to_ctx()) as u64, false),
             (naga::AddressSpace::Storage { access }, naga::TypeInner::Array { stride, .. }) => {
                 (*stride as u64, access.contains(naga::StorageAccess::STORE))
             }
+            (
+                naga::AddressSpace::Handle,
+                naga::TypeInner::Image {
+                    dim: naga::ImageDimension::D2,
+                    arrayed: false,
+                    class: naga::ImageClass::Storage { format, .. },
+                },
+            ) => {
+                texture = Some(*format);
+                (0, true)
+            }
             _ => {
                 return Err(err(
                     variant,
-                    format!("`{name}` is neither a uniform nor a storage array"),
+                    format!(
+                        "`{name}` is neither a uniform, a storage array nor a 2-D storage texture"
+                    ),
                 ));
             }
         };
@@ -103,6 +120,7 @@ pub fn reflect(variant: &str, module: &naga::Module) -> Result<Vec<Binding>> {
             role,
             size,
             writable,
+            texture,
         });
     }
     out.sort_by_key(|b| b.binding);

@@ -287,6 +287,35 @@ pub struct Variant {
     pub solver: Solver,
     /// The scalar of receivers, light, grid and outputs.
     pub precision: Precision,
+    /// Grids only: the normal, irradiance and mask maps go to storage
+    /// textures of this format instead of buffers ([`Variant::with_textures`]).
+    pub textures: Option<MapTextures>,
+    /// Normals packed into 4 bytes ([`Variant::with_packed_normals`]).
+    pub packed_normals: bool,
+}
+
+/// The storage-texture formats of a texture-output variant: texel (col,
+/// row) of each map is grid receiver (col, row). The normal is N in rgb
+/// (NaN unless lit) with a = 0; the irradiance is in r (0 unless lit), with
+/// g = b = 0 and a = 1; the mask is an `r32uint` texture of statuses (0
+/// lit, 1 shadowed, 2 inside).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum MapTextures {
+    /// `rgba16float` normal and irradiance (the format rounds to 11
+    /// significant bits; irradiance over 65504 is +inf).
+    Rgba16Float,
+    /// `rgba32float`: the buffer variant's values bit for bit.
+    Rgba32Float,
+}
+
+impl MapTextures {
+    /// The WGSL name of the float format.
+    pub fn name(self) -> &'static str {
+        match self {
+            MapTextures::Rgba16Float => "rgba16float",
+            MapTextures::Rgba32Float => "rgba32float",
+        }
+    }
 }
 
 /// The scalar type of a kernel's inputs and outputs.
@@ -359,6 +388,8 @@ impl Variant {
             light: LightKind::default(),
             solver: Solver::default(),
             precision: Precision::default(),
+            textures: None,
+            packed_normals: false,
         })
     }
 
@@ -381,9 +412,44 @@ impl Variant {
         self
     }
 
+    /// The same variant writing its maps into storage textures of `format`
+    /// (grids, f32, normal, irradiance and mask outputs only; checked by
+    /// [`Variant::check`]).
+    pub fn with_textures(mut self, format: MapTextures) -> Variant {
+        self.textures = Some(format);
+        self
+    }
+
+    /// The same variant with its normals packed into one `u32` each:
+    /// octahedral, 2 × 16-bit snorm (`pack2x16snorm`), decoded by
+    /// [`crate::gpu::unpack_normal`]; 0 unless lit. Buffers, f32 only.
+    pub fn with_packed_normals(mut self) -> Variant {
+        self.packed_normals = true;
+        self
+    }
+
     /// Refuses combinations that have no kernel: f64 end to end runs the
-    /// robust method only (`robust` or `f64`).
+    /// robust method only (`robust` or `f64`); textures and packed normals
+    /// are f32, and textures hold grid maps of normals, irradiance and
+    /// masks only.
     pub fn check(&self) -> Result<()> {
+        let name = self.name();
+        let refuse = |m: &str| Err(Error::InvalidInput(format!("{name}: {m}")));
+        if (self.textures.is_some() || self.packed_normals) && self.precision == Precision::F64 {
+            return refuse("texture outputs and packed normals are f32 only");
+        }
+        if self.textures.is_some() {
+            if self.receivers == ReceiverKind::Points {
+                return refuse("texture outputs need a grid (texel = grid cell)");
+            }
+            let texture_maps = [Output::Normal, Output::Irradiance, Output::Mask];
+            if self.outputs.iter().any(|o| !texture_maps.contains(o)) {
+                return refuse("texture outputs hold only the normal, irradiance and mask maps");
+            }
+            if self.packed_normals {
+                return refuse("packed normals are a buffer layout, not a texture's");
+            }
+        }
         if self.precision == Precision::F64 && !matches!(self.solver, Solver::Robust | Solver::F64)
         {
             return Err(Error::InvalidInput(format!(
@@ -396,6 +462,9 @@ impl Variant {
 
     /// Element stride of an output's buffer in this variant's precision.
     pub fn stride(&self, output: Output) -> u64 {
+        if output == Output::Normal && self.packed_normals {
+            return 4;
+        }
         match (output, self.precision) {
             (Output::Mask, _) | (_, Precision::F32) => output.stride(),
             (_, Precision::F64) => 2 * output.stride(),
@@ -426,6 +495,15 @@ impl Variant {
         if self.outputs.iter().any(|o| o.needs_world()) {
             features.insert(Feature::NeedsWorld);
         }
+        if let Some(format) = self.textures {
+            features.insert(Feature::Textures);
+            if format == MapTextures::Rgba16Float {
+                features.insert(Feature::TexturesHalf);
+            }
+        }
+        if self.packed_normals {
+            features.insert(Feature::PackedNormal);
+        }
         if self.precision == Precision::F64 {
             features.insert(Feature::PrecisionF64);
         } else {
@@ -452,8 +530,13 @@ impl Variant {
             Precision::F32 => self.solver.name(),
             Precision::F64 => "f64 end to end".into(),
         };
+        let storage = match (self.textures, self.packed_normals) {
+            (Some(format), _) => format!("/{} textures", format.name()),
+            (None, true) => "/packed normals".into(),
+            (None, false) => String::new(),
+        };
         format!(
-            "{:?}/{:?}/{}/{}",
+            "{:?}/{:?}/{}/{}{storage}",
             self.receivers,
             self.light,
             outputs.join("+"),
