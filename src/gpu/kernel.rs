@@ -15,7 +15,6 @@ use glam::DVec3;
 use wgpu::util::DeviceExt;
 
 use crate::error::{Error, Result};
-use crate::gpu::bind::KernelBindGroup;
 use crate::gpu::params::KernelParams;
 use crate::gpu::params::{GridTable, local_f32x4};
 use crate::problem::LocalPoint;
@@ -234,108 +233,6 @@ impl Kernel {
             .iter()
             .find(|b| b.role == Role::Output(output))
             .map(|b| b.binding)
-    }
-
-    /// Records one dispatch over `params.count` receivers into `encoder`.
-    ///
-    /// ```no_run
-    /// use alhazen::KernelBindings;
-    /// use alhazen::gpu;
-    /// use alhazen::{GpuContext, Kernel, KernelParams, Light, Output, Precision, ReceiverKind, Setup, Sphere, Variant, WorldPoint};
-    /// use glam::DVec3;
-    /// let gpu = GpuContext::new()?;
-    /// let sphere = Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0)?;
-    /// let setup = Setup::new(sphere, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
-    /// let variant = Variant::new(ReceiverKind::Points, &[Output::Mask])?;
-    /// let kernel = Kernel::new(&gpu.device, &variant)?;
-    /// let input = gpu::receivers_buffer(
-    ///     &gpu.device,
-    ///     &gpu::pack_receivers(&[sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)))], Precision::F32),
-    /// );
-    /// let mask = gpu::output_buffer(&gpu.device, &variant, Output::Mask, 1);
-    /// let bindings = KernelBindings::points(&input).with_output(Output::Mask, mask.as_entire_buffer_binding());
-    /// let params = KernelParams::points(&setup, 1.0, 1)?;
-    /// let mut encoder = gpu.device.create_command_encoder(&Default::default());
-    /// kernel.record(&gpu.device, &mut encoder, &params, &bindings)?;
-    /// gpu.queue.submit([encoder.finish()]);
-    /// # Ok::<(), alhazen::Error>(())
-    /// ```
-    ///
-    /// Opens a compute pass of its own. Each call creates a uniform buffer
-    /// for `params` (the size of the variant's `struct Params`, mapped at
-    /// creation, so no queue write is needed) and a bind group, checked as
-    /// [`Kernel::bind`] checks them; an engine that dispatches every frame
-    /// makes a [`KernelBindGroup`] once instead and dispatches it into its
-    /// own pass. `count` may be up to 65535 × 65535 × 64. Every binding must
-    /// hold `count` elements (the grid table: `width` + the rows up to the
-    /// last one dispatched), or it is refused, as is a binding the variant
-    /// does not have (a receivers buffer for a plane grid, an output it
-    /// lacks); all must be within the device's storage-binding limit, which
-    /// [`crate::gpu::GpuSolver`] ensures by tiling. An empty dispatch
-    /// (`count` 0) records an empty pass.
-    pub fn record(
-        &self,
-        device: &wgpu::Device,
-        encoder: &mut wgpu::CommandEncoder,
-        params: &KernelParams,
-        bindings: &KernelBindings<'_>,
-    ) -> Result<()> {
-        self.record_pass(device, encoder, params, bindings, None)
-    }
-
-    /// Like [`Kernel::record`], and writes GPU timestamps at the start and
-    /// end of the compute pass into `query_set` at `first_query` and
-    /// `first_query + 1`. Needs `Features::TIMESTAMP_QUERY`.
-    pub fn record_timed(
-        &self,
-        device: &wgpu::Device,
-        encoder: &mut wgpu::CommandEncoder,
-        params: &KernelParams,
-        bindings: &KernelBindings<'_>,
-        query_set: &wgpu::QuerySet,
-        first_query: u32,
-    ) -> Result<()> {
-        let writes = wgpu::ComputePassTimestampWrites {
-            query_set,
-            beginning_of_pass_write_index: Some(first_query),
-            end_of_pass_write_index: Some(first_query + 1),
-        };
-        self.record_pass(device, encoder, params, bindings, Some(writes))
-    }
-
-    fn record_pass(
-        &self,
-        device: &wgpu::Device,
-        encoder: &mut wgpu::CommandEncoder,
-        params: &KernelParams,
-        bindings: &KernelBindings<'_>,
-        timestamp_writes: Option<wgpu::ComputePassTimestampWrites<'_>>,
-    ) -> Result<()> {
-        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(&self.label()),
-            contents: bytemuck::bytes_of(params),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        let group = self.bind_with_uniform(device, bindings, uniform)?;
-        self.record_bound(encoder, params, &group, timestamp_writes)
-    }
-
-    /// Checks a dispatch of `params` against `group` (whose uniform holds
-    /// `params`) and records it in a compute pass of its own.
-    pub(crate) fn record_bound(
-        &self,
-        encoder: &mut wgpu::CommandEncoder,
-        params: &KernelParams,
-        group: &KernelBindGroup,
-        timestamp_writes: Option<wgpu::ComputePassTimestampWrites<'_>>,
-    ) -> Result<()> {
-        let groups = group.check(params)?;
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some(group.label()),
-            timestamp_writes,
-        });
-        group.record_checked(&mut pass, groups);
-        Ok(())
     }
 
     /// `alhazen ` and the variant's name: the label of its GPU objects.
