@@ -14,7 +14,7 @@ use alhazen::shader::{
 };
 use alhazen::shader::{Role, reflect};
 use alhazen::shader::{generate_f64, generate_f64_from};
-use alhazen::{LightKind, Output, ReceiverKind, Solver, Variant};
+use alhazen::{LightKind, MapTextures, Output, ReceiverKind, Solver, Variant};
 
 #[test]
 fn functions_file_validates_on_its_own() {
@@ -183,8 +183,78 @@ fn all_variants() -> Vec<Variant> {
                 );
             }
         }
+        // Packed normals, with the fewest and the most outputs, and the
+        // floor.
+        for outputs in [&[Output::Normal][..], &Output::ALL[..]] {
+            let packed = Variant::new(receivers, outputs)
+                .unwrap()
+                .with_packed_normals();
+            variants.push(packed.clone().with_solver(Solver::StoreOnly));
+            variants.push(packed);
+        }
+        // Texture maps on grids, in both formats, each map alone and all.
+        if receivers != ReceiverKind::Points {
+            let maps = [Output::Normal, Output::Mask, Output::Irradiance];
+            for format in [MapTextures::Rgba16Float, MapTextures::Rgba32Float] {
+                for outputs in maps.iter().map(std::slice::from_ref).chain([&maps[..]]) {
+                    let v = Variant::new(receivers, outputs)
+                        .unwrap()
+                        .with_textures(format);
+                    v.check().unwrap();
+                    variants.push(v);
+                }
+            }
+        }
     }
     variants
+}
+
+#[test]
+fn texture_and_packed_variants_refuse_what_they_cannot_hold() {
+    let textures = |kind, outputs: &[Output]| {
+        Variant::new(kind, outputs)
+            .unwrap()
+            .with_textures(MapTextures::Rgba32Float)
+    };
+    assert!(
+        textures(ReceiverKind::Points, &[Output::Normal])
+            .check()
+            .is_err()
+    );
+    assert!(
+        textures(ReceiverKind::PlaneGrid, &[Output::Point])
+            .check()
+            .is_err()
+    );
+    let wide = textures(ReceiverKind::EnvGrid, &[Output::Normal]).with_precision(Precision::F64);
+    assert!(wide.check().is_err());
+    let packed = Variant::new(ReceiverKind::Points, &[Output::Normal])
+        .unwrap()
+        .with_packed_normals();
+    assert_eq!(packed.stride(Output::Normal), 4);
+    assert!(
+        packed
+            .clone()
+            .with_precision(Precision::F64)
+            .check()
+            .is_err()
+    );
+    // Each texture map is a write-only storage texture in the layout.
+    let v = textures(ReceiverKind::PlaneGrid, &[Output::Normal, Output::Mask]);
+    let module = validate_wgsl(&v.name(), &v.wgsl().unwrap()).unwrap();
+    let formats: Vec<_> = reflect(&v.name(), &module)
+        .unwrap()
+        .into_iter()
+        .map(|b| b.texture)
+        .collect();
+    assert_eq!(
+        formats,
+        [
+            None,
+            Some(naga::StorageFormat::Rgba32Float),
+            Some(naga::StorageFormat::R32Uint)
+        ]
+    );
 }
 
 #[test]
