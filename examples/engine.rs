@@ -1,11 +1,16 @@
 //! A small renderer that owns its wgpu device and embeds alhazen twice:
 //!
 //! 1. [`alhazen::Kernel`] computes the light reflected by a mirrored ball onto
-//!    the floor (a plane grid of receivers, irradiance output), recorded into
-//!    the renderer's own command encoder with the renderer's own buffers;
+//!    the floor (a plane grid of receivers, irradiance output) into an
+//!    `rgba16float` storage texture the renderer owns, bound once
+//!    ([`alhazen::Kernel::bind`]) and dispatched into the renderer's own
+//!    compute pass; the camera dispatch in the same pass samples that
+//!    texture on the floor quad, with no copy and no readback;
 //! 2. the renderer's own camera shader prepends [`alhazen::shader::REFLECTION_WGSL`]
 //!    and calls `reflection_point` for the camera itself, which puts the point
 //!    light's glint on the ball exactly where the law of reflection says.
+//!
+//! Only the final image is read back, to write the PNG.
 //!
 //! Run: `cargo run --example engine --release -- --size 480 --out engine.png`
 
@@ -19,7 +24,8 @@ use wgpu::util::DeviceExt;
 use alhazen::KernelBindings;
 use alhazen::gpu::PlaneGrid;
 use alhazen::{
-    Kernel, KernelParams, Light, Output, ReceiverKind, Setup, Sphere, Variant, WorldPoint,
+    Kernel, KernelParams, Light, MapTextures, Output, ReceiverKind, Setup, Sphere, Variant,
+    WorldPoint,
 };
 
 /// Floor grid resolution for the reflected-light texture.
@@ -52,8 +58,9 @@ struct Camera {
     size: vec4<u32>,    // width, height
 }
 @group(0) @binding(0) var<uniform> cam: Camera;
-@group(0) @binding(1) var<storage, read> floor_light: array<f32>;
+@group(0) @binding(1) var floor_light: texture_2d<f32>;
 @group(0) @binding(2) var<storage, read_write> pixels: array<u32>;
+@group(0) @binding(3) var floor_sampler: sampler;
 
 fn sphere_hit(o: vec3<f32>, d: vec3<f32>) -> f32 {
     let oc = o - cam.sphere.xyz;
@@ -75,11 +82,10 @@ fn floor_colour(p: vec3<f32>) -> vec3<f32> {
     let l = to_light / dist;
     var direct = cam.light.w * max(l.z, 0.0) / (dist * dist);
     if sphere_hit(p, l) > 0.0 { direct = 0.0; }
-    // Light reflected by the ball onto the floor, from alhazen's kernel.
-    let res = u32(cam.floor.y);
+    // Light reflected by the ball onto the floor: alhazen's texture (texel
+    // (col, row) is grid cell (col, row), irradiance in r), filtered.
     let uv = (p.xy + vec2<f32>(half)) / (2.0 * half);
-    let ij = min(vec2<u32>(uv * f32(res)), vec2<u32>(res - 1u));
-    let reflected = floor_light[ij.y * res + ij.x] * cam.floor.z;
+    let reflected = textureSampleLevel(floor_light, floor_sampler, uv, 0.0).r * cam.floor.z;
     return albedo * (0.04 + direct) + vec3<f32>(1.0, 0.85, 0.55) * reflected;
 }
 
@@ -151,11 +157,10 @@ fn main() -> Result<()> {
     let setup = Setup::new(sphere, Light::Point(light_pos))?;
     let intensity = 20.0f32;
 
-    // 1. Reflected light on the floor, with alhazen's kernel and our buffers.
-    let kernel = Kernel::new(
-        &device,
-        &Variant::new(ReceiverKind::PlaneGrid, &[Output::Irradiance])?,
-    )?;
+    // 1. Reflected light on the floor, with alhazen's kernel, into our texture.
+    let variant = Variant::new(ReceiverKind::PlaneGrid, &[Output::Irradiance])?
+        .with_textures(MapTextures::Rgba16Float);
+    let kernel = Kernel::new(&device, &variant)?;
     let cell = 2.0 * FLOOR_HALF as f64 / FLOOR_RES as f64;
     let floor = PlaneGrid {
         corner: WorldPoint(DVec3::new(-FLOOR_HALF as f64, -FLOOR_HALF as f64, 0.0)),
@@ -164,16 +169,32 @@ fn main() -> Result<()> {
         width: FLOOR_RES,
     };
     let params = KernelParams::plane_grid(&setup, intensity, &floor, 0..FLOOR_RES)?;
-    let floor_light = device.create_buffer(&wgpu::BufferDescriptor {
+    let floor_light = device.create_texture(&wgpu::TextureDescriptor {
         label: Some("engine floor light"),
-        size: (FLOOR_RES * FLOOR_RES * 4) as u64,
-        usage: wgpu::BufferUsages::STORAGE,
-        mapped_at_creation: false,
+        size: wgpu::Extent3d {
+            width: FLOOR_RES,
+            height: FLOOR_RES,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba16Float,
+        usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
+        view_formats: &[],
     });
-    let mut encoder = device.create_command_encoder(&Default::default());
-    let bindings = KernelBindings::default()
-        .with_output(Output::Irradiance, floor_light.as_entire_buffer_binding());
-    kernel.record(&device, &mut encoder, &params, &bindings)?;
+    let floor_view = floor_light.create_view(&Default::default());
+    // Bound once: an engine keeps this and dispatches it every frame.
+    let floor_group = kernel.bind(
+        &device,
+        &KernelBindings::default().with_texture(Output::Irradiance, &floor_view),
+    )?;
+    let floor_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("engine floor light"),
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        ..Default::default()
+    });
 
     // 2. The camera view, in our own shader that calls alhazen's WGSL function.
     let source = format!("{}\n{CAMERA_SHADER}", alhazen::shader::REFLECTION_WGSL);
@@ -233,19 +254,27 @@ fn main() -> Result<()> {
             },
             wgpu::BindGroupEntry {
                 binding: 1,
-                resource: floor_light.as_entire_binding(),
+                resource: wgpu::BindingResource::TextureView(&floor_view),
             },
             wgpu::BindGroupEntry {
                 binding: 2,
                 resource: pixels.as_entire_binding(),
             },
+            wgpu::BindGroupEntry {
+                binding: 3,
+                resource: wgpu::BindingResource::Sampler(&floor_sampler),
+            },
         ],
     });
+    let mut encoder = device.create_command_encoder(&Default::default());
     {
+        // One pass of ours: alhazen's dispatch writes the texture, ours
+        // samples it (wgpu orders the two dispatches).
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("engine camera"),
+            label: Some("engine frame"),
             timestamp_writes: None,
         });
+        floor_group.dispatch(&queue, &mut pass, &params)?;
         pass.set_pipeline(&pipeline);
         pass.set_bind_group(0, &bind_group, &[]);
         pass.dispatch_workgroups(width.div_ceil(8), height.div_ceil(8), 1);
