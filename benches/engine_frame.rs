@@ -6,8 +6,9 @@
 //!
 //! A frame is timed from the command encoder's creation to the return of
 //! `queue.submit` (what the engine's thread pays); the GPU's work is waited
-//! for after the clock stops. The three run interleaved, `ROUNDS` rounds of
-//! `FRAMES` frames each, and the median frame of each round is kept; the
+//! for after the clock stops. The three are interleaved frame by frame, in
+//! a rotating order, over `--rounds` rounds of `--frames` frames (7 × 200 by
+//! default); the median frame of each method in each round is kept, and the
 //! report is the median of the rounds' medians and their range.
 //!
 //! Run: `cargo bench --bench engine_frame` (`-- --rounds N --frames N`).
@@ -158,9 +159,17 @@ fn main() -> alhazen::Result<()> {
     }
     let mut per_round: Vec<Vec<Duration>> = vec![Vec::new(); methods.len()];
     for _ in 0..rounds {
-        for (i, m) in methods.into_iter().enumerate() {
-            let times = (0..frames).map(|f| frame.run(m, f)).collect();
-            per_round[i].push(median(times));
+        let mut times: Vec<Vec<Duration>> = vec![Vec::new(); methods.len()];
+        for f in 0..frames {
+            // Frame by frame, in a rotating order, so that a change in the
+            // machine's load falls on all three alike.
+            for k in 0..methods.len() {
+                let i = (k + f as usize) % methods.len();
+                times[i].push(frame.run(methods[i], f));
+            }
+        }
+        for (i, t) in times.into_iter().enumerate() {
+            per_round[i].push(median(t));
         }
     }
     println!(
