@@ -17,8 +17,8 @@ use std::time::{Duration, Instant};
 
 use alhazen::gpu::{self, PlaneGrid};
 use alhazen::{
-    GpuContext, Kernel, KernelBindGroup, KernelBindings, KernelParams, Light, Output, ReceiverKind,
-    Setup, Sphere, Variant, WorldPoint,
+    GpuContext, Kernel, KernelBindGroup, KernelBindings, KernelParams, Light, Output, Precision,
+    ReceiverKind, Setup, Sphere, Variant, WorldPoint,
 };
 use glam::DVec3;
 
@@ -66,8 +66,7 @@ impl Frame<'_> {
             }
             Method::ByHand => {
                 let (uniform, bind_group) = self.hand;
-                let size = uniform.size() as usize;
-                queue.write_buffer(uniform, 0, &bytemuck::bytes_of(&params)[..size]);
+                params.write_to(queue, uniform, Precision::F32);
                 let mut pass = encoder.begin_compute_pass(&Default::default());
                 let (x, y) = gpu::grid_workgroups(&params).expect("whole rows");
                 pass.set_pipeline(self.kernel.pipeline());

@@ -47,9 +47,16 @@ struct WideParams {
 }
 //#endif
 
-// The host's twin is `KernelParams` in src/gpu/kernel.rs (same fields, same
-// layout, size asserted there).
+// The dispatch's parameters, in the precision's layout: 160 bytes for the
+// f32 kernels, 320 for f64 end to end. The host's twins are `UniformF32` and
+// `UniformF64` in src/gpu/params.rs (same fields, same layout, sizes
+// asserted there), written from `KernelParams`.
 struct Params {
+//#if precision_f64
+    // The light, grid and sphere in f64: the f64 end-to-end kernel reads
+    // nothing else but the four words below.
+    wide: WideParams,
+//#else
     // Light in sphere-local homogeneous form: w = 1 point, w = 0 directional.
     light: vec4<f32>,
     // The light prepared by the host in f64 (see `PreparedLight`): the
@@ -68,6 +75,7 @@ struct Params {
     axis_w: vec4<f32>,
     // World sphere centre (xyz) and radius (w), for world-space outputs.
     sphere: vec4<f32>,
+//#endif
     // Receivers in this dispatch.
     count: u32,
     // Grids: the grid row of this dispatch's first receiver (dispatches
@@ -77,13 +85,6 @@ struct Params {
     width: u32,
     // Light intensity (point) or beam irradiance (directional).
     intensity: f32,
-//#if precision_f64
-    // The f64 end-to-end kernel reads the light, grid and sphere from here.
-    wide: WideParams,
-//#else
-    // The same 288 bytes, unused by the f32 kernels.
-    wide: array<vec4<u32>, 18>,
-//#endif
 }
 
 @group(0) @binding(0) var<uniform> params: Params;

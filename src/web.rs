@@ -229,9 +229,6 @@ fn params_layout(variant: &str, module: &naga::Module) -> Result<Value> {
         let (scalar, count) = match &module.types[m.ty].inner {
             naga::TypeInner::Scalar(s) => (*s, 1),
             naga::TypeInner::Vector { size, scalar } => (*scalar, *size as u32),
-            // The f32 kernels' stand-in for the f64 kernel's parameters:
-            // padding that the page leaves zero.
-            naga::TypeInner::Array { .. } => continue,
             _ => return Err(err("a `Params` member is neither a scalar nor a vector")),
         };
         let kind = match (scalar.kind, scalar.width) {
@@ -241,8 +238,8 @@ fn params_layout(variant: &str, module: &naga::Module) -> Result<Value> {
         };
         fields.push(json!({"name": m.name, "offset": m.offset, "type": kind, "count": count}));
     }
-    if *span as usize != std::mem::size_of::<KernelParams>() {
-        return Err(err("`Params` and `KernelParams` differ in size"));
+    if u64::from(*span) != KernelParams::uniform_size(Precision::F32) {
+        return Err(err("`Params` and its host twin differ in size"));
     }
     Ok(json!({"size": span, "fields": fields}))
 }
@@ -251,7 +248,7 @@ fn params_layout(variant: &str, module: &naga::Module) -> Result<Value> {
 /// page needs no field list of its own (only the light's offsets, from
 /// `paramsLayout`).
 fn params_words(p: &KernelParams) -> Vec<u32> {
-    bytemuck::pod_collect_to_vec(bytemuck::bytes_of(p))
+    bytemuck::pod_collect_to_vec(p.uniform(Precision::F32).as_bytes())
 }
 
 /// One grid as the page dispatches it: size, parameters (light prepared on

@@ -6,8 +6,8 @@ mod common;
 use alhazen::gpu::PackedReceivers;
 use alhazen::gpu::{self, PlaneGrid};
 use alhazen::{
-    Kernel, KernelBindGroup, KernelBindings, KernelParams, Light, Output, ReceiverKind, Setup,
-    Sphere, Variant, WorldPoint,
+    Kernel, KernelBindGroup, KernelBindings, KernelParams, Light, Output, Precision, ReceiverKind,
+    Setup, Sphere, Variant, WorldPoint,
 };
 use glam::DVec3;
 
@@ -340,11 +340,7 @@ fn a_hundred_frames_in_the_callers_pass_create_nothing() {
     let params = params_at(99);
     let mut encoder = device.create_command_encoder(&Default::default());
     let by_hand = created_by(device, || {
-        queue.write_buffer(
-            &uniform,
-            0,
-            &bytemuck::bytes_of(&params)[..params_size as usize],
-        );
+        params.write_to(queue, &uniform, Precision::F32);
         let mut pass = encoder.begin_compute_pass(&Default::default());
         let (x, y) = gpu::grid_workgroups(&params).unwrap();
         pass.set_pipeline(kernel.pipeline());

@@ -397,7 +397,7 @@ fn documented_bindings_and_strides_are_those_of_the_shader() {
                 "{row:?} is not in the table {documented:?}"
             );
             match b.role {
-                Role::Params => assert_eq!(b.size, std::mem::size_of::<KernelParams>() as u64),
+                Role::Params => assert_eq!(b.size, KernelParams::uniform_size(variant.precision)),
                 Role::Output(o) => {
                     assert_eq!(b.size, o.stride(), "{o:?}");
                     assert!(b.writable);

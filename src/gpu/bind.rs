@@ -8,7 +8,7 @@ use crate::error::{Error, Result};
 use crate::gpu::kernel::{Kernel, KernelBindings, grid_workgroups, output_index, workgroup_grid};
 use crate::gpu::params::KernelParams;
 use crate::shader::bindings::{Binding, Role, input_name};
-use crate::shader::variant::{LightKind, Output, ReceiverKind};
+use crate::shader::variant::{LightKind, Output, Precision, ReceiverKind};
 
 /// One storage binding of a bind group, as validated.
 #[derive(Debug, Clone)]
@@ -40,6 +40,7 @@ pub struct KernelBindGroup {
     label: String,
     light: LightKind,
     receivers: ReceiverKind,
+    precision: Precision,
     pipeline: wgpu::ComputePipeline,
     bind_group: wgpu::BindGroup,
     uniform: wgpu::Buffer,
@@ -172,6 +173,7 @@ impl Kernel {
             label,
             light: self.variant().light,
             receivers: self.variant().receivers,
+            precision: self.variant().precision,
             pipeline: self.pipeline().clone(),
             bind_group,
             uniform,
@@ -310,7 +312,7 @@ impl Kernel {
     ) -> Result<()> {
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some(&self.label()),
-            contents: bytemuck::bytes_of(params),
+            contents: params.uniform(self.variant().precision).as_bytes(),
             usage: wgpu::BufferUsages::UNIFORM,
         });
         let group = self.bind_with_uniform(device, bindings, uniform)?;
@@ -411,7 +413,7 @@ impl KernelBindGroup {
         params: &KernelParams,
     ) -> Result<()> {
         let groups = self.check(params)?;
-        queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(params));
+        params.write_to(queue, &self.uniform, self.precision);
         self.record_checked(pass, groups);
         Ok(())
     }

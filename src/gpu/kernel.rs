@@ -167,15 +167,15 @@ impl Kernel {
         // rather than a device error; the layout comes from the same module.
         let module = validate_wgsl(&variant.name(), &source)?;
         let bindings = reflect(&variant.name(), &module)?;
+        let uniform = KernelParams::uniform_size(variant.precision);
         if let Some(params) = bindings.iter().find(|b| b.role == Role::Params)
-            && params.size != std::mem::size_of::<KernelParams>() as u64
+            && params.size != uniform
         {
             return Err(Error::Shader {
                 variant: variant.name(),
                 message: format!(
-                    "struct Params is {} bytes, KernelParams {}",
-                    params.size,
-                    std::mem::size_of::<KernelParams>()
+                    "struct Params is {} bytes, its host twin {uniform}",
+                    params.size
                 ),
             });
         }

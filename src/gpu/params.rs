@@ -13,11 +13,11 @@ use crate::math::reference::{self, prepared_f32};
 use crate::problem::{LocalLight, Setup, Sphere, WorldPoint};
 use crate::shader::variant::Precision;
 
-/// Uniform parameters of one dispatch: the host's twin of `struct Params` in
-/// `shaders/kernel.wgsl` (the size is asserted here and checked against the
-/// module's when a kernel is built).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+/// Uniform parameters of one dispatch, in both precisions: the kernel's
+/// uniform (`struct Params` in `shaders/kernel.wgsl`) is written from it in
+/// the layout of the variant's precision, 160 bytes for f32 and 320 for f64
+/// end to end ([`KernelParams::uniform_size`], [`KernelParams::write_to`]).
+#[derive(Debug, Clone, Copy, PartialEq, Zeroable)]
 pub struct KernelParams {
     /// Sphere-local light, homogeneous: w = 1 point, w = 0 directional.
     /// Set it, and the three prepared fields after it, with
@@ -56,7 +56,58 @@ pub struct KernelParams {
     pub(crate) wide: [[f64; 4]; 9],
 }
 
-const _: () = assert!(std::mem::size_of::<KernelParams>() == 448);
+/// `struct Params` of the f32 kernels.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub(crate) struct UniformF32 {
+    light: [f32; 4],
+    light_dir: [f32; 4],
+    light_u: [f32; 4],
+    light_terms: [f32; 4],
+    origin: [f32; 4],
+    axis_u: [f32; 4],
+    axis_v: [f32; 4],
+    axis_w: [f32; 4],
+    sphere: [f32; 4],
+    count: u32,
+    first: u32,
+    width: u32,
+    intensity: f32,
+}
+
+const _: () = assert!(std::mem::size_of::<UniformF32>() == 160);
+
+/// `struct Params` of the f64 end-to-end kernels: `WideParams`, the four
+/// words, and the padding to the struct's 32-byte alignment.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub(crate) struct UniformF64 {
+    wide: [[f64; 4]; 9],
+    count: u32,
+    first: u32,
+    width: u32,
+    intensity: f32,
+    padding: [u32; 4],
+}
+
+const _: () = assert!(std::mem::size_of::<UniformF64>() == 320);
+
+/// The uniform of one dispatch, in its precision's layout.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Uniform {
+    F32(UniformF32),
+    F64(UniformF64),
+}
+
+impl Uniform {
+    /// The bytes to write into the uniform buffer.
+    pub(crate) fn as_bytes(&self) -> &[u8] {
+        match self {
+            Uniform::F32(u) => bytemuck::bytes_of(u),
+            Uniform::F64(u) => bytemuck::bytes_of(u),
+        }
+    }
+}
 
 /// Indices into [`KernelParams`]'s `wide` block (`struct WideParams`).
 mod wide {
@@ -271,6 +322,60 @@ impl KernelParams {
             t.tan_half_cap,
             t.one_minus_tan_half_cap,
         ];
+    }
+
+    /// Bytes of the kernel's uniform (`struct Params`) in `precision`: 160
+    /// for f32, 320 for f64 end to end (a test checks them against the
+    /// modules).
+    ///
+    /// ```
+    /// use alhazen::{KernelParams, Precision};
+    /// assert_eq!(KernelParams::uniform_size(Precision::F32), 160);
+    /// assert_eq!(KernelParams::uniform_size(Precision::F64), 320);
+    /// ```
+    pub fn uniform_size(precision: Precision) -> u64 {
+        match precision {
+            Precision::F32 => std::mem::size_of::<UniformF32>() as u64,
+            Precision::F64 => std::mem::size_of::<UniformF64>() as u64,
+        }
+    }
+
+    /// The uniform in `precision`'s layout.
+    pub(crate) fn uniform(&self, precision: Precision) -> Uniform {
+        match precision {
+            Precision::F32 => Uniform::F32(UniformF32 {
+                light: self.light,
+                light_dir: self.light_dir,
+                light_u: self.light_u,
+                light_terms: self.light_terms,
+                origin: self.origin,
+                axis_u: self.axis_u,
+                axis_v: self.axis_v,
+                axis_w: self.axis_w,
+                sphere: self.sphere,
+                count: self.count,
+                first: self.first,
+                width: self.width,
+                intensity: self.intensity,
+            }),
+            Precision::F64 => Uniform::F64(UniformF64 {
+                wide: self.wide,
+                count: self.count,
+                first: self.first,
+                width: self.width,
+                intensity: self.intensity,
+                padding: [0; 4],
+            }),
+        }
+    }
+
+    /// Writes these parameters through `queue` at the start of `buffer` (a
+    /// uniform of at least [`KernelParams::uniform_size`] bytes, usage
+    /// `UNIFORM | COPY_DST`), in the layout of a kernel of `precision`: for
+    /// an engine that dispatches [`Kernel::pipeline`](crate::Kernel::pipeline)
+    /// with a bind group of its own.
+    pub fn write_to(&self, queue: &wgpu::Queue, buffer: &wgpu::Buffer, precision: Precision) {
+        queue.write_buffer(buffer, 0, self.uniform(precision).as_bytes());
     }
 
     /// Receivers in the dispatch.

@@ -16,7 +16,7 @@ use crate::gpu::bind::KernelBindGroup;
 use crate::gpu::device::GpuContext;
 use crate::gpu::kernel::{Kernel, KernelBindings};
 use crate::gpu::params::KernelParams;
-use crate::shader::variant::{Output, ReceiverKind, Variant};
+use crate::shader::variant::{Output, Precision, ReceiverKind, Variant};
 
 /// Alignment of each output's region in a readback buffer.
 const REGION_ALIGN: u64 = 256;
@@ -154,7 +154,8 @@ impl Slot {
         let uniform = buffer(
             ctx,
             &label,
-            std::mem::size_of::<KernelParams>() as u64,
+            KernelParams::uniform_size(Precision::F64)
+                .max(KernelParams::uniform_size(Precision::F32)),
             wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         );
         let queries = ctx.has_timestamps().then(|| {
@@ -355,8 +356,7 @@ impl Slot {
             });
         kernel.record_bound(&mut encoder, params, bind_group, writes)?;
         let readback = self.record_readback(&mut encoder, count, &layout)?;
-        ctx.queue
-            .write_buffer(&self.uniform, 0, bytemuck::bytes_of(params));
+        params.write_to(&ctx.queue, &self.uniform, kernel.variant().precision);
         let submission = ctx.queue.submit([encoder.finish()]);
         let mapped = map(readback, wgpu::MapMode::Read, layout.end(count));
         if let Some(up) = upload {
