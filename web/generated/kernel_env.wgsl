@@ -439,7 +439,11 @@ fn reflection_point(s: vec3<f32>, light: vec4<f32>) -> Reflection {
 // solver_closed_form, solver_f64, or store_only (the timing floor: writes
 // the same outputs, solves nothing), and precision_f64: f64 end to end
 // (f64 receivers, light, grid and grid table in, f64 outputs; every receiver kind,
-// the robust solve of reflection_f64.wgsl; needs SHADER_F64).
+// the robust solve of reflection_f64.wgsl; needs SHADER_F64). The storage of
+// the maps: textures (grids: the normal, irradiance and mask maps into 2-D
+// storage textures, texel (col, row) = grid receiver (col, row); with
+// textures_rgba16float the float maps are rgba16float, else rgba32float) and
+// packed_normal (each normal in one u32: octahedral, 2 x 16-bit snorm).
 //
 // The bindings below are the one copy of the binding numbers: the host reads
 // the bind-group layout of each variant from its naga module by these names
@@ -449,8 +453,10 @@ fn reflection_point(s: vec3<f32>, light: vec4<f32>) -> Reflection {
 alias real = f32;
 
 
-// The host's twin is `KernelParams` in src/gpu/kernel.rs (same fields, same
-// layout, size asserted there).
+// The dispatch's parameters, in the precision's layout: 160 bytes for the
+// f32 kernels, 320 for f64 end to end. The host's twins are `UniformF32` and
+// `UniformF64` in src/gpu/params.rs (same fields, same layout, sizes
+// asserted there), written from `KernelParams`.
 struct Params {
     // Light in sphere-local homogeneous form: w = 1 point, w = 0 directional.
     light: vec4<f32>,
@@ -479,8 +485,6 @@ struct Params {
     width: u32,
     // Light intensity (point) or beam irradiance (directional).
     intensity: f32,
-    // The same 288 bytes, unused by the f32 kernels.
-    wide: array<vec4<u32>, 18>,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -514,6 +518,7 @@ fn grid_origin() -> vec3<f32> {
 fn grid_axes() -> mat3x3<f32> {
     return mat3x3<f32>(params.axis_u.xyz, params.axis_v.xyz, params.axis_w.xyz);
 }
+
 
 // Sphere-local position of receiver `i` of this dispatch, at grid column
 // `col` and grid row `row` (grids only).
@@ -595,5 +600,6 @@ fn main(
     }
     let tangential = cos_incidence * (1.0 + d2 * inv_d1) + 2.0 * d2;
     let sagittal = 1.0 + d2 * (inv_d1 + 2.0 * cos_incidence);
-    out_irradiance[i] = select(0.0, e0 * cos_incidence / tangential / sagittal, lit);
+    let e = select(0.0, e0 * cos_incidence / tangential / sagittal, lit);
+    out_irradiance[i] = e;
 }
