@@ -7,6 +7,7 @@ use glam::DVec3;
 
 use crate::error::{Error, Result};
 use crate::gpu::kernel::PackedReceivers;
+use crate::gpu::packed::unpack_normal;
 use crate::gpu::params::KernelParams;
 use crate::problem::Status;
 use crate::shader::variant::{Output, Precision, ReceiverKind, Variant};
@@ -30,6 +31,10 @@ pub struct OutputData {
     /// The f64 outputs of an f64 end-to-end run ([`Precision::F64`]); the
     /// f32 vectors above are then empty (but for `mask`).
     pub wide: WideOutputData,
+    /// The normals of a packed-normal run
+    /// ([`Variant::with_packed_normals`]), 4 bytes each, decoded by
+    /// [`unpack_normal`](crate::gpu::unpack_normal); `normal` is then empty.
+    pub packed_normal: Vec<u32>,
 }
 
 /// The outputs of an f64 end-to-end run, as [`OutputData`] in f64.
@@ -54,9 +59,14 @@ impl OutputData {
         self.mask.iter().map(|&m| Status::try_from(m)).collect()
     }
 
-    /// The normals in f64: widened exactly from f32, or the f64 ones of an
-    /// f64 end-to-end run.
+    /// The normals in f64: widened exactly from f32, the f64 ones of an f64
+    /// end-to-end run, or the packed ones decoded (unit vectors, also where
+    /// not lit).
     pub fn normals(&self) -> Vec<DVec3> {
+        if !self.packed_normal.is_empty() {
+            let unpack = |&p: &u32| glam::Vec3::from(unpack_normal(p)).as_dvec3();
+            return self.packed_normal.iter().map(unpack).collect();
+        }
         if !self.wide.normal.is_empty() {
             return self
                 .wide
@@ -83,10 +93,15 @@ impl OutputData {
         self.wide.path_length.extend(other.wide.path_length);
         self.wide.incidence.extend(other.wide.incidence);
         self.wide.irradiance.extend(other.wide.irradiance);
+        self.packed_normal.extend(other.packed_normal);
     }
 
-    pub(crate) fn set_bytes(&mut self, output: Output, precision: Precision, bytes: &[u8]) {
-        if precision == Precision::F64 {
+    pub(crate) fn set_bytes(&mut self, output: Output, variant: &Variant, bytes: &[u8]) {
+        if output == Output::Normal && variant.packed_normals {
+            self.packed_normal = bytemuck::pod_collect_to_vec(bytes);
+            return;
+        }
+        if variant.precision == Precision::F64 {
             let w = &mut self.wide;
             match output {
                 Output::Normal => w.normal = bytemuck::pod_collect_to_vec(bytes),
@@ -183,10 +198,10 @@ pub struct RunStats {
 
 /// Checks that `job` gives what `variant` reads.
 pub(crate) fn check_job(variant: &Variant, job: &Job<'_>) -> Result<()> {
-    if variant.textures.is_some() || variant.packed_normals {
+    if variant.textures.is_some() {
         return Err(Error::InvalidInput(format!(
-            "{}: the GPU solver reads back buffers of unpacked maps; texture outputs and \
-             packed normals are for `Kernel` on your device",
+            "{}: the GPU solver reads back buffers; texture outputs are for `Kernel` \
+             on your device",
             variant.name()
         )));
     }

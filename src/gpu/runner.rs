@@ -306,7 +306,7 @@ impl GpuSolver {
         let mut read = |tile: TileBytes<'_>| {
             let mut data = OutputData::default();
             for &o in &variant.outputs {
-                data.set_bytes(o, variant.precision, tile.output(o));
+                data.set_bytes(o, variant, tile.output(o));
             }
             sink(Tile {
                 first: tile.first,

@@ -32,10 +32,13 @@ fn compare_all(
 ) -> Result<Vec<(String, Comparison, Candidate)>> {
     let reference = pairs(&reference::reflection_points(local, light));
     let mut rows = Vec::new();
-    for (name, solver, outputs, precision) in variants {
+    for (name, solver, outputs, precision, packed) in variants {
         // The normal + mask rows of each solver; the others are the same
-        // solver with other outputs.
-        if *solver == Solver::StoreOnly || !outputs.contains(&Output::Normal) || outputs.len() != 2
+        // solver with other outputs or packing (which the timing rows show).
+        if *solver == Solver::StoreOnly
+            || *packed
+            || !outputs.contains(&Output::Normal)
+            || outputs.len() != 2
         {
             continue;
         }

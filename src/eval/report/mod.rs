@@ -64,7 +64,7 @@ pub fn run_report(
     }
     let variants: Vec<_> = gpu_variants()
         .into_iter()
-        .filter(|(_, s, _, p)| has_f64 || (*s != Solver::F64 && *p != Precision::F64))
+        .filter(|(_, s, _, p, _)| has_f64 || (*s != Solver::F64 && *p != Precision::F64))
         .collect();
     let timing_rows: usize = options
         .sizes

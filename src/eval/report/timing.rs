@@ -51,12 +51,15 @@ fn timed_runs<'j>(
 /// Every variant compiled, on the grid and as points.
 fn configs<'a>(gpu: &mut GpuSolver, variants: &'a [GpuVariant]) -> Result<Vec<Config<'a>>> {
     let mut configs = Vec::new();
-    for (name, solver, outputs, precision) in variants {
+    for (name, solver, outputs, precision, packed) in variants {
         for kind in [ReceiverKind::EnvGrid, ReceiverKind::Points] {
-            let variant = Variant::new(kind, outputs)?
+            let mut variant = Variant::new(kind, outputs)?
                 .with_light(LightKind::Point)
                 .with_solver(*solver)
                 .with_precision(*precision);
+            if *packed {
+                variant = variant.with_packed_normals();
+            }
             let compile = gpu.kernel(&variant)?.1;
             configs.push(Config {
                 name,

@@ -188,8 +188,10 @@ pub struct Report {
     pub not_available: Vec<String>,
 }
 
-/// A GPU row of the report: display name, solver, outputs, precision.
-pub type GpuVariant = (String, Solver, Vec<Output>, Precision);
+/// A GPU row of the report: display name, solver, outputs, precision, and
+/// whether the normals are packed into 4 bytes
+/// ([`Variant::with_packed_normals`](crate::Variant::with_packed_normals)).
+pub type GpuVariant = (String, Solver, Vec<Output>, Precision, bool);
 
 /// The GPU variants of the report, with their display names.
 pub fn gpu_variants() -> Vec<GpuVariant> {
@@ -244,13 +246,34 @@ pub fn gpu_variants() -> Vec<GpuVariant> {
     );
     let mut v: Vec<GpuVariant> = v
         .into_iter()
-        .map(|(name, solver, outputs)| (name, solver, outputs, Precision::F32))
+        .map(|(name, solver, outputs)| (name, solver, outputs, Precision::F32, false))
         .collect();
+    // Normals packed into 4 bytes: the floor right after the unpacked one
+    // (its throughput / floor column is then the speedup of packing), and
+    // the default solver.
+    v.insert(
+        3,
+        (
+            "gpu store-only floor, packed normals".into(),
+            Solver::StoreOnly,
+            nm.clone(),
+            Precision::F32,
+            true,
+        ),
+    );
+    v.push((
+        "gpu robust, packed normals".into(),
+        Solver::Robust,
+        nm.clone(),
+        Precision::F32,
+        true,
+    ));
     v.push((
         "gpu f64 end to end".into(),
         Solver::Robust,
         nm,
         Precision::F64,
+        false,
     ));
     v
 }
