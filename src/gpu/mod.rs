@@ -3,8 +3,10 @@
 //!
 //! The types an embedder starts from ([`GpuContext`](crate::GpuContext),
 //! [`Kernel`](crate::Kernel), [`KernelBindings`](crate::KernelBindings),
+//! [`KernelBindGroup`](crate::KernelBindGroup),
 //! [`KernelParams`](crate::KernelParams), [`GpuSolver`]) are at the crate
-//! root; this module holds the buffer helpers and layouts they work with.
+//! root; this module holds the buffer helpers and layouts they work with,
+//! one helper per kind of buffer, each taking the precision.
 //!
 //! # Buffer layouts
 //!
@@ -30,12 +32,32 @@
 //! With [`Precision::F64`](crate::Precision::F64) (f64 end to end) every
 //! `f32` above is `f64` and every stride doubles (the mask stays `u32`): `receivers` and
 //! `out_normal` are `vec4<f64>` of 32 bytes and `grid_table` `vec2<f64>` of
-//! 16: [`pack_receivers`], [`env_grid_table`] and [`output_buffer`] take
-//! the precision (or the variant), and [`Variant::stride`](crate::Variant::stride)
+//! 16, and the uniform holds the f64 light, grid and sphere and the four words
+//! in 320 bytes ([`KernelParams::uniform_size`](crate::KernelParams::uniform_size)):
+//! [`pack_receivers`], [`env_grid_table`] and [`output_buffer`] take the
+//! precision (or the variant), and [`Variant::stride`](crate::Variant::stride)
 //! gives each stride.
 //!
+//! Two other storages of the maps, each a shader permutation:
+//!
+//! * [`Variant::with_packed_normals`](crate::Variant::with_packed_normals):
+//!   `out_normal` is a `u32` per receiver (stride 4): N's octahedral map in two
+//!   16-bit snorms, decoded by [`unpack_normal`], 0 unless lit. It keeps N to
+//!   within 8e-5 rad of the unpacked kernel's (measured 6.2e-5 on
+//!   lavapipe, and 6.4e-5 for the CPU round trip; `tests/textures.rs`).
+//! * [`Variant::with_textures`](crate::Variant::with_textures) (grids, f32):
+//!   `out_normal`, `out_irradiance` and `out_mask` are write-only 2-D storage
+//!   textures (`rgba16float` or `rgba32float`, and `r32uint`) bound with
+//!   [`KernelBindings::with_texture`](crate::KernelBindings::with_texture);
+//!   texel (col, row) is grid receiver (col, row) whatever rows a dispatch
+//!   covers. The layout is in [`MapTextures`](crate::MapTextures).
+//!
 //! Only the bindings of the variant's outputs exist in its layout.
-//! [`Kernel::record`](crate::Kernel::record) refuses a binding too small for the dispatch.
+//! [`Kernel::bind`](crate::Kernel::bind) checks every binding once (offset
+//! alignment, range, at least one element, usages through an error scope),
+//! and [`KernelBindGroup::dispatch`](crate::KernelBindGroup::dispatch) and
+//! [`Kernel::record`](crate::Kernel::record) refuse a binding too small for
+//! the dispatch.
 
 pub(crate) mod bind;
 pub(crate) mod device;
