@@ -248,26 +248,7 @@ pub fn gpu_variants() -> Vec<GpuVariant> {
         .into_iter()
         .map(|(name, solver, outputs)| (name, solver, outputs, Precision::F32, false))
         .collect();
-    // Normals packed into 4 bytes: the floor right after the unpacked one
-    // (its throughput / floor column is then the speedup of packing), and
-    // the default solver.
-    v.insert(
-        3,
-        (
-            "gpu store-only floor, packed normals".into(),
-            Solver::StoreOnly,
-            nm.clone(),
-            Precision::F32,
-            true,
-        ),
-    );
-    v.push((
-        "gpu robust, packed normals".into(),
-        Solver::Robust,
-        nm.clone(),
-        Precision::F32,
-        true,
-    ));
+    add_packed(&mut v, &nm);
     v.push((
         "gpu f64 end to end".into(),
         Solver::Robust,
@@ -276,6 +257,29 @@ pub fn gpu_variants() -> Vec<GpuVariant> {
         false,
     ));
     v
+}
+
+/// Normals packed into 4 bytes: the floor right after the unpacked floors
+/// (its throughput / floor column is then the speedup of packing), and the
+/// default solver.
+fn add_packed(v: &mut Vec<GpuVariant>, outputs: &[Output]) {
+    v.insert(
+        3,
+        (
+            "gpu store-only floor, packed normals".into(),
+            Solver::StoreOnly,
+            outputs.to_vec(),
+            Precision::F32,
+            true,
+        ),
+    );
+    v.push((
+        "gpu robust, packed normals".into(),
+        Solver::Robust,
+        outputs.to_vec(),
+        Precision::F32,
+        true,
+    ));
 }
 
 pub(crate) fn outputs_name(outputs: &[Output]) -> String {
