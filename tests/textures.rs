@@ -336,3 +336,40 @@ fn packed_normals_are_within_their_bound_of_the_unpacked_kernel() {
     );
     assert!(worst <= PACKED_NORMAL_BOUND, "{worst:e} rad");
 }
+
+/// The GPU solver reads packed normals back as they are (`packed_normal`),
+/// and `normals()` decodes them, within the bound of the unpacked run's.
+#[test]
+fn the_gpu_solver_reads_packed_normals_back() {
+    let Some(mut gpu) = common::gpu("the_gpu_solver_reads_packed_normals_back") else {
+        return;
+    };
+    let setup = Setup::new(Sphere::UNIT, Light::Point(DVec3::new(0.0, 2.0, 2.0))).unwrap();
+    let mut rng = common::Rng(8);
+    let local: Vec<_> = (0..5000)
+        .map(|_| alhazen::LocalPoint::from_local(rng.direction() * rng.range(1.1, 4.0)))
+        .collect();
+    let packed = gpu::pack_receivers(&local, alhazen::Precision::F32);
+    let job = gpu::Job::points(KernelParams::points(&setup, 1.0, 0).unwrap(), &packed);
+    let plain = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask]).unwrap();
+    let (unpacked, _) = gpu.run_collect(&plain, &job).unwrap();
+    let (data, _) = gpu
+        .run_collect(&plain.clone().with_packed_normals(), &job)
+        .unwrap();
+    assert!(data.normal.is_empty());
+    assert_eq!(data.packed_normal.len(), local.len());
+    assert_eq!(data.mask, unpacked.mask);
+    let mut lit = 0;
+    for ((n, p), m) in unpacked
+        .normals()
+        .iter()
+        .zip(data.normals())
+        .zip(&data.mask)
+    {
+        if *m == 0 {
+            lit += 1;
+            assert!(angle_between(*n, p) <= PACKED_NORMAL_BOUND);
+        }
+    }
+    assert!(lit > 1000, "{lit} lit");
+}
