@@ -6,7 +6,7 @@ from typing import Any, Literal, Sequence, Union
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Solver", "solve", "render", "STATUS_LIT", "STATUS_SHADOWED", "STATUS_INSIDE"]
+__all__ = ["Solver", "solve", "render", "unwrap", "ball", "STATUS_LIT", "STATUS_SHADOWED", "STATUS_INSIDE"]
 
 __version__: str
 

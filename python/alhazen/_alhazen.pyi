@@ -6,7 +6,7 @@ import numpy as np
 import numpy.typing as npt
 from pathlib import Path
 
-__all__ = ["__version__", "CHUNK_ROWS", "Solver", "render"]
+__all__ = ["__version__", "CHUNK_ROWS", "Solver", "render", "probe_unwrap", "probe_ball"]
 
 __version__: str
 CHUNK_ROWS: int

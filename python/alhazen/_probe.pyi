@@ -3,6 +3,8 @@ from typing import Sequence
 import numpy as np
 import numpy.typing as npt
 
+__all__ = ["unwrap", "ball"]
+
 def unwrap(
     photo: npt.ArrayLike | Sequence[npt.ArrayLike],
     ball: Sequence[float] | Sequence[Sequence[float]],

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import pydoc
+import re
 import subprocess
 import sys
 import tomllib
@@ -68,4 +69,16 @@ def test_examples_run(example, gpu_solver):
     args = ["--n", "100000"] if example.stem == "many_receivers" else []
     p = subprocess.run([sys.executable, str(example), *args], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
-    assert p.stdout and not p.stderr
+    assert p.stdout
+    stderr = p.stderr
+    if ", Cpu" in gpu_solver.adapter:
+        # On a software adapter, backend auto (the examples' default) takes
+        # the CPU and warns once, at the example's own line: that warning
+        # and the source line Python prints under it are expected.
+        stderr = re.sub(
+            rf"^{re.escape(str(example))}:\d+: RuntimeWarning: the only GPU adapter, .*is a software one.*\n  .*\n",
+            "",
+            stderr,
+            flags=re.M,
+        )
+    assert not stderr

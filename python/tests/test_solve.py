@@ -224,7 +224,8 @@ def test_solver_reused_100_times_without_growth(solver):
 
 def test_gil_is_released(cpu_solver):
     """Another Python thread runs while a solve is in progress."""
-    points = scattered_points(2_000_000, seed=29)
+    # Large enough that the solve lasts well over 0.1 s on two cores.
+    points = scattered_points(8_000_000, seed=29)
     ticks: list[float] = []
     stop = threading.Event()
 
