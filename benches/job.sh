@@ -72,7 +72,7 @@ if python:
     py_solve = """
 import sys, time, numpy as np, alhazen
 points = np.load(sys.argv[1])
-solver = alhazen.Solver()
+solver = alhazen.Solver(backend="gpu")
 solver.solve(points, (10, 0, 6), sphere=((0, 0, 0), 2.0))
 start = time.perf_counter()
 solver.solve(points, (10, 0, 6), sphere=((0, 0, 0), 2.0))
