@@ -1,7 +1,10 @@
 //! Atomic writes: the content goes to a uniquely named temporary file next to
-//! its target ([`tempfile::NamedTempFile::new_in`]), which is renamed over
+//! its target (`.NAME.alhazen-tmp-PID-XXXXXX.tmp`), which is renamed over
 //! the target only when it is complete and synced, and removed if dropped
-//! before. Two writers of one target never share a temporary file.
+//! before. Two writers of one target never share a temporary file. Each
+//! temporary file holds an advisory lock on itself until it is renamed or
+//! removed, so that the first atomic write into a directory can remove
+//! those that killed runs left there (`src/io/liveness.rs`).
 //!
 //! A target that exists and is not a regular file (`/dev/null`, a FIFO, a
 //! terminal) and `-` (stdout) are never renamed over: [`write_output`]
@@ -15,6 +18,7 @@ use std::sync::Arc;
 use tempfile::NamedTempFile;
 
 use crate::error::{Error, Result};
+use crate::io::liveness::{self, CREATE_TRIES, TEMP_SUFFIX};
 use crate::io::staging::{LiveFiles, LiveGuard};
 
 /// Writes `path` atomically: `write` fills a temporary file next to it,
@@ -178,8 +182,11 @@ pub struct AtomicFile {
 
 impl AtomicFile {
     /// Creates the temporary file for `path`, in its directory, and lists
-    /// it in `live` until it is committed or dropped.
+    /// it in `live` until it is committed or dropped. The first time `live`
+    /// writes into a directory, the temporary files and staging
+    /// directories that killed runs left there are removed.
     pub fn create(path: &Path, live: &Arc<LiveFiles>) -> Result<AtomicFile> {
+        live.sweep_once(parent_dir(path));
         let (temp, live) =
             LiveGuard::create(live, path, || temp_file_beside(path, ""), |t| t.path())?;
         let (file, temp) = temp.into_parts();
@@ -214,37 +221,59 @@ impl AtomicFile {
         };
         let file = self.writer.into_inner().map_err(|e| err(e.into_error()))?;
         file.sync_all().map_err(err)?;
-        drop(file);
         let temp = self.temp;
-        self.live.live().commit_unless_stopped(&self.path, || {
+        self.live.live().unless_stopped(&self.path, || {
             temp.persist(&self.path).map_err(|e| err(e.error))?;
             Ok(())
-        })
+        })?;
+        // Its lock is released only now, once it is no temporary file.
+        drop(file);
+        Ok(())
+    }
+}
+
+/// The directory of `path` (`.` for a bare name).
+fn parent_dir(path: &Path) -> &Path {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
     }
 }
 
 /// A new temporary file in the directory of `path`, named after it
-/// (`.NAME.TAG….tmp`, unique), removed when dropped unless persisted, with
-/// the permissions of a newly created file (0666 less the umask on Unix).
+/// (`.NAME.TAGalhazen-tmp-PID-XXXXXX.tmp`, unique), locked while its file
+/// is open (see `src/io/liveness.rs`), removed when dropped unless
+/// persisted, with the permissions of a newly created file (0666 less the
+/// umask on Unix).
 pub(crate) fn temp_file_beside(path: &Path, tag: &str) -> Result<NamedTempFile> {
     let err = |source| Error::Write {
         path: path.to_path_buf(),
         error: source,
     };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
+    let dir = parent_dir(path);
     let name = path
         .file_name()
         .ok_or_else(|| err(std::io::Error::other("not a file name")))?;
-    let prefix = format!(".{}.{tag}", name.to_string_lossy());
+    let prefix = liveness::temp_prefix(&name.to_string_lossy(), tag);
     let mut builder = tempfile::Builder::new();
-    builder.prefix(&prefix).suffix(".tmp");
+    builder.prefix(&prefix).suffix(TEMP_SUFFIX);
     // An output is a file like any other (0666 less the umask), not the
     // owner-only file that `tempfile` makes by default.
     #[cfg(unix)]
     builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+    for _ in 0..CREATE_TRIES {
+        let temp = new_temp(&builder, dir).map_err(err)?;
+        if liveness::lock_new(temp.path(), temp.as_file()).map_err(err)? {
+            return Ok(temp);
+        }
+    }
+    Err(err(std::io::Error::other(
+        "every new temporary file was removed by another run",
+    )))
+}
+
+/// A temporary file from `builder` in `dir`; its error names `dir` once.
+fn new_temp(builder: &tempfile::Builder<'_, '_>, dir: &Path) -> std::io::Result<NamedTempFile> {
     builder.tempfile_in(dir).map_err(|e| {
         // Said once, naming the directory (tempfile adds the temporary's
         // path to the OS message).
@@ -255,7 +284,7 @@ pub(crate) fn temp_file_beside(path: &Path, tag: &str) -> Result<NamedTempFile> 
             }
             kind => format!("{kind} in {}", dir.display()),
         };
-        err(std::io::Error::new(e.kind(), message))
+        std::io::Error::new(e.kind(), message)
     })
 }
 

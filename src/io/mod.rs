@@ -11,6 +11,8 @@
 //! a signal handler to remove.
 
 pub(crate) mod atomic;
+pub(crate) mod journal;
+pub(crate) mod liveness;
 pub(crate) mod npy;
 pub(crate) mod npz;
 pub(crate) mod points;

@@ -12,7 +12,7 @@ use tempfile::TempPath;
 use crate::Normals;
 use crate::error::{Error, Result};
 use crate::io::atomic::{WriteSeek, temp_file_beside, write_atomic, write_output};
-use crate::io::staging::LiveFiles;
+use crate::io::staging::{LiveFiles, LiveGuard};
 
 /// Runs `f` on the array `name` of the `.npz` at `path`.
 fn with_array<T>(
@@ -91,13 +91,19 @@ enum NpyWriter {
 }
 
 /// One array of an `.npz`, streamed to a temporary `.npy` next to it (a
-/// [`tempfile`] name, removed when dropped): its shape is fixed up front and
-/// its values are appended in order. [`write_npz`] puts finished arrays
-/// into their `.npz`.
+/// unique name, locked and listed in a [`LiveFiles`] while it exists,
+/// removed when dropped): its shape is fixed up front and its values are
+/// appended in order. [`write_npz`] puts finished arrays into their
+/// `.npz`.
 pub struct NpyStream {
     name: String,
     temp: TempPath,
     writer: NpyWriter,
+    /// A second handle on the temporary file: it keeps the file's lock
+    /// once the writer is finished.
+    lock: File,
+    /// Lists the temporary file for a signal handler's cleanup.
+    live: LiveGuard,
 }
 
 impl std::fmt::Debug for NpyStream {
@@ -121,13 +127,39 @@ fn begin<T: npyz::AutoSerialize, W: Write>(
 }
 
 impl NpyStream {
-    /// A temporary `.npy` in the directory of `npz` for the array `name`.
-    pub fn create(npz: &Path, name: &str, shape: &[u64], dtype: DType) -> Result<NpyStream> {
+    /// A temporary `.npy` in the directory of `npz` for the array `name`,
+    /// listed in `live` until it is dropped.
+    ///
+    /// ```
+    /// use alhazen::io::{DType, LiveFiles, NpyStream, read_npz_f64, write_npz};
+    /// let dir = tempfile::tempdir().unwrap();
+    /// let path = dir.path().join("a.npz");
+    /// let live = std::sync::Arc::new(LiveFiles::new());
+    /// let mut x = NpyStream::create(&path, "x", &[2], DType::F32, &live)?;
+    /// x.append([1.0, 2.0].into_iter())?;
+    /// write_npz(&path, &live, vec![x])?;
+    /// assert_eq!(read_npz_f64(&path, "x")?.1, [1.0, 2.0]);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn create(
+        npz: &Path,
+        name: &str,
+        shape: &[u64],
+        dtype: DType,
+        live: &Arc<LiveFiles>,
+    ) -> Result<NpyStream> {
         let err = |source| Error::Write {
             path: npz.to_path_buf(),
             error: source,
         };
-        let (file, temp) = temp_file_beside(npz, &format!("{name}.npy."))?.into_parts();
+        let (temp, live) = LiveGuard::create(
+            live,
+            npz,
+            || temp_file_beside(npz, &format!("{name}.npy.")),
+            |t| t.path(),
+        )?;
+        let (file, temp) = temp.into_parts();
+        let lock = file.try_clone().map_err(err)?;
         let file = BufWriter::new(file);
         let writer = match dtype {
             DType::U8 => NpyWriter::U8(begin(file, shape).map_err(err)?),
@@ -138,6 +170,8 @@ impl NpyStream {
             name: name.to_string(),
             temp,
             writer,
+            lock,
+            live,
         })
     }
 
@@ -151,13 +185,15 @@ impl NpyStream {
         }
     }
 
-    fn finish(self) -> std::io::Result<(String, TempPath)> {
+    /// Ends the array: its name, its file, and what keeps the file locked
+    /// and listed while it is read.
+    fn finish(self) -> std::io::Result<(String, TempPath, (File, LiveGuard))> {
         match self.writer {
             NpyWriter::U8(w) => w.finish()?,
             NpyWriter::F32(w) => w.finish()?,
             NpyWriter::F64(w) => w.finish()?,
         }
-        Ok((self.name, self.temp))
+        Ok((self.name, self.temp, (self.lock, self.live)))
     }
 }
 
@@ -176,7 +212,7 @@ pub fn write_npz(path: &Path, live: &Arc<LiveFiles>, arrays: Vec<NpyStream>) -> 
         .map_err(err)?;
     write_atomic(path, live, |w| {
         let mut zip = Zip::new(w);
-        for (name, temp) in &finished {
+        for (name, temp, _held) in &finished {
             let size = std::fs::metadata(temp)?.len();
             zip.start(name, size, false)?;
             std::io::copy(&mut File::open(temp)?, &mut zip)?;

@@ -3,22 +3,34 @@
 //! A render writes every file into a staging directory inside its output
 //! directory ([`Staging`], `.alhazen-staging-PID-XXXXXX`), and moves the
 //! files into place only when all of them are complete, `summary.json`
-//! last. On an error the staging directory is removed when dropped.
+//! last, under a journal: all of them replace the earlier outputs or none
+//! does, even if the run is killed halfway (`src/io/journal.rs`). On an
+//! error the staging directory is removed when dropped.
 //!
 //! A signal handler cannot run destructors, so every staging directory and
 //! every temporary file of an atomic write is also listed, while it lives,
-//! in the [`LiveFiles`] it was created with. A program that exits on a
-//! signal owns one, passes it to every writer, and calls
-//! [`LiveFiles::remove_all`] from its handler before it exits (the
-//! `alhazen` binary does). A run killed outright (SIGKILL) leaves its
-//! staging directory behind; the next [`Staging::create`] in that
-//! directory recognises it by the dead PID in its name and removes it.
+//! in the [`LiveFiles`] it was created with. Every file and directory that
+//! a writer creates in an output or staging directory is created under the
+//! list's lock. A program that exits on a signal owns one, passes it to
+//! every writer, and calls [`LiveFiles::remove_all`] from its handler
+//! before it exits (the `alhazen` binary does): from the moment it takes
+//! the lock, no writer creates, renames or lists anything, so what it
+//! removes stays removed.
+//!
+//! A run killed outright (SIGKILL) leaves its staging directory and
+//! temporary files behind. Each holds an advisory lock on itself while its
+//! run lives (`src/io/liveness.rs`); the next [`Staging::create`] in that
+//! directory, and the first atomic write into a directory in a process,
+//! remove those whose lock they can take.
 
 use std::collections::BTreeSet;
+use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard};
 
 use crate::error::{Error, Result};
+use crate::io::journal;
+use crate::io::liveness::{self, CREATE_TRIES, STAGING_PREFIX};
 
 /// The staging directories and temporary files that writers have on disk
 /// and have not yet committed or removed, for a signal handler to remove.
@@ -51,6 +63,8 @@ pub struct LiveFiles {
 #[derive(Debug, Default)]
 struct LiveState {
     paths: BTreeSet<PathBuf>,
+    /// The directories swept of dead runs' leftovers already.
+    swept: BTreeSet<PathBuf>,
     /// Set by [`LiveFiles::remove_all`]: from then on nothing is created or
     /// committed.
     stopped: bool,
@@ -71,6 +85,7 @@ impl LiveFiles {
         LiveFiles {
             state: Mutex::new(LiveState {
                 paths: BTreeSet::new(),
+                swept: BTreeSet::new(),
                 stopped: false,
             }),
         }
@@ -89,11 +104,15 @@ impl LiveFiles {
         let mut state = self.lock();
         state.stopped = true;
         for p in &state.paths {
-            let _ = if p.is_dir() {
-                std::fs::remove_dir_all(p)
+            if p.is_dir() {
+                // Nothing is created in it any more; a second try covers
+                // a writer's own removal of an entry racing this one.
+                if std::fs::remove_dir_all(p).is_err() {
+                    let _ = std::fs::remove_dir_all(p);
+                }
             } else {
-                std::fs::remove_file(p)
-            };
+                let _ = std::fs::remove_file(p);
+            }
         }
         Stopped(state)
     }
@@ -104,19 +123,35 @@ impl LiveFiles {
         self.lock().stopped
     }
 
-    /// Runs `commit` (renames into place) unless [`LiveFiles::remove_all`]
-    /// has run or is running: the two exclude each other, so that a signal
-    /// never lands in the middle of a commit.
-    pub(crate) fn commit_unless_stopped<T>(
+    /// Runs `f` (a commit's renames, or the creation of a file that is
+    /// not listed, such as an anonymous one) unless
+    /// [`LiveFiles::remove_all`] has run or is running: the two exclude
+    /// each other, so that a signal never lands in the middle of a commit
+    /// and nothing is created once the clean-up has begun.
+    pub(crate) fn unless_stopped<T>(
         &self,
         path: &Path,
-        commit: impl FnOnce() -> Result<T>,
+        f: impl FnOnce() -> Result<T>,
     ) -> Result<T> {
         let state = self.lock();
         if state.stopped {
             return Err(interrupted(path));
         }
-        commit()
+        f()
+    }
+
+    /// Notes that `dir` is being swept; false if it was already.
+    fn mark_swept(&self, dir: &Path) -> bool {
+        self.lock().swept.insert(dir.to_path_buf())
+    }
+
+    /// Removes, the first time it is asked about `dir`, the staging
+    /// directories and temporary files that finished or killed runs left
+    /// there.
+    pub(crate) fn sweep_once(&self, dir: &Path) {
+        if self.mark_swept(dir) {
+            liveness::sweep(dir);
+        }
     }
 }
 
@@ -173,10 +208,8 @@ fn interrupted(path: &Path) -> Error {
     }
 }
 
-/// The name prefix of staging directories.
-const STAGING_PREFIX: &str = ".alhazen-staging-";
-
-/// A staging directory inside an output directory.
+/// A staging directory inside an output directory, locked (see
+/// [`crate::io`]'s module docs) while it lives.
 ///
 /// ```
 /// let dir = tempfile::tempdir().unwrap();
@@ -193,35 +226,52 @@ const STAGING_PREFIX: &str = ".alhazen-staging-";
 #[derive(Debug)]
 pub struct Staging {
     out_dir: PathBuf,
+    /// Removed when dropped, before the lock is released.
     dir: tempfile::TempDir,
+    /// The directory itself, open and locked: this run's claim on it.
+    #[expect(dead_code, reason = "held for its lock, never read")]
+    lock: File,
     live: LiveGuard,
 }
 
 impl Staging {
-    /// Creates `out_dir` if needed, removes the staging directories that
-    /// runs no longer alive left there, and creates a new one.
-    /// It is listed in `live` until committed or dropped.
+    /// Creates `out_dir` if needed, removes the staging directories and
+    /// temporary files that finished or killed runs left there (finishing
+    /// or rolling back a commit that was cut off), and creates a new
+    /// staging directory, locked for as long as it lives. It is listed in
+    /// `live` until committed or dropped.
     pub fn create(out_dir: &Path, live: &Arc<LiveFiles>) -> Result<Staging> {
         let err = |error| Error::Write {
             path: out_dir.to_path_buf(),
             error,
         };
         std::fs::create_dir_all(out_dir).map_err(err)?;
-        sweep(out_dir);
-        let (dir, live) = LiveGuard::create(
+        live.mark_swept(out_dir);
+        liveness::sweep(out_dir);
+        let ((dir, lock), live) = LiveGuard::create(
             live,
             out_dir,
             || {
-                tempfile::Builder::new()
-                    .prefix(&format!("{STAGING_PREFIX}{}-", std::process::id()))
-                    .tempdir_in(out_dir)
-                    .map_err(err)
+                for _ in 0..CREATE_TRIES {
+                    let dir = tempfile::Builder::new()
+                        .prefix(&format!("{STAGING_PREFIX}{}-", std::process::id()))
+                        .tempdir_in(out_dir)
+                        .map_err(err)?;
+                    let lock = File::open(dir.path()).map_err(err)?;
+                    if liveness::lock_new(dir.path(), &lock).map_err(err)? {
+                        return Ok((dir, lock));
+                    }
+                }
+                Err(err(std::io::Error::other(
+                    "every new staging directory was removed by another run",
+                )))
             },
-            |d| d.path(),
+            |(d, _)| d.path(),
         )?;
         Ok(Staging {
             out_dir: out_dir.to_path_buf(),
             dir,
+            lock,
             live,
         })
     }
@@ -236,62 +286,23 @@ impl Staging {
         self.dir.path().join(name)
     }
 
-    /// Moves the staged files `names` into the output directory, in order
-    /// (put `summary.json` last), and removes the staging directory.
+    /// Moves the staged files `names` into the output directory, all of
+    /// them or, on an error, none (see [`crate::io`]'s module docs), in
+    /// order (put `summary.json` last), and removes the staging directory.
     pub fn commit(self, names: &[&Path]) -> Result<()> {
-        self.live.live().commit_unless_stopped(&self.out_dir, || {
-            for name in names {
-                let target = self.out_dir.join(name);
-                std::fs::rename(self.staged(name), &target).map_err(|error| Error::Write {
-                    path: target.clone(),
-                    error,
-                })?;
-            }
-            Ok(())
+        self.live.live().unless_stopped(&self.out_dir, || {
+            journal::commit(&self.out_dir, self.dir.path(), names)
         })?;
         let path = self.dir.path().to_path_buf();
         self.dir
             .close()
             .map_err(|error| Error::Write { path, error })
     }
-}
 
-/// The PID in a staging directory's name, if it is one.
-fn staging_pid(name: &str) -> Option<u32> {
-    name.strip_prefix(STAGING_PREFIX)?
-        .split('-')
-        .next()?
-        .parse()
-        .ok()
-}
-
-/// True unless `pid` is known to be no running process.
-fn may_be_alive(pid: u32) -> bool {
-    if pid == std::process::id() {
-        return true;
-    }
-    if cfg!(target_os = "linux") {
-        Path::new("/proc").join(pid.to_string()).exists()
-    } else {
-        // Without /proc, only this process's own directories are known.
-        true
-    }
-}
-
-/// Removes the staging directories in `dir` whose run is no longer alive.
-/// Best effort: what cannot be removed is left.
-fn sweep(dir: &Path) {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for entry in entries.flatten() {
-        let name = entry.file_name();
-        let Some(pid) = name.to_str().and_then(staging_pid) else {
-            continue;
-        };
-        if !may_be_alive(pid) && entry.file_type().is_ok_and(|t| t.is_dir()) {
-            let _ = std::fs::remove_dir_all(entry.path());
-        }
+    /// What a run killed outright leaves: the directory, unlocked.
+    #[cfg(test)]
+    fn abandon(self) -> PathBuf {
+        self.dir.keep()
     }
 }
 
@@ -300,29 +311,62 @@ mod tests {
     use super::*;
 
     #[test]
-    fn names_give_their_pid() {
-        assert_eq!(staging_pid(".alhazen-staging-1234-abcDEF"), Some(1234));
-        assert_eq!(staging_pid(".alhazen-staging-x-abc"), None);
-        assert_eq!(staging_pid("summary.json"), None);
-    }
-
-    #[test]
     fn a_dead_runs_staging_is_swept_and_a_live_ones_is_kept() {
         let dir = tempfile::tempdir().unwrap();
-        // PIDs above the kernel's pid_max (4194304 at most) are never alive.
-        let dead = dir.path().join(".alhazen-staging-99999999-old");
-        std::fs::create_dir(&dead).unwrap();
-        std::fs::write(dead.join("a.png"), b"partial").unwrap();
+        let live = Arc::new(LiveFiles::new());
+        let dead = Staging::create(dir.path(), &live).unwrap();
+        std::fs::write(dead.path().join("a.png"), b"partial").unwrap();
+        let dead = dead.abandon();
+        assert!(dead.exists());
         let other = dir.path().join("keep.png");
         std::fs::write(&other, b"kept").unwrap();
-        let live = Arc::new(LiveFiles::new());
         let first = Staging::create(dir.path(), &live).unwrap();
         assert!(!dead.exists());
         assert!(other.exists());
-        // A second run beside a live one leaves it alone.
+        // A second run beside a live one (here in the same process: its
+        // lock is on another open file) leaves it alone.
         let second = Staging::create(dir.path(), &live).unwrap();
         assert!(first.path().exists());
         drop((first, second));
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn a_commit_cut_off_by_a_kill_is_finished_by_the_next_run() {
+        let dir = tempfile::tempdir().unwrap();
+        let live = Arc::new(LiveFiles::new());
+        std::fs::write(dir.path().join("a.png"), b"old a").unwrap();
+        std::fs::write(dir.path().join("summary.json"), b"old").unwrap();
+        let staging = Staging::create(dir.path(), &live).unwrap();
+        std::fs::write(staging.staged("a.png".as_ref()), b"new a").unwrap();
+        std::fs::write(staging.staged("summary.json".as_ref()), b"new").unwrap();
+        let names: [&Path; 2] = ["a.png".as_ref(), "summary.json".as_ref()];
+        journal::write_journal(staging.path(), &names).unwrap();
+        journal::apply(dir.path(), staging.path(), &names[..1]).unwrap();
+        let dead = staging.abandon();
+        drop(Staging::create(dir.path(), &live).unwrap());
+        assert!(!dead.exists());
+        assert_eq!(std::fs::read(dir.path().join("a.png")).unwrap(), b"new a");
+        assert_eq!(
+            std::fs::read(dir.path().join("summary.json")).unwrap(),
+            b"new"
+        );
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
+    }
+
+    #[test]
+    fn nothing_is_created_once_the_clean_up_has_begun() {
+        let dir = tempfile::tempdir().unwrap();
+        let live = Arc::new(LiveFiles::new());
+        let staging = Staging::create(dir.path(), &live).unwrap();
+        let stopped = live.remove_all();
+        assert!(!staging.path().exists());
+        drop(stopped);
+        let made = live.unless_stopped(dir.path(), || -> Result<()> {
+            panic!("ran after the clean-up began")
+        });
+        assert!(made.is_err());
+        assert!(staging.commit(&[]).is_err());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
     }
 }

@@ -106,7 +106,14 @@ pub struct NpzFiles {
 impl NpzFiles {
     /// Starts the files of set `set`: `shape` is (height, width) of a grid
     /// or (n, 1) of points.
-    pub fn create(plan: &Plan, set: &str, kind: ReceiverKind, shape: [u64; 2]) -> Result<NpzFiles> {
+    /// Their temporary files are listed in `live`.
+    pub fn create(
+        plan: &Plan,
+        set: &str,
+        kind: ReceiverKind,
+        shape: [u64; 2],
+        live: &Arc<LiveFiles>,
+    ) -> Result<NpzFiles> {
         if !plan.npz {
             return Ok(NpzFiles::default());
         }
@@ -146,7 +153,7 @@ impl NpzFiles {
                         }
                         Ok((
                             a,
-                            NpyStream::create(&staged, a.name(), &shape, a.dtype(gpu))?,
+                            NpyStream::create(&staged, a.name(), &shape, a.dtype(gpu), live)?,
                         ))
                     })
                     .collect::<Result<_>>()?;

@@ -109,8 +109,16 @@ pub struct ExrFiles {
 }
 
 impl ExrFiles {
-    /// Starts the files of grid set `set` of `width × height` receivers.
-    pub fn create(plan: &Plan, set: &str, width: u32, height: u32, on: bool) -> Result<ExrFiles> {
+    /// Starts the files of grid set `set` of `[width, height]` receivers;
+    /// their spools (anonymous files in the staging directory) are created
+    /// only while `live` is not stopped.
+    pub fn create(
+        plan: &Plan,
+        set: &str,
+        [width, height]: [u32; 2],
+        on: bool,
+        live: &Arc<LiveFiles>,
+    ) -> Result<ExrFiles> {
         if !on {
             return Ok(ExrFiles::default());
         }
@@ -121,12 +129,14 @@ impl ExrFiles {
                     .join(format!("{}.exr", plan.file_stem(set, Some(l))));
                 plan.check_output(&path)?;
                 let staged = plan.staged(&path);
-                let rows = tempfile::tempfile_in(
-                    staged.parent().unwrap_or_else(|| std::path::Path::new(".")),
-                )
-                .map_err(|error| Error::Write {
-                    path: path.clone(),
-                    error,
+                let rows = live.unless_stopped(&path, || {
+                    tempfile::tempfile_in(
+                        staged.parent().unwrap_or_else(|| std::path::Path::new(".")),
+                    )
+                    .map_err(|error| Error::Write {
+                        path: path.clone(),
+                        error,
+                    })
                 })?;
                 Ok(ExrStream {
                     path,

@@ -283,13 +283,16 @@ impl Renderer<'_, '_> {
         let multi = plan.wanted.irradiance && plan.lights_len() > 1;
         let mut total = ValueRange::empty(preview.as_ref().map(|p| p.total).filter(|_| multi));
         let name = spec.name();
+        let live = &self.options.live;
         let mut npz = NpzFiles::create(
             plan,
             name,
             grid.kind,
             [grid.height as u64, grid.width as u64],
+            live,
         )?;
-        let mut exr = ExrFiles::create(plan, name, grid.width, grid.height, self.options.exr)?;
+        let size = [grid.width, grid.height];
+        let mut exr = ExrFiles::create(plan, name, size, self.options.exr, live)?;
         let maps = MapSet::new(self.scene, plan, spec, &grid, painters)?;
         let (written, png_time) = maps.stream(&self.options.live, |rows| {
             // Band k is coloured and encoded on another thread while band
@@ -384,7 +387,13 @@ impl Renderer<'_, '_> {
         let mut stats: Vec<LightStats> = (0..plan.lights_len())
             .map(|_| LightStats::new(None, None))
             .collect();
-        let mut npz = NpzFiles::create(plan, spec.name(), ReceiverKind::Points, [n as u64, 1])?;
+        let mut npz = NpzFiles::create(
+            plan,
+            spec.name(),
+            ReceiverKind::Points,
+            [n as u64, 1],
+            &self.options.live,
+        )?;
         let chunk = self.options.band_receivers.clamp(1, u32::MAX as u64) as usize;
         for (k, part) in local.chunks(chunk).enumerate() {
             let band = Band::points(part.to_vec(), (k * chunk) as u32);
