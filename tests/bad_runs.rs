@@ -295,6 +295,145 @@ fn staging_left_by_sigkill_is_swept_by_the_next_run() {
     assert!(leftovers(&out).is_empty(), "{:?}", leftovers(&out));
 }
 
+/// Processes that keep the cores busy beside a run, until dropped.
+struct Busy(Vec<Child>);
+
+impl Busy {
+    fn start(n: usize) -> Busy {
+        Busy(
+            (0..n)
+                .map(|_| {
+                    Command::new("bash")
+                        .args(["-c", "while :; do :; done"])
+                        .spawn()
+                        .unwrap()
+                })
+                .collect(),
+        )
+    }
+}
+
+impl Drop for Busy {
+    fn drop(&mut self) {
+        for child in &mut self.0 {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+/// The length and hash of the arrays in an `.npz`: its entries' times
+/// differ from run to run.
+fn npz_content(path: &Path) -> (usize, u64) {
+    let mut zip = npyz::zip::ZipArchive::new(std::fs::File::open(path).unwrap()).unwrap();
+    let mut hasher = std::hash::DefaultHasher::new();
+    let mut len = 0;
+    for i in 0..zip.len() {
+        let mut entry = zip.by_index(i).unwrap();
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut entry, &mut bytes).unwrap();
+        std::hash::Hash::hash(&(entry.name(), &bytes), &mut hasher);
+        len += bytes.len();
+    }
+    (len, std::hash::Hasher::finish(&hasher))
+}
+
+/// A snapshot without `summary.json` (its timings and paths differ from
+/// run to run), `.npz` files by their arrays, and the resolution the
+/// summary's first set says.
+fn set_of(dir: &Path) -> (BTreeMap<PathBuf, (usize, u64)>, Option<u64>) {
+    let mut files = snapshot(dir);
+    files.remove(Path::new("summary.json"));
+    for (name, content) in &mut files {
+        if name.extension().is_some_and(|e| e == "npz") {
+            *content = npz_content(&dir.join(name));
+        }
+    }
+    let width = std::fs::read(dir.join("summary.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+        .and_then(|v| v["receivers"][0]["resolution"][0].as_u64());
+    (files, width)
+}
+
+#[cfg(unix)]
+#[test]
+fn sigint_and_sigterm_at_random_moments_under_load_leave_one_whole_set() {
+    use std::os::unix::process::ExitStatusExt;
+    let tmp = common::temp_dir("random-signals");
+    let out = tmp.path().join("out");
+    good_render(tmp.path(), &out);
+    let old = set_of(&out);
+    assert_eq!(old.1, Some(64));
+    let _busy = Busy::start(2);
+    let scene = scene(tmp.path(), "probes.npy", 128);
+    let render = |out: &Path| {
+        let mut run = alhazen();
+        run.args([
+            "render",
+            scene.to_str().unwrap(),
+            "--npz",
+            "--format",
+            "png,exr",
+        ])
+        .arg("--out")
+        .arg(out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+        run
+    };
+    // The new set: what a whole run writes, and how long it takes here.
+    let reference = tmp.path().join("reference");
+    let t = Instant::now();
+    let whole = render(&reference).output().unwrap();
+    let took = t.elapsed();
+    assert!(
+        whole.status.success(),
+        "{}",
+        String::from_utf8_lossy(&whole.stderr)
+    );
+    let new = set_of(&reference);
+    assert_eq!(new.1, Some(128));
+    let seed = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    let mut rng = common::Rng(seed);
+    let mut interrupted = 0;
+    for k in 0..10 {
+        let (name, number) = if rng.f64() < 0.5 {
+            ("INT", 2)
+        } else {
+            ("TERM", 15)
+        };
+        let delay = took.mul_f64(rng.range(0.0, 1.2));
+        let child = render(&out).spawn().unwrap();
+        std::thread::sleep(delay);
+        signal(&child, name);
+        let run = child.wait_with_output().unwrap();
+        let what = format!(
+            "try {k} (seed {seed}), SIG{name} after {delay:?}: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let code = run.status.code();
+        assert!(
+            code == Some(0) || code == Some(128 + number) || run.status.signal() == Some(number),
+            "{:?} {what}",
+            run.status
+        );
+        interrupted += usize::from(code != Some(0));
+        assert!(leftovers(&out).is_empty(), "{:?} {what}", leftovers(&out));
+        let now = set_of(&out);
+        assert!(
+            now == old || now == new,
+            "a mix of sets: {:?} {what}",
+            now.0.keys()
+        );
+    }
+    // The delays reach past the whole run: most tries are interrupted.
+    assert!(interrupted > 0, "seed {seed}");
+}
+
 fn snapshot_outside_staging(dir: &Path) -> BTreeMap<PathBuf, (usize, u64)> {
     snapshot(dir)
         .into_iter()
