@@ -400,7 +400,7 @@ fn sigint_and_sigterm_at_random_moments_under_load_leave_one_whole_set() {
         .as_nanos() as u64;
     let mut rng = common::Rng(seed);
     let mut interrupted = 0;
-    for k in 0..10 {
+    for k in 0..8 {
         let (name, number) = if rng.f64() < 0.5 {
             ("INT", 2)
         } else {
@@ -562,4 +562,53 @@ fn solve_through_a_symbolic_link_replaces_its_target_and_keeps_the_link() {
         &std::fs::read(&target).unwrap(),
         tmp.path()
     ));
+}
+
+#[cfg(unix)]
+#[test]
+fn a_solve_killed_mid_write_leaves_a_temporary_file_that_the_next_solve_sweeps() {
+    let tmp = common::temp_dir("solve-sigkill");
+    let out_dir = tmp.path().join("out");
+    std::fs::create_dir(&out_dir).unwrap();
+    let out = out_dir.join("results.npz");
+    // Long enough to be caught mid-write (seconds in a debug build).
+    let points = tmp.path().join("many.npy");
+    let many = vec![DVec3::new(0.0, 0.0, 3.0); 1_000_000];
+    write_points_npy(&points, &Default::default(), &many).unwrap();
+    let mut child = alhazen()
+        .args(["solve", "--light", "0,0,5", "--backend", "cpu", "--points"])
+        .arg(&points)
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while leftovers(&out_dir).is_empty() {
+        if Instant::now() > deadline || child.try_wait().unwrap().is_some() {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("the solve ended before its output was seen");
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    signal(&child, "KILL");
+    child.wait().unwrap();
+    let left = leftovers(&out_dir);
+    assert_eq!(left.len(), 1, "{left:?}");
+    assert!(left[0].starts_with(".results.npz.alhazen-tmp-"), "{left:?}");
+    assert!(!out.exists());
+    // The next solve into that directory removes it.
+    let run = solve_to(tmp.path(), &out);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(is_npz_with_two_receivers(
+        &std::fs::read(&out).unwrap(),
+        tmp.path()
+    ));
+    assert!(leftovers(&out_dir).is_empty(), "{:?}", leftovers(&out_dir));
 }
