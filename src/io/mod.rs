@@ -8,7 +8,23 @@
 //! moves them into place together ([`Staging`]); outputs that are devices
 //! or FIFOs are written directly ([`write_output`]). Every temporary file
 //! and staging directory is listed in a [`LiveFiles`] while it exists, for
-//! a signal handler to remove.
+//! a signal handler to remove, and created under its lock, so that nothing
+//! is created once the handler has begun.
+//!
+//! **All or nothing.** A staging directory is committed under a journal:
+//! each earlier output is kept (a hard link) before the new file is
+//! renamed over it, a failed rename puts the earlier outputs back, and a
+//! commit cut off by a kill is finished, or rolled back, by the next run
+//! in that directory. The output directory is never swapped as a whole,
+//! since it may hold the user's own files.
+//!
+//! **Liveness.** Each staging directory and temporary file holds an
+//! advisory lock (`flock`) on itself while its writer lives, released by
+//! the kernel when the writer dies. [`Staging::create`] and the first
+//! [`AtomicFile::create`] in a directory (per [`LiveFiles`]) remove the
+//! staging directories (`.alhazen-staging-PID-XXXXXX`) and temporary files
+//! (`.NAME.alhazen-tmp-PID-XXXXXX.tmp`) whose lock they can take; the PID
+//! is for people only.
 
 pub(crate) mod atomic;
 pub(crate) mod journal;
