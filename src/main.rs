@@ -526,10 +526,15 @@ fn clean_up_on_signals() -> anyhow::Result<()> {
         .name("signals".into())
         .spawn(move || {
             if let Some(signal) = signals.forever().next() {
-                eprintln!("\ninterrupted: removing this run's unfinished outputs");
                 // Held until the exit: no other thread creates, lists or
                 // commits an output in between.
                 let _stopped = LIVE.remove_all();
+                // Said after the removal, and never a panic: stderr may be
+                // a closed pipe.
+                let _ = std::io::Write::write_all(
+                    &mut std::io::stderr(),
+                    b"\ninterrupted: removed this run's unfinished outputs\n",
+                );
                 std::process::exit(128 + signal);
             }
         })

@@ -56,6 +56,17 @@ pub(crate) fn temp_prefix(name: &str, tag: &str) -> String {
     format!(".{name}.{tag}{TEMP_MARKER}{}-", std::process::id())
 }
 
+/// A handle on the directory `path` to hold its lock, on systems where a
+/// directory can be opened as a file (Unix); `None` elsewhere, where
+/// staging directories are never swept.
+pub(crate) fn open_dir(path: &Path) -> std::io::Result<Option<File>> {
+    if cfg!(unix) {
+        File::open(path).map(Some)
+    } else {
+        Ok(None)
+    }
+}
+
 /// Locks `file`, just created at `path`, for as long as it (or a handle
 /// cloned from it) stays open, and returns whether `path` still names it:
 /// false when a sweeper removed it before the lock was taken.

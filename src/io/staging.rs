@@ -228,9 +228,10 @@ pub struct Staging {
     out_dir: PathBuf,
     /// Removed when dropped, before the lock is released.
     dir: tempfile::TempDir,
-    /// The directory itself, open and locked: this run's claim on it.
+    /// The directory itself, open and locked: this run's claim on it
+    /// (`None` where directories cannot be opened as files).
     #[expect(dead_code, reason = "held for its lock, never read")]
-    lock: File,
+    lock: Option<File>,
     live: LiveGuard,
 }
 
@@ -257,8 +258,12 @@ impl Staging {
                         .prefix(&format!("{STAGING_PREFIX}{}-", std::process::id()))
                         .tempdir_in(out_dir)
                         .map_err(err)?;
-                    let lock = File::open(dir.path()).map_err(err)?;
-                    if liveness::lock_new(dir.path(), &lock).map_err(err)? {
+                    let lock = liveness::open_dir(dir.path()).map_err(err)?;
+                    let locked = match &lock {
+                        Some(file) => liveness::lock_new(dir.path(), file).map_err(err)?,
+                        None => true,
+                    };
+                    if locked {
                         return Ok((dir, lock));
                     }
                 }
