@@ -612,3 +612,29 @@ fn a_solve_killed_mid_write_leaves_a_temporary_file_that_the_next_solve_sweeps()
     ));
     assert!(leftovers(&out_dir).is_empty(), "{:?}", leftovers(&out_dir));
 }
+
+#[test]
+fn a_commit_that_fails_halfway_puts_the_earlier_outputs_back() {
+    let tmp = common::temp_dir("commit-fails");
+    let out = tmp.path().join("out");
+    good_render(tmp.path(), &out);
+    // An output's name taken by a non-empty directory: its rename fails
+    // after the files before it have been moved.
+    let blocked = out.join("wall.mask.png");
+    std::fs::remove_file(&blocked).unwrap();
+    std::fs::create_dir(&blocked).unwrap();
+    std::fs::write(blocked.join("mine.txt"), b"mine").unwrap();
+    let before = snapshot(&out);
+    let scene = scene(tmp.path(), "probes.npy", 128);
+    let run = alhazen()
+        .args(["render", scene.to_str().unwrap(), "--npz", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("wall.mask.png"), "{stderr}");
+    assert!(!stderr.contains("staging"), "{stderr}");
+    assert_eq!(snapshot(&out), before);
+    assert!(leftovers(&out).is_empty(), "{:?}", leftovers(&out));
+}
