@@ -1,9 +1,11 @@
 //! Runs that go wrong leave earlier outputs as they were: a bad input found
-//! late, a full disk, SIGINT and SIGTERM mid-render, SIGKILL followed by a
-//! new run, and outputs that are not regular files. Each case checks that
-//! the earlier outputs are byte-identical, that no staging directory or
-//! temporary file is left (after the next run, for SIGKILL), and that no
-//! device or FIFO is replaced. The renders run on the CPU backend, so that
+//! late, a full disk, SIGINT and SIGTERM mid-render and at random moments
+//! beside busy processes, a commit that fails halfway, SIGKILL of a render
+//! or a solve followed by a new run, and outputs that are not regular
+//! files. Each case checks that the earlier outputs are byte-identical (or,
+//! for a signal that lands after the commit, the whole new set), that no
+//! staging directory or temporary file is left (after the next run, for
+//! SIGKILL), and that no device or FIFO is replaced. The renders run on the CPU backend, so that
 //! these tests need no GPU.
 
 mod common;
