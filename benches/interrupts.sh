@@ -18,8 +18,8 @@
 #                         built if missing)
 #
 # Each signal lands at a uniform random moment in [0, 1.2 × the wall time
-# of a whole run], measured first with the busy processes running, so that
-# some runs finish before their signal. It prints one line per try and, last,
+# of a whole run] (the shortest of three, measured first with the busy
+# processes running), so that some runs finish before their signal. It prints one line per try and, last,
 #   leftovers: K of TRIES   mixed sets: M of TRIES
 # (issue 20's target: 0 and 0).
 set -euo pipefail
@@ -83,26 +83,28 @@ render() { # DIR RESOLUTION
     "$bin" render --resolution "$2" "${flags[@]}" --out "$1" > /dev/null 2>> "$out/stderr.log"
 }
 
-# One whole reference run per resolution: its set and its wall time.
+# One whole reference run per resolution (its set), and the first run into
+# the target directory: the shortest of their wall times sets the window.
 declare -A sets
-longest=0
-for r in "${resolutions[@]}"; do
+target="$out/target"
+shortest=
+for r in "${resolutions[@]}" first; do
+    dir="$out/reference-$r"
+    [ "$r" = first ] && { r=${resolutions[0]}; dir=$target; }
     start=$(date +%s%N)
-    render "$out/reference-$r" "$r"
+    render "$dir" "$r"
     took=$(( ($(date +%s%N) - start) / 1000000 ))
     echo "a whole run at $r: $took ms"
-    (( took > longest )) && longest=$took
-    sets[$r]=$(fingerprint "$out/reference-$r")
+    if [ -z "$shortest" ] || (( took < shortest )); then shortest=$took; fi
+    [ "$dir" = "$target" ] || sets[$r]=$(fingerprint "$dir")
 done
-target="$out/target"
-render "$target" "${resolutions[0]}"
 
 leftovers=0
 mixed=0
 for k in $(seq "$tries"); do
     r=${resolutions[RANDOM % ${#resolutions[@]}]}
     signal=$([ $((RANDOM % 2)) = 0 ] && echo INT || echo TERM)
-    delay_ms=$(( (RANDOM * 32768 + RANDOM) % (longest * 12 / 10 + 1) ))
+    delay_ms=$(( (RANDOM * 32768 + RANDOM) % (shortest * 12 / 10 + 1) ))
     # Not through the function: $! is then the binary itself.
     "$bin" render --resolution "$r" "${flags[@]}" --out "$target" \
         > /dev/null 2>> "$out/stderr.log" &
