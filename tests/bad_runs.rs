@@ -499,6 +499,49 @@ fn solve_writes_into_a_character_device_without_replacing_it() {
 
 #[cfg(unix)]
 #[test]
+fn solve_reads_its_points_from_a_fifo() {
+    let tmp = common::temp_dir("points-fifo");
+    let file = tmp.path().join("points.npy");
+    write_points_npy(
+        &file,
+        &Default::default(),
+        &[DVec3::new(0.0, 0.0, 3.0), DVec3::new(0.0, 0.0, -3.0)],
+    )
+    .unwrap();
+    let fifo = tmp.path().join("points.fifo");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let writer = {
+        let (file, fifo) = (file.clone(), fifo.clone());
+        std::thread::spawn(move || std::fs::write(fifo, std::fs::read(file).unwrap()).unwrap())
+    };
+    let out = tmp.path().join("o.npz");
+    let run = alhazen()
+        .args(["solve", "--light", "0,0,5", "--backend", "cpu", "--points"])
+        .arg(&fifo)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    writer.join().unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(is_npz_with_two_receivers(
+        &std::fs::read(&out).unwrap(),
+        tmp.path()
+    ));
+}
+
+#[cfg(unix)]
+#[test]
 fn solve_writes_into_a_fifo_and_to_stdout() {
     use std::os::unix::fs::FileTypeExt;
     let tmp = common::temp_dir("fifo");

@@ -98,9 +98,6 @@ fn open_header(path: &Path) -> Result<Opened> {
     let mut reader = BufReader::with_capacity(1 << 20, file);
     let header = npyz::NpyHeader::from_reader(&mut reader)
         .map_err(|e| Error::bad_file(path, format!("not a .npy file: {}", io_message(&e))))?;
-    let data_offset = reader
-        .stream_position()
-        .map_err(|e| Error::bad_file(path, io_message(&e)))?;
     let n = check_shape(path, header.shape())?;
     let (dtype, item, native) = match header.dtype() {
         npyz::DType::Plain(ts) if ts.type_char() == npyz::TypeChar::Float => {
@@ -118,13 +115,20 @@ fn open_header(path: &Path) -> Result<Opened> {
     let declared = n
         .checked_mul(3 * item)
         .ok_or_else(|| Error::bad_file(path, format!("declared size of {n} rows overflows")))?;
-    if let Some(data_len) = file_len.map(|len| len.saturating_sub(data_offset))
-        && declared > data_len
-    {
-        return Err(Error::bad_file(
-            path,
-            format!("truncated: {n} rows need {declared} bytes of data, the file has {data_len}"),
-        ));
+    // (A pipe has no length and cannot tell its position.)
+    if let Some(file_len) = file_len {
+        let data_offset = reader
+            .stream_position()
+            .map_err(|e| Error::bad_file(path, io_message(&e)))?;
+        let data_len = file_len.saturating_sub(data_offset);
+        if declared > data_len {
+            return Err(Error::bad_file(
+                path,
+                format!(
+                    "truncated: {n} rows need {declared} bytes of data, the file has {data_len}"
+                ),
+            ));
+        }
     }
     Ok(Opened {
         header,
