@@ -1,9 +1,11 @@
 //! Runs that go wrong leave earlier outputs as they were: a bad input found
-//! late, a full disk, SIGINT and SIGTERM mid-render, SIGKILL followed by a
-//! new run, and outputs that are not regular files. Each case checks that
-//! the earlier outputs are byte-identical, that no staging directory or
-//! temporary file is left (after the next run, for SIGKILL), and that no
-//! device or FIFO is replaced. The renders run on the CPU backend, so that
+//! late, a full disk, SIGINT and SIGTERM mid-render and at random moments
+//! beside busy processes, a commit that fails halfway, SIGKILL of a render
+//! or a solve followed by a new run, and outputs that are not regular
+//! files. Each case checks that the earlier outputs are byte-identical (or,
+//! for a signal that lands after the commit, the whole new set), that no
+//! staging directory or temporary file is left (after the next run, for
+//! SIGKILL), and that no device or FIFO is replaced. The renders run on the CPU backend, so that
 //! these tests need no GPU.
 
 mod common;
@@ -295,6 +297,145 @@ fn staging_left_by_sigkill_is_swept_by_the_next_run() {
     assert!(leftovers(&out).is_empty(), "{:?}", leftovers(&out));
 }
 
+/// Processes that keep the cores busy beside a run, until dropped.
+struct Busy(Vec<Child>);
+
+impl Busy {
+    fn start(n: usize) -> Busy {
+        Busy(
+            (0..n)
+                .map(|_| {
+                    Command::new("bash")
+                        .args(["-c", "while :; do :; done"])
+                        .spawn()
+                        .unwrap()
+                })
+                .collect(),
+        )
+    }
+}
+
+impl Drop for Busy {
+    fn drop(&mut self) {
+        for child in &mut self.0 {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+/// The length and hash of the arrays in an `.npz`: its entries' times
+/// differ from run to run.
+fn npz_content(path: &Path) -> (usize, u64) {
+    let mut zip = npyz::zip::ZipArchive::new(std::fs::File::open(path).unwrap()).unwrap();
+    let mut hasher = std::hash::DefaultHasher::new();
+    let mut len = 0;
+    for i in 0..zip.len() {
+        let mut entry = zip.by_index(i).unwrap();
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut entry, &mut bytes).unwrap();
+        std::hash::Hash::hash(&(entry.name(), &bytes), &mut hasher);
+        len += bytes.len();
+    }
+    (len, std::hash::Hasher::finish(&hasher))
+}
+
+/// A snapshot without `summary.json` (its timings and paths differ from
+/// run to run), `.npz` files by their arrays, and the resolution the
+/// summary's first set says.
+fn set_of(dir: &Path) -> (BTreeMap<PathBuf, (usize, u64)>, Option<u64>) {
+    let mut files = snapshot(dir);
+    files.remove(Path::new("summary.json"));
+    for (name, content) in &mut files {
+        if name.extension().is_some_and(|e| e == "npz") {
+            *content = npz_content(&dir.join(name));
+        }
+    }
+    let width = std::fs::read(dir.join("summary.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+        .and_then(|v| v["receivers"][0]["resolution"][0].as_u64());
+    (files, width)
+}
+
+#[cfg(unix)]
+#[test]
+fn sigint_and_sigterm_at_random_moments_under_load_leave_one_whole_set() {
+    use std::os::unix::process::ExitStatusExt;
+    let tmp = common::temp_dir("random-signals");
+    let out = tmp.path().join("out");
+    good_render(tmp.path(), &out);
+    let old = set_of(&out);
+    assert_eq!(old.1, Some(64));
+    let _busy = Busy::start(2);
+    let scene = scene(tmp.path(), "probes.npy", 128);
+    let render = |out: &Path| {
+        let mut run = alhazen();
+        run.args([
+            "render",
+            scene.to_str().unwrap(),
+            "--npz",
+            "--format",
+            "png,exr",
+        ])
+        .arg("--out")
+        .arg(out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+        run
+    };
+    // The new set: what a whole run writes, and how long it takes here.
+    let reference = tmp.path().join("reference");
+    let t = Instant::now();
+    let whole = render(&reference).output().unwrap();
+    let took = t.elapsed();
+    assert!(
+        whole.status.success(),
+        "{}",
+        String::from_utf8_lossy(&whole.stderr)
+    );
+    let new = set_of(&reference);
+    assert_eq!(new.1, Some(128));
+    let seed = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    let mut rng = common::Rng(seed);
+    let mut interrupted = 0;
+    for k in 0..8 {
+        let (name, number) = if rng.f64() < 0.5 {
+            ("INT", 2)
+        } else {
+            ("TERM", 15)
+        };
+        let delay = took.mul_f64(rng.range(0.0, 1.2));
+        let child = render(&out).spawn().unwrap();
+        std::thread::sleep(delay);
+        signal(&child, name);
+        let run = child.wait_with_output().unwrap();
+        let what = format!(
+            "try {k} (seed {seed}), SIG{name} after {delay:?}: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let code = run.status.code();
+        assert!(
+            code == Some(0) || code == Some(128 + number) || run.status.signal() == Some(number),
+            "{:?} {what}",
+            run.status
+        );
+        interrupted += usize::from(code != Some(0));
+        assert!(leftovers(&out).is_empty(), "{:?} {what}", leftovers(&out));
+        let now = set_of(&out);
+        assert!(
+            now == old || now == new,
+            "a mix of sets: {:?} {what}",
+            now.0.keys()
+        );
+    }
+    // The delays reach past the whole run: most tries are interrupted.
+    assert!(interrupted > 0, "seed {seed}");
+}
+
 fn snapshot_outside_staging(dir: &Path) -> BTreeMap<PathBuf, (usize, u64)> {
     snapshot(dir)
         .into_iter()
@@ -354,6 +495,49 @@ fn solve_writes_into_a_character_device_without_replacing_it() {
     let kind = std::fs::metadata(&device).unwrap().file_type();
     assert!(kind.is_char_device(), "{device:?} was replaced");
     assert!(leftovers(device.parent().unwrap()).is_empty() || !made);
+}
+
+#[cfg(unix)]
+#[test]
+fn solve_reads_its_points_from_a_fifo() {
+    let tmp = common::temp_dir("points-fifo");
+    let file = tmp.path().join("points.npy");
+    write_points_npy(
+        &file,
+        &Default::default(),
+        &[DVec3::new(0.0, 0.0, 3.0), DVec3::new(0.0, 0.0, -3.0)],
+    )
+    .unwrap();
+    let fifo = tmp.path().join("points.fifo");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let writer = {
+        let (file, fifo) = (file.clone(), fifo.clone());
+        std::thread::spawn(move || std::fs::write(fifo, std::fs::read(file).unwrap()).unwrap())
+    };
+    let out = tmp.path().join("o.npz");
+    let run = alhazen()
+        .args(["solve", "--light", "0,0,5", "--backend", "cpu", "--points"])
+        .arg(&fifo)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    writer.join().unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(is_npz_with_two_receivers(
+        &std::fs::read(&out).unwrap(),
+        tmp.path()
+    ));
 }
 
 #[cfg(unix)]
@@ -423,4 +607,79 @@ fn solve_through_a_symbolic_link_replaces_its_target_and_keeps_the_link() {
         &std::fs::read(&target).unwrap(),
         tmp.path()
     ));
+}
+
+#[cfg(unix)]
+#[test]
+fn a_solve_killed_mid_write_leaves_a_temporary_file_that_the_next_solve_sweeps() {
+    let tmp = common::temp_dir("solve-sigkill");
+    let out_dir = tmp.path().join("out");
+    std::fs::create_dir(&out_dir).unwrap();
+    let out = out_dir.join("results.npz");
+    // Long enough to be caught mid-write (seconds in a debug build).
+    let points = tmp.path().join("many.npy");
+    let many = vec![DVec3::new(0.0, 0.0, 3.0); 1_000_000];
+    write_points_npy(&points, &Default::default(), &many).unwrap();
+    let mut child = alhazen()
+        .args(["solve", "--light", "0,0,5", "--backend", "cpu", "--points"])
+        .arg(&points)
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while leftovers(&out_dir).is_empty() {
+        if Instant::now() > deadline || child.try_wait().unwrap().is_some() {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("the solve ended before its output was seen");
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    signal(&child, "KILL");
+    child.wait().unwrap();
+    let left = leftovers(&out_dir);
+    assert_eq!(left.len(), 1, "{left:?}");
+    assert!(left[0].starts_with(".results.npz.alhazen-tmp-"), "{left:?}");
+    assert!(!out.exists());
+    // The next solve into that directory removes it.
+    let run = solve_to(tmp.path(), &out);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(is_npz_with_two_receivers(
+        &std::fs::read(&out).unwrap(),
+        tmp.path()
+    ));
+    assert!(leftovers(&out_dir).is_empty(), "{:?}", leftovers(&out_dir));
+}
+
+#[test]
+fn a_commit_that_fails_halfway_puts_the_earlier_outputs_back() {
+    let tmp = common::temp_dir("commit-fails");
+    let out = tmp.path().join("out");
+    good_render(tmp.path(), &out);
+    // An output's name taken by a non-empty directory: its rename fails
+    // after the files before it have been moved.
+    let blocked = out.join("wall.mask.png");
+    std::fs::remove_file(&blocked).unwrap();
+    std::fs::create_dir(&blocked).unwrap();
+    std::fs::write(blocked.join("mine.txt"), b"mine").unwrap();
+    let before = snapshot(&out);
+    let scene = scene(tmp.path(), "probes.npy", 128);
+    let run = alhazen()
+        .args(["render", scene.to_str().unwrap(), "--npz", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("wall.mask.png"), "{stderr}");
+    assert!(!stderr.contains("staging"), "{stderr}");
+    assert_eq!(snapshot(&out), before);
+    assert!(leftovers(&out).is_empty(), "{:?}", leftovers(&out));
 }
