@@ -29,8 +29,10 @@
 //! * [`solve()`]: world points in, normals and statuses out, on the GPU
 //!   ([`GpuSolver`]) or the CPU.
 //! * [`Kernel`]: the compute kernel on your own `wgpu::Device`, recorded
-//!   into your encoder with your buffers ([`Kernel::record`]); the buffer
-//!   helpers and layouts are in [`gpu`].
+//!   into your encoder with your buffers ([`Kernel::record`]), or bound
+//!   once ([`Kernel::bind`]) and dispatched every frame into a compute pass
+//!   you already have ([`KernelBindGroup::dispatch`]); the buffer helpers
+//!   and layouts are in [`gpu`].
 //! * [`shader::REFLECTION_WGSL`]: the WGSL functions alone, for your own
 //!   shaders (`reflection_point`).
 //! * [`grid::Grid`]: plane and environment grids generated in the shader.
@@ -81,7 +83,10 @@
 //!    [`gpu`] module docs; [`gpu::receivers_buffer`] and
 //!    [`gpu::output_buffer`] create them with the right usages.
 //! 4. **Record.** [`Kernel::record`] adds one compute pass to your encoder.
-//!    It never submits, never blocks, and keeps no global state. World
+//!    It never submits, never blocks, and keeps no global state. An engine
+//!    that dispatches every frame binds its buffers once ([`Kernel::bind`])
+//!    and dispatches the [`KernelBindGroup`] into its own compute pass,
+//!    which writes the parameters through the queue and creates nothing. World
 //!    points ([`WorldPoint`]) become sphere-local ([`LocalPoint`]) through
 //!    [`Sphere::local`] in f64 first; the receivers buffer takes only the
 //!    local type.
@@ -90,7 +95,7 @@
 //! use alhazen::glam::DVec3;
 //! use alhazen::gpu::{download, output_buffer, pack_receivers, receivers_buffer};
 //! use alhazen::{GpuContext, Kernel, KernelBindings, KernelParams};
-//! use alhazen::{Light, Output, ReceiverKind, Setup, Sphere, Variant, WorldPoint};
+//! use alhazen::{Light, Output, Precision, ReceiverKind, Setup, Sphere, Variant, WorldPoint};
 //!
 //! # fn main() -> alhazen::Result<()> {
 //! let gpu = GpuContext::new()?;
@@ -98,14 +103,14 @@
 //! let setup = Setup::new(sphere, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
 //! let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])?;
 //! let kernel = Kernel::new(&gpu.device, &variant)?;
-//! let receivers = pack_receivers(&[sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)))]);
+//! let receivers = pack_receivers(&[sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)))], Precision::F32);
 //! let input = receivers_buffer(&gpu.device, &receivers);
-//! let normal = output_buffer(&gpu.device, Output::Normal, 1);
-//! let mask = output_buffer(&gpu.device, Output::Mask, 1);
+//! let normal = output_buffer(&gpu.device, &variant, Output::Normal, 1);
+//! let mask = output_buffer(&gpu.device, &variant, Output::Mask, 1);
 //! let bindings = KernelBindings::points(&input)
 //!     .with_output(Output::Normal, normal.as_entire_buffer_binding())
 //!     .with_output(Output::Mask, mask.as_entire_buffer_binding());
-//! let params = KernelParams::points(&setup.local_light()?, &setup.sphere, 1.0, 1);
+//! let params = KernelParams::points(&setup, 1.0, 1)?;
 //! let mut encoder = gpu.device.create_command_encoder(&Default::default());
 //! kernel.record(&gpu.device, &mut encoder, &params, &bindings)?;
 //! gpu.queue.submit([encoder.finish()]);
@@ -171,6 +176,7 @@ pub mod web;
 
 pub use error::{Error, ErrorCategory, Result};
 pub use glam;
+pub use gpu::bind::KernelBindGroup;
 pub use gpu::device::GpuContext;
 pub use gpu::kernel::{Kernel, KernelBindings};
 pub use gpu::params::KernelParams;
@@ -179,6 +185,8 @@ pub use probe::ball::ball;
 pub use probe::unwrap::unwrap;
 pub use problem::{Light, LocalLight, LocalPoint, Setup, Sphere, Status, StatusCounts, WorldPoint};
 pub use progress::{NoProgress, Progress};
-pub use shader::variant::{LightKind, Output, Precision, ReceiverKind, Solver, Variant};
+pub use shader::variant::{
+    LightKind, MapTextures, Output, Precision, ReceiverKind, Solver, Variant,
+};
 pub use solve::points::{Solved, solve};
 pub use solve::types::{Backend, Normals};

@@ -16,11 +16,11 @@ use wgpu::util::DeviceExt;
 
 use crate::error::{Error, Result};
 use crate::gpu::params::KernelParams;
-use crate::gpu::params::local_f32x4;
+use crate::gpu::params::{GridTable, local_f32x4};
 use crate::problem::LocalPoint;
-use crate::shader::bindings::{Binding, Role, input_name, reflect};
+use crate::shader::bindings::{Binding, Role, reflect};
 use crate::shader::validate::validate_wgsl;
-use crate::shader::variant::{LightKind, Output, Precision, ReceiverKind, Solver, Variant};
+use crate::shader::variant::{Output, Precision, Solver, Variant};
 
 /// Invocations per workgroup: `WORKGROUP_SIZE` in `shaders/kernel.wgsl` (a
 /// test checks that they agree).
@@ -37,25 +37,41 @@ pub const MAX_WORKGROUPS_PER_DIMENSION: u32 = 65535;
 /// # use alhazen::KernelBindings;
 /// # use alhazen::gpu;
 /// # let gpu = GpuContext::new()?;
-/// let input = gpu::receivers_buffer(&gpu.device, &[[2.0, 0.0, 2.0, 0.0]]);
-/// let mask = gpu::output_buffer(&gpu.device, Output::Mask, 1);
+/// # let variant = alhazen::Variant::new(alhazen::ReceiverKind::Points, &[Output::Mask])?;
+/// let input = gpu::receivers_buffer(&gpu.device, &gpu::PackedReceivers::F32(vec![[2.0, 0.0, 2.0, 0.0]]));
+/// let mask = gpu::output_buffer(&gpu.device, &variant, Output::Mask, 1);
 /// let bindings = KernelBindings::points(&input).with_output(Output::Mask, mask.as_entire_buffer_binding());
 /// # Ok::<(), alhazen::Error>(())
 /// ```
 #[derive(Debug, Default)]
 pub struct KernelBindings<'a> {
-    /// Sphere-local receivers (points mode) or the grid table (env grid);
+    /// Sphere-local receivers (points mode, [`KernelBindings::points`]) or
+    /// the grid table (environment grid, [`KernelBindings::env_grid`]);
     /// `None` for a plane grid.
     pub receivers: Option<wgpu::BufferBinding<'a>>,
     /// One binding per output of the variant, indexed like [`Output::ALL`].
     pub outputs: [Option<wgpu::BufferBinding<'a>>; 6],
+    /// Texture-output variants ([`Variant::with_textures`]): a 2-D view of
+    /// a texture with `STORAGE_BINDING` usage, of the variant's format and
+    /// at least the grid's size, per map, indexed like [`Output::ALL`].
+    pub textures: [Option<&'a wgpu::TextureView>; 6],
 }
 
 impl<'a> KernelBindings<'a> {
-    /// Bindings whose receivers (or grid table) are the whole of `receivers`.
+    /// Bindings of a points kernel whose receivers are the whole of
+    /// `receivers` ([`receivers_buffer`]).
     pub fn points(receivers: &'a wgpu::Buffer) -> Self {
         KernelBindings {
             receivers: Some(receivers.as_entire_buffer_binding()),
+            ..Default::default()
+        }
+    }
+
+    /// Bindings of an environment-grid kernel whose grid table is the whole
+    /// of `table` ([`grid_table_buffer`]).
+    pub fn env_grid(table: &'a wgpu::Buffer) -> Self {
+        KernelBindings {
+            receivers: Some(table.as_entire_buffer_binding()),
             ..Default::default()
         }
     }
@@ -65,9 +81,15 @@ impl<'a> KernelBindings<'a> {
         self.outputs[output_index(output)] = Some(binding);
         self
     }
+
+    /// Sets the storage texture of one map (texture-output variants).
+    pub fn with_texture(mut self, output: Output, view: &'a wgpu::TextureView) -> Self {
+        self.textures[output_index(output)] = Some(view);
+        self
+    }
 }
 
-fn output_index(output: Output) -> usize {
+pub(crate) fn output_index(output: Output) -> usize {
     Output::ALL.iter().position(|&o| o == output).unwrap_or(0)
 }
 
@@ -80,14 +102,30 @@ pub struct Kernel {
     pipeline: wgpu::ComputePipeline,
 }
 
+/// The wgpu format of a storage texture the kernel declares.
+pub(crate) fn texture_format(format: naga::StorageFormat) -> Option<wgpu::TextureFormat> {
+    match format {
+        naga::StorageFormat::Rgba16Float => Some(wgpu::TextureFormat::Rgba16Float),
+        naga::StorageFormat::Rgba32Float => Some(wgpu::TextureFormat::Rgba32Float),
+        naga::StorageFormat::R32Uint => Some(wgpu::TextureFormat::R32Uint),
+        _ => None,
+    }
+}
+
 fn layout_entry(b: &Binding) -> wgpu::BindGroupLayoutEntry {
-    let ty = match b.role {
-        Role::Params => wgpu::BindingType::Buffer {
+    let texture = b.texture.and_then(texture_format);
+    let ty = match (b.role, texture) {
+        (Role::Output(_), Some(format)) => wgpu::BindingType::StorageTexture {
+            access: wgpu::StorageTextureAccess::WriteOnly,
+            format,
+            view_dimension: wgpu::TextureViewDimension::D2,
+        },
+        (Role::Params, _) => wgpu::BindingType::Buffer {
             ty: wgpu::BufferBindingType::Uniform,
             has_dynamic_offset: false,
             min_binding_size: wgpu::BufferSize::new(b.size),
         },
-        Role::Input | Role::Output(_) => wgpu::BindingType::Buffer {
+        (Role::Input | Role::Output(_), _) => wgpu::BindingType::Buffer {
             ty: wgpu::BufferBindingType::Storage {
                 read_only: !b.writable,
             },
@@ -101,12 +139,6 @@ fn layout_entry(b: &Binding) -> wgpu::BindGroupLayoutEntry {
         ty,
         count: None,
     }
-}
-
-/// Bytes a buffer binding covers.
-fn binding_len(b: &wgpu::BufferBinding<'_>) -> u64 {
-    b.size
-        .map_or(b.buffer.size().saturating_sub(b.offset), |s| s.get())
 }
 
 impl Kernel {
@@ -135,15 +167,15 @@ impl Kernel {
         // rather than a device error; the layout comes from the same module.
         let module = validate_wgsl(&variant.name(), &source)?;
         let bindings = reflect(&variant.name(), &module)?;
+        let uniform = KernelParams::uniform_size(variant.precision);
         if let Some(params) = bindings.iter().find(|b| b.role == Role::Params)
-            && params.size != std::mem::size_of::<KernelParams>() as u64
+            && params.size != uniform
         {
             return Err(Error::Shader {
                 variant: variant.name(),
                 message: format!(
-                    "struct Params is {} bytes, KernelParams {}",
-                    params.size,
-                    std::mem::size_of::<KernelParams>()
+                    "struct Params is {} bytes, its host twin {uniform}",
+                    params.size
                 ),
             });
         }
@@ -203,206 +235,27 @@ impl Kernel {
             .map(|b| b.binding)
     }
 
-    /// Records one dispatch over `params.count` receivers into `encoder`.
-    ///
-    /// ```no_run
-    /// use alhazen::KernelBindings;
-    /// use alhazen::gpu;
-    /// use alhazen::{GpuContext, Kernel, KernelParams, Light, Output, ReceiverKind, Setup, Sphere, Variant, WorldPoint};
-    /// use glam::DVec3;
-    /// let gpu = GpuContext::new()?;
-    /// let sphere = Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0)?;
-    /// let setup = Setup::new(sphere, Light::Point(DVec3::new(10.0, 0.0, 6.0)))?;
-    /// let kernel = Kernel::new(&gpu.device, &Variant::new(ReceiverKind::Points, &[Output::Mask])?)?;
-    /// let input = gpu::receivers_buffer(
-    ///     &gpu.device,
-    ///     &gpu::pack_receivers(&[sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)))]),
-    /// );
-    /// let mask = gpu::output_buffer(&gpu.device, Output::Mask, 1);
-    /// let bindings = KernelBindings::points(&input).with_output(Output::Mask, mask.as_entire_buffer_binding());
-    /// let params = KernelParams::points(&setup.local_light()?, &sphere, 1.0, 1);
-    /// let mut encoder = gpu.device.create_command_encoder(&Default::default());
-    /// kernel.record(&gpu.device, &mut encoder, &params, &bindings)?;
-    /// gpu.queue.submit([encoder.finish()]);
-    /// # Ok::<(), alhazen::Error>(())
-    /// ```
-    ///
-    /// Creates one 160-byte uniform buffer for `params` (mapped at creation,
-    /// so no queue write is needed) and one bind group. `count` may be up to
-    /// 65535 × 65535 × 64. Every binding must hold `count` elements (the
-    /// grid table: `width` + the rows up to the last one dispatched), or it
-    /// is refused, as is a binding the variant does not have (a receivers
-    /// buffer for a plane grid, an output it lacks); all must be within the
-    /// device's storage-binding limit, which [`crate::gpu::GpuSolver`]
-    /// ensures by tiling. An empty dispatch (`count` 0) records an empty
-    /// pass and checks no sizes.
-    pub fn record(
-        &self,
-        device: &wgpu::Device,
-        encoder: &mut wgpu::CommandEncoder,
-        params: &KernelParams,
-        bindings: &KernelBindings<'_>,
-    ) -> Result<()> {
-        self.record_pass(device, encoder, params, bindings, None)
+    /// `alhazen ` and the variant's name: the label of its GPU objects.
+    pub(crate) fn label(&self) -> String {
+        format!("alhazen {}", self.variant.name())
     }
 
-    /// Like [`Kernel::record`], and writes GPU timestamps at the start and
-    /// end of the compute pass into `query_set` at `first_query` and
-    /// `first_query + 1`. Needs `Features::TIMESTAMP_QUERY`.
-    pub fn record_timed(
-        &self,
-        device: &wgpu::Device,
-        encoder: &mut wgpu::CommandEncoder,
-        params: &KernelParams,
-        bindings: &KernelBindings<'_>,
-        query_set: &wgpu::QuerySet,
-        first_query: u32,
-    ) -> Result<()> {
-        let writes = wgpu::ComputePassTimestampWrites {
-            query_set,
-            beginning_of_pass_write_index: Some(first_query),
-            end_of_pass_write_index: Some(first_query + 1),
-        };
-        self.record_pass(device, encoder, params, bindings, Some(writes))
+    /// The bind-group layout (group 0), read from the module: for an
+    /// engine that builds its own bind group on it (the binding table is in
+    /// the [`crate::gpu`] docs).
+    pub fn layout(&self) -> &wgpu::BindGroupLayout {
+        &self.layout
     }
 
-    /// Elements binding `b` must hold for a dispatch of `params`.
-    fn needed_elements(&self, b: &Binding, params: &KernelParams) -> u64 {
-        match (b.role, self.variant.receivers) {
-            (Role::Input, ReceiverKind::EnvGrid) => {
-                let rows = (params.count / params.width.max(1)) as u64;
-                params.width as u64 + params.first as u64 + rows
-            }
-            _ => params.count as u64,
-        }
+    /// The compute pipeline (entry point `main`), for an engine that
+    /// dispatches it with its own bind group.
+    pub fn pipeline(&self) -> &wgpu::ComputePipeline {
+        &self.pipeline
     }
 
-    /// The bind-group entry of one reflected binding, checked for size.
-    fn entry<'b>(
-        &self,
-        b: &Binding,
-        params: &KernelParams,
-        bindings: &KernelBindings<'b>,
-        uniform: &'b wgpu::Buffer,
-    ) -> Result<wgpu::BindGroupEntry<'b>> {
-        let label = format!("alhazen {}", self.variant.name());
-        let buffer = match b.role {
-            Role::Params => uniform.as_entire_buffer_binding(),
-            Role::Input => bindings.receivers.clone().ok_or_else(|| {
-                Error::InvalidInput(format!("{label}: the `{}` binding is missing", b.name))
-            })?,
-            Role::Output(o) => bindings.outputs[output_index(o)].clone().ok_or_else(|| {
-                Error::InvalidInput(format!(
-                    "{label}: the {} output binding is missing",
-                    o.name()
-                ))
-            })?,
-        };
-        if b.role != Role::Params && params.count > 0 {
-            let need = self.needed_elements(b, params) * b.size;
-            let have = binding_len(&buffer);
-            if have < need {
-                return Err(Error::InvalidInput(format!(
-                    "{label}: the `{}` binding holds {have} bytes; {} receivers need {need}",
-                    b.name, params.count
-                )));
-            }
-        }
-        Ok(wgpu::BindGroupEntry {
-            binding: b.binding,
-            resource: wgpu::BindingResource::Buffer(buffer),
-        })
-    }
-
-    fn record_pass(
-        &self,
-        device: &wgpu::Device,
-        encoder: &mut wgpu::CommandEncoder,
-        params: &KernelParams,
-        bindings: &KernelBindings<'_>,
-        timestamp_writes: Option<wgpu::ComputePassTimestampWrites<'_>>,
-    ) -> Result<()> {
-        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(&format!("alhazen {}", self.variant.name())),
-            contents: bytemuck::bytes_of(params),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        let bind_group = self.bind_group(device, &uniform, params, bindings)?;
-        self.record_bound(encoder, params, &bind_group, timestamp_writes)
-    }
-
-    /// The bind group of `bindings` with `uniform` (a buffer of one
-    /// [`KernelParams`]) as the params, each binding checked against a
-    /// dispatch of `params`. A runner that keeps its buffers builds it once
-    /// and records every dispatch whose parameters it writes into `uniform`
-    /// and whose count the bindings hold with [`Kernel::record_bound`].
-    pub(crate) fn bind_group(
-        &self,
-        device: &wgpu::Device,
-        uniform: &wgpu::Buffer,
-        params: &KernelParams,
-        bindings: &KernelBindings<'_>,
-    ) -> Result<wgpu::BindGroup> {
-        let label = format!("alhazen {}", self.variant.name());
-        for (output, binding) in Output::ALL.iter().zip(&bindings.outputs) {
-            if binding.is_some() && !self.variant.has(*output) {
-                return Err(Error::InvalidInput(format!(
-                    "{label}: this variant has no {} output",
-                    output.name()
-                )));
-            }
-        }
-        if bindings.receivers.is_some() && input_name(self.variant.receivers).is_none() {
-            return Err(Error::InvalidInput(format!(
-                "{label}: a plane grid reads no receivers buffer"
-            )));
-        }
-        let entries = self
-            .bindings
-            .iter()
-            .map(|b| self.entry(b, params, bindings, uniform))
-            .collect::<Result<Vec<_>>>()?;
-        Ok(device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(&label),
-            layout: &self.layout,
-            entries: &entries,
-        }))
-    }
-
-    /// Records one dispatch over `params.count` receivers with a bind group
-    /// of [`Kernel::bind_group`], whose uniform holds `params`.
-    pub(crate) fn record_bound(
-        &self,
-        encoder: &mut wgpu::CommandEncoder,
-        params: &KernelParams,
-        bind_group: &wgpu::BindGroup,
-        timestamp_writes: Option<wgpu::ComputePassTimestampWrites<'_>>,
-    ) -> Result<()> {
-        let label = format!("alhazen {}", self.variant.name());
-        let directional = params.light[3] == 0.0;
-        if directional != (self.variant.light == LightKind::Directional) {
-            return Err(Error::InvalidInput(format!(
-                "{label}: compiled for a {:?} light, given light w = {}",
-                self.variant.light, params.light[3]
-            )));
-        }
-        let (x, y) = if params.count == 0 {
-            (0, 0)
-        } else if self.variant.receivers == ReceiverKind::Points {
-            workgroup_grid(params.count)?
-        } else {
-            grid_workgroups(params)?
-        };
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some(&label),
-            timestamp_writes,
-        });
-        if params.count > 0 {
-            pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, bind_group, &[]);
-            pass.dispatch_workgroups(x, y, 1);
-        }
-        Ok(())
+    /// The uniform `params` binding of the layout.
+    pub(crate) fn params_binding(&self) -> Option<&Binding> {
+        self.bindings.iter().find(|b| b.role == Role::Params)
     }
 }
 
@@ -438,81 +291,121 @@ pub fn grid_workgroups(params: &KernelParams) -> Result<(u32, u32)> {
     Ok((x, y))
 }
 
-/// Sphere-local receivers rounded to f32 and padded to `vec4<f32>`, the
-/// layout of the `receivers` binding in points mode. It takes only
-/// [`LocalPoint`]s: world points go through
-/// [`Sphere::local`](crate::Sphere::local) first.
+/// Receivers in the layout of the `receivers` binding (points mode), in one
+/// precision: `vec4<f32>` (xyz rounded to f32) or, for an f64 end-to-end
+/// kernel ([`Precision::F64`]), `vec4<f64>`; w is 0.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PackedReceivers {
+    /// `vec4<f32>`, 16 bytes each.
+    F32(Vec<[f32; 4]>),
+    /// `vec4<f64>`, 32 bytes each.
+    F64(Vec<[f64; 4]>),
+}
+
+impl PackedReceivers {
+    /// The precision of the layout.
+    pub fn precision(&self) -> Precision {
+        match self {
+            PackedReceivers::F32(_) => Precision::F32,
+            PackedReceivers::F64(_) => Precision::F64,
+        }
+    }
+
+    /// Receivers held.
+    pub fn len(&self) -> usize {
+        match self {
+            PackedReceivers::F32(v) => v.len(),
+            PackedReceivers::F64(v) => v.len(),
+        }
+    }
+
+    /// True when there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The bytes to upload.
+    pub fn as_bytes(&self) -> &[u8] {
+        match self {
+            PackedReceivers::F32(v) => bytemuck::cast_slice(v),
+            PackedReceivers::F64(v) => bytemuck::cast_slice(v),
+        }
+    }
+}
+
+/// Sphere-local receivers packed for the `receivers` binding of a points
+/// kernel of `precision`. It takes only [`LocalPoint`]s: world points go
+/// through [`Sphere::local`](crate::Sphere::local) first, in f64.
 ///
 /// ```
-/// use alhazen::gpu::pack_receivers;
-/// use alhazen::{Sphere, WorldPoint};
+/// use alhazen::gpu::{PackedReceivers, pack_receivers};
+/// use alhazen::{Precision, Sphere, WorldPoint};
 /// use glam::DVec3;
 /// let sphere = Sphere::new(DVec3::new(10.0, 0.0, 0.0), 2.0).unwrap();
-/// let packed = pack_receivers(&[sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)))]);
-/// assert_eq!(packed, [[2.0, 0.0, 2.0, 0.0]]);
-/// ```
-pub fn pack_receivers(local: &[LocalPoint]) -> Vec<[f32; 4]> {
-    pack_local(local.iter().map(|p| p.get()))
-}
-
-/// Sphere-local receivers in f64, padded to `vec4<f64>`: the `receivers`
-/// binding of an f64 end-to-end points kernel ([`Precision::F64`]).
-///
-/// ```
-/// use alhazen::gpu::pack_receivers_f64;
-/// use alhazen::{Sphere, WorldPoint};
-/// use glam::DVec3;
+/// let s = sphere.local(WorldPoint(DVec3::new(14.0, 0.0, 4.0)));
+/// assert_eq!(pack_receivers(&[s], Precision::F32), PackedReceivers::F32(vec![[2.0, 0.0, 2.0, 0.0]]));
 /// let earth = Sphere::new(DVec3::ZERO, 6.371e6).unwrap();
 /// let s = earth.local(WorldPoint(DVec3::new(0.0, 0.0, 6.371e6 + 10.0)));
-/// assert_eq!(pack_receivers_f64(&[s])[0][2], 1.0 + 10.0 / 6.371e6);
+/// let PackedReceivers::F64(wide) = pack_receivers(&[s], Precision::F64) else { unreachable!() };
+/// assert_eq!(wide[0][2], 1.0 + 10.0 / 6.371e6);
 /// ```
-pub fn pack_receivers_f64(local: &[LocalPoint]) -> Vec<[f64; 4]> {
-    local
-        .iter()
-        .map(|p| p.get().extend(0.0).to_array())
-        .collect()
+pub fn pack_receivers(local: &[LocalPoint], precision: Precision) -> PackedReceivers {
+    match precision {
+        Precision::F32 => PackedReceivers::F32(pack_local(local.iter().map(|p| p.get()))),
+        Precision::F64 => PackedReceivers::F64(
+            local
+                .iter()
+                .map(|p| p.get().extend(0.0).to_array())
+                .collect(),
+        ),
+    }
 }
 
-/// [`pack_receivers`] of coordinates known to be sphere-local (the crate's
-/// own bands).
+/// [`pack_receivers`] in f32 of coordinates known to be sphere-local (the
+/// crate's own bands).
 pub(crate) fn pack_local(local: impl Iterator<Item = DVec3>) -> Vec<[f32; 4]> {
     local.map(|p| local_f32x4(p, 0.0)).collect()
 }
 
-/// A storage buffer of receivers for the `receivers` binding, in the layout of
-/// [`pack_receivers`]. Usage: `STORAGE | COPY_DST`.
-pub fn receivers_buffer(device: &wgpu::Device, receivers: &[[f32; 4]]) -> wgpu::Buffer {
-    // A zero-sized binding is invalid; keep one element for empty input.
-    let contents: &[u8] = if receivers.is_empty() {
-        &[0; 16]
-    } else {
-        bytemuck::cast_slice(receivers)
-    };
+/// A storage buffer holding `data` (at least one element of `stride`
+/// bytes: a zero-sized binding is invalid). Usage: `STORAGE | COPY_DST`.
+fn input_buffer(device: &wgpu::Device, label: &str, data: &[u8], stride: usize) -> wgpu::Buffer {
+    let empty = vec![0u8; stride];
+    let contents = if data.is_empty() { &empty[..] } else { data };
     device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some("alhazen receivers"),
+        label: Some(label),
         contents,
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
     })
 }
 
-/// A storage buffer of f64 receivers ([`pack_receivers_f64`]) for an f64
-/// end-to-end points kernel. Usage: `STORAGE | COPY_DST`.
-pub fn receivers_buffer_f64(device: &wgpu::Device, receivers: &[[f64; 4]]) -> wgpu::Buffer {
-    let contents: &[u8] = if receivers.is_empty() {
-        &[0; 32]
-    } else {
-        bytemuck::cast_slice(receivers)
-    };
-    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some("alhazen receivers f64"),
-        contents,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-    })
+/// A storage buffer of packed receivers for the `receivers` binding (one
+/// zeroed element when there are none). Usage: `STORAGE | COPY_DST`.
+pub fn receivers_buffer(device: &wgpu::Device, receivers: &PackedReceivers) -> wgpu::Buffer {
+    let stride = 4 * receivers.precision().bytes() as usize;
+    input_buffer(device, "alhazen receivers", receivers.as_bytes(), stride)
+}
+
+/// A storage buffer of an environment grid's table for the `grid_table`
+/// binding ([`KernelBindings::env_grid`]). Usage: `STORAGE | COPY_DST`.
+pub fn grid_table_buffer(device: &wgpu::Device, table: &GridTable) -> wgpu::Buffer {
+    let stride = 2 * table.precision().bytes() as usize;
+    input_buffer(device, "alhazen grid table", table.as_bytes(), stride)
 }
 
 /// A storage buffer for `count` receivers of `output` in `variant`'s
-/// precision ([`Variant::stride`]). Usage: `STORAGE | COPY_SRC`.
-pub fn variant_output_buffer(
+/// precision ([`Variant::stride`]; at least one element). Usage:
+/// `STORAGE | COPY_SRC`, so that it can be read back or copied on.
+///
+/// ```no_run
+/// # use alhazen::{GpuContext, Output, Precision, ReceiverKind, Variant};
+/// # let gpu = GpuContext::new()?;
+/// let variant = Variant::new(ReceiverKind::Points, &[Output::Normal])?.with_precision(Precision::F64);
+/// let normals = alhazen::gpu::output_buffer(&gpu.device, &variant, Output::Normal, 10);
+/// assert_eq!(normals.size(), 320);
+/// # Ok::<(), alhazen::Error>(())
+/// ```
+pub fn output_buffer(
     device: &wgpu::Device,
     variant: &Variant,
     output: Output,
@@ -520,18 +413,7 @@ pub fn variant_output_buffer(
 ) -> wgpu::Buffer {
     device.create_buffer(&wgpu::BufferDescriptor {
         label: Some(&format!("alhazen {} output", output.name())),
-        size: count.max(1) as u64 * variant.stride(output),
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-        mapped_at_creation: false,
-    })
-}
-
-/// A storage buffer for `count` f32 receivers of `output`. Usage:
-/// `STORAGE | COPY_SRC`, so that it can be read back or copied on.
-pub fn output_buffer(device: &wgpu::Device, output: Output, count: u32) -> wgpu::Buffer {
-    device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some(&format!("alhazen {} output", output.name())),
-        size: count.max(1) as u64 * output.stride(),
+        size: u64::from(count.max(1)) * variant.stride(output),
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
         mapped_at_creation: false,
     })

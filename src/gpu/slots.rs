@@ -12,10 +12,11 @@ use std::collections::HashMap;
 use std::sync::{Arc, OnceLock};
 
 use crate::error::{Error, Result};
+use crate::gpu::bind::KernelBindGroup;
 use crate::gpu::device::GpuContext;
 use crate::gpu::kernel::{Kernel, KernelBindings};
 use crate::gpu::params::KernelParams;
-use crate::shader::variant::{Output, ReceiverKind, Variant};
+use crate::shader::variant::{Output, Precision, ReceiverKind, Variant};
 
 /// Alignment of each output's region in a readback buffer.
 const REGION_ALIGN: u64 = 256;
@@ -112,7 +113,7 @@ pub(crate) struct Slot {
     uniform: wgpu::Buffer,
     queries: Option<(wgpu::QuerySet, wgpu::Buffer)>,
     /// Built for the buffers above; cleared when one of them grows.
-    bind_groups: HashMap<Variant, wgpu::BindGroup>,
+    bind_groups: HashMap<Variant, KernelBindGroup>,
     /// The bind groups were built with this shared table buffer.
     table_id: u64,
     pub(crate) in_flight: Option<InFlight>,
@@ -153,7 +154,8 @@ impl Slot {
         let uniform = buffer(
             ctx,
             &label,
-            std::mem::size_of::<KernelParams>() as u64,
+            KernelParams::uniform_size(Precision::F64)
+                .max(KernelParams::uniform_size(Precision::F32)),
             wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         );
         let queries = ctx.has_timestamps().then(|| {
@@ -285,7 +287,8 @@ impl Slot {
                 bindings = bindings.with_output(*o, b.as_entire_buffer_binding());
             }
         }
-        let group = kernel.bind_group(&ctx.device, &self.uniform, check, &bindings)?;
+        let group = kernel.bind_with_uniform(&ctx.device, &bindings, self.uniform.clone())?;
+        group.check(check)?;
         self.bind_groups.insert(variant.clone(), group);
         Ok(())
     }
@@ -353,8 +356,7 @@ impl Slot {
             });
         kernel.record_bound(&mut encoder, params, bind_group, writes)?;
         let readback = self.record_readback(&mut encoder, count, &layout)?;
-        ctx.queue
-            .write_buffer(&self.uniform, 0, bytemuck::bytes_of(params));
+        params.write_to(&ctx.queue, &self.uniform, kernel.variant().precision);
         let submission = ctx.queue.submit([encoder.finish()]);
         let mapped = map(readback, wgpu::MapMode::Read, layout.end(count));
         if let Some(up) = upload {
