@@ -5,9 +5,11 @@ reflect light towards a receiver S. For each receiver, alhazen finds the unit
 normal N of the sphere at the point C + R*N where the reflected ray that
 reaches S leaves it, or says that S is shadowed or inside the sphere.
 
-* :func:`solve` solves once; :class:`Solver` keeps the GPU device and its
-  compiled pipelines across calls (use it when you solve more than once).
-* :func:`render` renders a scene's highlight maps and returns its arrays.
+* :func:`solve` solves once; :class:`Solver` keeps the GPU device, its
+  compiled pipelines and its buffers across calls (use it when you solve
+  more than once).
+* :func:`render` renders a scene's highlight maps and returns its arrays;
+  :meth:`Solver.render` does so on a Solver's device, kept warm.
 * :func:`unwrap` turns photos of a mirrored ball into an environment map,
   exactly; :func:`ball` makes a synthetic photo of one.
 
@@ -66,8 +68,8 @@ class Solver:
 
     ``Solver(backend="gpu")`` opens the GPU adapter once (Vulkan unless the
     environment variable ``ALHAZEN_BACKEND`` names other wgpu backends);
-    every :meth:`solve` then reuses the device and the pipelines it has
-    compiled. ``backend="cpu"`` runs the CPU f64 reference on all cores;
+    every :meth:`solve` and :meth:`render` then reuses the device, the
+    pipelines it has compiled and its tile buffers. ``backend="cpu"`` runs the CPU f64 reference on all cores;
     ``backend="auto"`` takes the GPU if an adapter opens, else the CPU with a
     ``RuntimeWarning`` (at the caller's line).
 
@@ -118,6 +120,7 @@ class Solver:
         sphere: Any = ((0, 0, 0), 1.0),
         directional: bool = False,
         precision: str = "f32",
+        solver: str | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Reflection points of ``points`` on the sphere for one light.
 
@@ -143,6 +146,17 @@ class Solver:
             receivers, light and normals, as ``alhazen solve --precision
             f64``; it needs the adapter's SHADER_F64). The CPU always runs
             the f64 reference, whatever the precision.
+        solver
+            The GPU kernel's root finder, as ``alhazen solve --solver``
+            names it: ``"robust"`` (the default, also for ``None``),
+            ``"newton-K"`` (K = 1 to 16 fixed Newton steps),
+            ``"closed-form"`` (Eberly's quartic in closed form) or ``"f64"``
+            (the robust method in f64 inside an f32 kernel; needs
+            SHADER_F64). ``precision="f64"`` runs the f64 end-to-end kernel
+            whatever the solver. On a Solver made with ``backend="cpu"`` a
+            solver is a ``ValueError`` (the CPU always runs the f64
+            reference); with ``backend="auto"`` resolved to the CPU it is
+            accepted and changes nothing, as on the command line.
 
         Returns
         -------
@@ -168,7 +182,9 @@ class Solver:
             a row that is not finite (named), a receiver beyond 1e30 radii
             (the f32 GPU kernel only), a light inside or on the sphere,
             r <= 0, an unknown precision; a light or centre that is not 3
-            numbers.
+            numbers; an unknown ``solver`` (the message lists the names),
+            the benchmark-only ``"store-only"``, or any ``solver`` on a
+            ``backend="cpu"`` Solver.
         MemoryError
             The output arrays, or one chunk's working memory, cannot be
             allocated.
@@ -180,15 +196,44 @@ class Solver:
             usable.
 
         Every row is checked before any is solved. The points are then
-        converted and solved in chunks of ``alhazen._alhazen.CHUNK_ROWS``
-        rows, each written straight into the outputs, with the GIL released.
+        solved in chunks of ``alhazen._alhazen.CHUNK_ROWS`` rows, with the
+        GIL released: a C-contiguous float32 or float64 array is read where
+        it lies (other layouts are copied one chunk at a time), and each
+        result is written once, straight into the returned arrays.
         """
         points = _checks.points(points)
         light = _checks.vec3(light, "light")
         centre, radius = _checks.sphere(sphere)
         directional = _checks.flag(directional, "directional")
         precision = _checks.name(precision, "precision")
-        return self._native.solve(points, light, centre, radius, directional, precision)
+        root = None if solver is None else _checks.name(solver, "solver")
+        return self._native.solve(points, light, centre, radius, directional, precision, root)
+
+    def render(
+        self,
+        scene: Any = None,
+        *,
+        text: str | None = None,
+        out: Any = None,
+        resolution: Any = None,
+    ) -> dict[str, Any]:
+        """Renders a scene on this Solver's device: :func:`render` without
+        opening a GPU or compiling pipelines that the Solver has.
+
+        The arguments, the result and the exceptions are those of
+        :func:`render`, whose ``backend`` is this Solver's: the backend it
+        was made with overrides the scene's (``"auto"`` resolved to the CPU
+        renders on the CPU, and the summary's notes say so). Renders and
+        solves on one Solver take turns on its device.
+
+        Raises
+        ------
+        TypeError, ValueError, OSError, RuntimeError, KeyboardInterrupt
+            As :func:`render` (a bad scene or argument, an output that
+            cannot be written, a GPU failure, Ctrl-C once the render has
+            ended); there is no GPU to be missing.
+        """
+        return _render(scene, text, out, resolution, "auto", self._native)
 
 
 def solve(
@@ -199,6 +244,7 @@ def solve(
     directional: bool = False,
     backend: str = "gpu",
     precision: str = "f32",
+    solver: str | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Reflection points of ``points`` on the sphere for one light, once.
 
@@ -210,7 +256,9 @@ def solve(
     ``light`` the light's position (or, with ``directional=True``, the
     direction towards it), ``sphere`` ``((cx, cy, cz), r)``, ``backend``
     ``"gpu"`` (default), ``"cpu"`` or ``"auto"``, and ``precision``
-    ``"f32"`` or ``"f64"``.
+    ``"f32"`` or ``"f64"``, and ``solver`` the GPU root finder
+    (``"robust"``, the default, ``"newton-K"``, ``"closed-form"`` or
+    ``"f64"``; see :meth:`Solver.solve`).
 
     Returns ``(normal, status)``: ``normal`` (n, 3), float32 from the GPU
     with ``precision="f32"`` and float64 otherwise, NaN where there is no
@@ -228,7 +276,7 @@ def solve(
     (dtype('float64'), [0])
     """
     return Solver(backend).solve(
-        points, light, sphere=sphere, directional=directional, precision=precision
+        points, light, sphere=sphere, directional=directional, precision=precision, solver=solver
     )
 
 
@@ -262,6 +310,8 @@ def render(
         of every grid (a scene of points only warns that it is ignored).
     backend
         ``"gpu"`` (default), ``"cpu"`` or ``"auto"``; overrides the scene's.
+        This opens the GPU for one render: to render (or solve) more than
+        once, use :meth:`Solver.render` on a kept :class:`Solver`.
 
     Returns
     -------
@@ -300,6 +350,19 @@ def render(
         solve, is not stopped part-way, and with ``out`` its files are
         written.
     """
+    return _render(scene, text, out, resolution, backend, None)
+
+
+def _render(
+    scene: Any,
+    text: str | None,
+    out: Any,
+    resolution: Any,
+    backend: Any,
+    solver: Any,
+) -> dict[str, Any]:
+    """:func:`render` on ``solver`` (a native Solver) or, without one, on
+    ``backend``."""
     if (scene is None) == (text is None):
         raise TypeError(
             "render: give the scene as scene= (a TOML file's path) or as text= (TOML text)"
@@ -312,9 +375,9 @@ def render(
     if out is not None:
         if not isinstance(out, (str, os.PathLike)):
             raise TypeError(f"out: expected a directory path, got {type(out).__name__} {_checks.show(out)}")
-        return _render_into(path, text, Path(out), True, res, backend)
+        return _render_into(path, text, Path(out), True, res, backend, solver)
     with tempfile.TemporaryDirectory(prefix="alhazen-render-") as tmp:
-        result = _render_into(path, text, Path(tmp), False, res, backend)
+        result = _render_into(path, text, Path(tmp), False, res, backend, solver)
     # Nothing was kept: say nothing of where the files went.
     summary = result["summary"]
     summary.pop("out_dir", None)
@@ -330,8 +393,9 @@ def _render_into(
     maps: bool,
     resolution: list[int] | None,
     backend: str,
+    solver: Any,
 ) -> dict[str, Any]:
-    summary, files = _alhazen.render(path, text, os.fspath(out), maps, resolution, backend)
+    summary, files = _alhazen.render(path, text, os.fspath(out), maps, resolution, backend, solver)
     result: dict[str, Any] = {"summary": json.loads(summary)}
     for file in map(Path, files):
         if file.suffix != ".npz":

@@ -16,6 +16,8 @@ STATUS_INSIDE: int
 
 _Backend = Literal["gpu", "cpu", "auto"]
 _Precision = Literal["f32", "f64"]
+#: The GPU root finders of ``alhazen solve --solver`` ("newton-K" for K = 1 to 16).
+_RootFinder = str
 _Vec3 = Union[Sequence[float], npt.NDArray[np.floating[Any]], npt.NDArray[np.integer[Any]]]
 _SphereSpec = tuple[_Vec3, float]
 _Points = Union[npt.NDArray[np.float32], npt.NDArray[np.float64], Sequence[Sequence[float]]]
@@ -40,8 +42,18 @@ class Solver:
         sphere: _SphereSpec = ((0, 0, 0), 1.0),
         directional: bool = False,
         precision: _Precision = "f32",
+        solver: Union[_RootFinder, None] = None,
     ) -> tuple[_Normals, npt.NDArray[np.uint8]]:
         """(normal (n, 3), status (n,) uint8) of each receiver; see help(alhazen.Solver.solve)."""
+    def render(
+        self,
+        scene: Union[_PathArg, None] = None,
+        *,
+        text: Union[str, None] = None,
+        out: Union[_PathArg, None] = None,
+        resolution: Union[Sequence[int], npt.NDArray[np.integer[Any]], None] = None,
+    ) -> dict[str, Any]:
+        """alhazen.render on this Solver's device and backend; see help(alhazen.Solver.render)."""
 
 def solve(
     points: _Points,
@@ -51,6 +63,7 @@ def solve(
     directional: bool = False,
     backend: _Backend = "gpu",
     precision: _Precision = "f32",
+    solver: Union[_RootFinder, None] = None,
 ) -> tuple[_Normals, npt.NDArray[np.uint8]]:
     """(normal (n, 3), status (n,) uint8) of each receiver; see help(alhazen.solve)."""
 

@@ -26,6 +26,7 @@ class Solver:
         radius: float,
         directional: bool,
         precision: str,
+        solver: str | None,
     ) -> tuple[npt.NDArray[np.floating[Any]], npt.NDArray[np.uint8]]: ...
 
 def render(
@@ -35,6 +36,7 @@ def render(
     maps: bool,
     resolution: list[int] | None,
     backend: str,
+    solver: Solver | None = None,
 ) -> tuple[str, list[Path]]: ...
 
 def probe_unwrap(

@@ -1,5 +1,6 @@
 //! `alhazen._alhazen.render`: a scene rendered as `alhazen render --npz`
-//! renders it.
+//! renders it, on the GPU of a [`PySolver`] (kept across calls) or on one
+//! opened for this render.
 
 use std::path::{Path, PathBuf};
 
@@ -9,6 +10,7 @@ use pyo3::exceptions::{PyRuntimeError, PyUserWarning, PyValueError};
 use pyo3::prelude::*;
 
 use crate::common::{detached, open_gpu, parse_backend, py_err, warn};
+use crate::solver::PySolver;
 
 /// The key of the summary in the package's result, which a receiver set's
 /// key (its file stem) must not take.
@@ -35,10 +37,16 @@ fn check_keys(scene: &Scene) -> PyResult<()> {
 
 /// Renders a scene: from the file `path`, or from TOML `text` (relative
 /// paths resolved from the working directory). Writes into `out_dir`: the
-/// `.npz` arrays and `summary.json`, and the PNG maps when `maps`. Returns
-/// the summary as JSON and every file written.
+/// `.npz` arrays and `summary.json`, and the PNG maps when `maps`. Runs on
+/// `solver`'s device and backend when given (its GPU lent for the render),
+/// else opens `backend`. Returns the summary as JSON and every file
+/// written.
 #[pyfunction]
-#[pyo3(signature = (path, text, out_dir, maps, resolution, backend))]
+#[pyo3(signature = (path, text, out_dir, maps, resolution, backend, solver = None))]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the Python keywords, checked by alhazen._checks"
+)]
 pub fn render(
     py: Python<'_>,
     path: Option<PathBuf>,
@@ -47,8 +55,12 @@ pub fn render(
     maps: bool,
     resolution: Option<[u32; 2]>,
     backend: &str,
+    solver: Option<PyRef<'_, PySolver>>,
 ) -> PyResult<(String, Vec<PathBuf>)> {
-    let backend = parse_backend(backend)?;
+    let backend = match &solver {
+        Some(solver) => solver.requested(),
+        None => parse_backend(backend)?,
+    };
     let mut scene = match (path, text) {
         (Some(path), None) => Scene::load(&path),
         (None, Some(text)) => Scene::from_toml(&text, "scene", Path::new(".")),
@@ -74,14 +86,19 @@ pub fn render(
         }
     }
     check_keys(&scene)?;
-    let mut gpu = open_gpu(py, backend)?;
     let mut options = RenderOptions::new(out_dir);
     options.npz = true;
     options.maps = maps;
     options.backend = Some(backend);
-    let rendered = detached(py, || {
-        alhazen::render::render(&scene, &options, gpu.as_mut()).map_err(py_err)
-    })?;
+    let run = |gpu: Option<&mut alhazen::GpuSolver>| {
+        detached(py, || {
+            alhazen::render::render(&scene, &options, gpu).map_err(py_err)
+        })
+    };
+    let rendered = match &solver {
+        Some(solver) => solver.with_gpu(py, run)?,
+        None => run(open_gpu(py, backend)?.as_mut())?,
+    };
     let summary = serde_json::to_string(&rendered.summary)
         .map_err(|e| PyRuntimeError::new_err(format!("summary as JSON: {e}")))?;
     Ok((summary, rendered.files))

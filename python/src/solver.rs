@@ -17,8 +17,8 @@ use std::sync::{Condvar, Mutex, PoisonError};
 use std::time::Duration;
 
 use alhazen::io::{check_shape, dtype_error, finite_row};
-use alhazen::solve::{PointSolve, has_f64};
-use alhazen::{Backend, GpuSolver, Light, Normals, Precision, Setup, Solver, Sphere};
+use alhazen::solve::{NormalsMut, PointSolve, Receivers, has_f64};
+use alhazen::{Backend, GpuSolver, Light, Precision, Setup, Solver, Sphere};
 use glam::DVec3;
 use numpy::ndarray::ArrayView2;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
@@ -112,64 +112,86 @@ enum NormalsOut<'a> {
     F64(&'a mut [f64]),
 }
 
-/// Receivers as f64 rows, from a float32 or float64 array of any layout
-/// (a C-contiguous one read as one slice), read on all cores.
-trait Rows: Sync {
-    fn len(&self) -> usize;
-    /// The first row of `rows` with a coordinate that is not finite.
-    fn first_non_finite(&self, rows: Range<usize>) -> Option<usize>;
-    fn row(&self, i: usize) -> [f64; 3];
-    /// Appends `rows` to `out` as points.
-    fn extend_points(&self, rows: Range<usize>, out: &mut Vec<DVec3>);
-}
-
-impl<T: Copy + Into<f64> + Sync> Rows for ArrayView2<'_, T> {
-    fn len(&self) -> usize {
-        self.nrows()
-    }
-
-    fn row(&self, i: usize) -> [f64; 3] {
-        [
-            self[[i, 0]].into(),
-            self[[i, 1]].into(),
-            self[[i, 2]].into(),
-        ]
-    }
-
-    fn first_non_finite(&self, rows: Range<usize>) -> Option<usize> {
-        let finite = |r: [f64; 3]| r.iter().all(|x| x.is_finite());
-        match self.as_slice() {
-            Some(flat) => flat[rows.start * 3..rows.end * 3]
-                .par_chunks_exact(3)
-                .position_first(|r| !finite([r[0].into(), r[1].into(), r[2].into()]))
-                .map(|i| rows.start + i),
-            None => rows.into_par_iter().find_first(|&i| !finite(self.row(i))),
-        }
-    }
-
-    fn extend_points(&self, rows: Range<usize>, out: &mut Vec<DVec3>) {
-        match self.as_slice() {
-            Some(flat) => out.par_extend(
-                flat[rows.start * 3..rows.end * 3]
-                    .par_chunks_exact(3)
-                    .map(|r| DVec3::new(r[0].into(), r[1].into(), r[2].into())),
-            ),
-            None => out.par_extend(rows.into_par_iter().map(|i| DVec3::from_array(self.row(i)))),
+impl NormalsOut<'_> {
+    /// Rows `rows` of the output, as [`PointSolve::solve_into`] writes them.
+    fn rows(&mut self, rows: Range<usize>) -> NormalsMut<'_> {
+        let flat = rows.start * 3..rows.end * 3;
+        match self {
+            NormalsOut::F32(out) => NormalsMut::F32(out[flat].as_chunks_mut::<3>().0),
+            NormalsOut::F64(out) => NormalsMut::F64(out[flat].as_chunks_mut::<3>().0),
         }
     }
 }
 
-/// Copies the rows of a solved chunk to `out`, from row `start` on.
-fn copy_rows<T: Copy + Send + Sync>(out: &mut [T], start: usize, rows: &[[T; 3]]) {
-    out[start * 3..(start + rows.len()) * 3]
-        .par_chunks_mut(3 * 4096)
-        .zip(rows.as_flattened().par_chunks(3 * 4096))
-        .for_each(|(dst, src)| dst.copy_from_slice(src));
+/// A coordinate type of the input arrays: float32 or float64, whose rows
+/// the library reads as they are ([`Receivers::F32`], [`Receivers::F64`]).
+trait Coord: Copy + Into<f64> + Send + Sync + numpy::Element {
+    fn receivers(rows: &[[Self; 3]]) -> Receivers<'_>;
 }
 
-/// The GPU device and its compiled pipelines, kept across solves.
+impl Coord for f32 {
+    fn receivers(rows: &[[f32; 3]]) -> Receivers<'_> {
+        Receivers::F32(rows)
+    }
+}
+
+impl Coord for f64 {
+    fn receivers(rows: &[[f64; 3]]) -> Receivers<'_> {
+        Receivers::F64(rows)
+    }
+}
+
+/// Row `i` of `rows`, in f64.
+fn row<T: Coord>(rows: &ArrayView2<'_, T>, i: usize) -> [f64; 3] {
+    [
+        rows[[i, 0]].into(),
+        rows[[i, 1]].into(),
+        rows[[i, 2]].into(),
+    ]
+}
+
+/// The first row of `range` with a coordinate that is not finite, read on
+/// all cores.
+fn first_non_finite<T: Coord>(rows: &ArrayView2<'_, T>, range: Range<usize>) -> Option<usize> {
+    let finite = |r: [f64; 3]| r.iter().all(|x| x.is_finite());
+    match rows.as_slice() {
+        Some(flat) => flat[range.start * 3..range.end * 3]
+            .par_chunks_exact(3)
+            .position_first(|r| !finite([r[0].into(), r[1].into(), r[2].into()]))
+            .map(|i| range.start + i),
+        None => range.into_par_iter().find_first(|&i| !finite(row(rows, i))),
+    }
+}
+
+/// Rows `range` of `rows` as the library reads them: a C-contiguous array
+/// lends its own memory; any other layout is copied into `scratch` (one
+/// chunk, reused), on all cores.
+fn receivers<'s, T: Coord>(
+    rows: &'s ArrayView2<'_, T>,
+    range: Range<usize>,
+    scratch: &'s mut Vec<[T; 3]>,
+) -> Receivers<'s> {
+    match rows.as_slice() {
+        Some(flat) => T::receivers(flat[range.start * 3..range.end * 3].as_chunks::<3>().0),
+        None => {
+            scratch.clear();
+            scratch.par_extend(
+                range
+                    .into_par_iter()
+                    .map(|i| [rows[[i, 0]], rows[[i, 1]], rows[[i, 2]]]),
+            );
+            T::receivers(scratch)
+        }
+    }
+}
+
+/// The GPU device and its compiled pipelines, kept across solves and
+/// renders.
 #[pyclass(name = "Solver", module = "alhazen._alhazen", frozen)]
 pub struct PySolver {
+    /// The backend asked for: `auto` stays `auto` (what [`PySolver::render`]
+    /// passes on, and what decides whether `solver=` is refused).
+    requested: Backend,
     /// The backend that runs: GPU or CPU (`auto` is resolved at creation).
     backend: Backend,
     /// The adapter's description, or "cpu".
@@ -185,9 +207,11 @@ impl PySolver {
     #[new]
     #[pyo3(signature = (backend = "gpu"))]
     fn new(py: Python<'_>, backend: &str) -> PyResult<PySolver> {
-        let gpu = open_gpu(py, parse_backend(backend)?)?;
+        let requested = parse_backend(backend)?;
+        let gpu = open_gpu(py, requested)?;
         Ok(match gpu {
             Some(gpu) => PySolver {
+                requested,
                 backend: Backend::Gpu,
                 adapter: gpu.context.describe(),
                 f64: has_f64(&gpu),
@@ -197,6 +221,7 @@ impl PySolver {
                 }),
             },
             None => PySolver {
+                requested,
                 backend: Backend::Cpu,
                 adapter: Backend::Cpu.name().to_string(),
                 f64: true,
@@ -217,9 +242,23 @@ impl PySolver {
         self.backend.name()
     }
 
+    /// The kernels compiled on this Solver's GPU so far (0 on the CPU):
+    /// what shows that solves and renders share one device.
+    #[getter]
+    fn _compiled_kernels(&self, py: Python<'_>) -> PyResult<usize> {
+        match &self.gpu {
+            Some(turn) => {
+                let lent = turn.take(py)?;
+                Ok(lent.gpu.as_ref().map_or(0, GpuSolver::cached_variants))
+            }
+            None => Ok(0),
+        }
+    }
+
     /// Solves `points`, an (n, 3) float32 or float64 numpy array of native
-    /// byte order and any strides. Returns `(normal, status)`.
-    #[pyo3(signature = (points, light, centre, radius, directional, precision))]
+    /// byte order and any strides, with the GPU root finder `solver` (the
+    /// default one when `None`). Returns `(normal, status)`.
+    #[pyo3(signature = (points, light, centre, radius, directional, precision, solver))]
     #[expect(
         clippy::too_many_arguments,
         reason = "the Python keywords, checked by alhazen._checks"
@@ -233,6 +272,7 @@ impl PySolver {
         radius: f64,
         directional: bool,
         precision: &str,
+        solver: Option<&str>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyArray1<u8>>)> {
         let precision = match precision {
             "f32" => Precision::F32,
@@ -258,6 +298,7 @@ impl PySolver {
             Light::Point(light)
         };
         let setup = Setup::new(sphere, light).map_err(py_err)?;
+        let solver = self.root_finder(&setup, solver)?;
         let array = points
             .cast::<PyUntypedArray>()
             .map_err(|_| PyValueError::new_err("points: expected a numpy array"))?;
@@ -295,14 +336,19 @@ impl PySolver {
             NormalsOut::F64(f64_rw.as_slice_mut().map_err(borrowed)?)
         };
         let status_out = status_rw.as_slice_mut().map_err(borrowed)?;
+        let job = Job {
+            setup: &setup,
+            precision,
+            solver,
+        };
         match input {
             Input::F32(a) => {
                 let rows = a.try_readonly().map_err(borrowed)?;
-                self.solve_rows(py, &setup, precision, &rows.as_array(), out, status_out)?;
+                self.solve_rows(py, &job, &rows.as_array(), out, status_out)?;
             }
             Input::F64(a) => {
                 let rows = a.try_readonly().map_err(borrowed)?;
-                self.solve_rows(py, &setup, precision, &rows.as_array(), out, status_out)?;
+                self.solve_rows(py, &job, &rows.as_array(), out, status_out)?;
             }
         }
         drop(status_rw);
@@ -310,55 +356,95 @@ impl PySolver {
     }
 }
 
+/// What one solve solves: the problem, the precision and the root finder.
+struct Job<'a> {
+    setup: &'a Setup,
+    precision: Precision,
+    solver: Solver,
+}
+
 impl PySolver {
-    /// Checks every row, as `alhazen solve` does before solving, then
-    /// solves them in chunks of [`CHUNK`] into `normal` and `status`.
-    fn solve_rows(
+    /// The backend asked for at creation (`auto` unresolved).
+    pub fn requested(&self) -> Backend {
+        self.requested
+    }
+
+    /// Runs `f` with this Solver's GPU (none on the CPU), lent for the
+    /// duration: other solves and renders on the Solver wait their turn.
+    pub fn with_gpu<T>(
         &self,
         py: Python<'_>,
-        setup: &Setup,
-        precision: Precision,
-        rows: &dyn Rows,
-        mut normal: NormalsOut<'_>,
-        status: &mut [u8],
-    ) -> PyResult<()> {
-        let n = rows.len();
-        in_chunks(py, n, CHUNK, |range| match rows.first_non_finite(range) {
-            Some(row) => finite_row(Path::new(POINTS), row, rows.row(row))
-                .map(drop)
-                .map_err(py_err),
-            None => Ok(()),
-        })?;
-        let mut chunk = reserve::<DVec3>(CHUNK.min(n), "one chunk of points")?;
-        check_headroom(
-            CHUNK.min(n) * WORK_BYTES_PER_ROW,
-            "the working memory of one chunk",
-        )?;
+        f: impl FnOnce(Option<&mut GpuSolver>) -> PyResult<T>,
+    ) -> PyResult<T> {
         let mut lent = match &self.gpu {
             Some(turn) => Some(turn.take(py)?),
             None => None,
         };
-        let gpu = lent.as_mut().and_then(|l| l.gpu.as_mut());
-        let mut solve = PointSolve::new_in(setup, self.backend, gpu, Solver::default(), precision)
-            .map_err(py_err)?
-            .reading(Path::new(POINTS));
-        in_chunks(py, n, CHUNK, |range| {
-            let start = range.start;
-            chunk.clear();
-            rows.extend_points(range.clone(), &mut chunk);
-            let solved = solve.solve_chunk(&chunk).map_err(py_err)?;
-            status[range].copy_from_slice(&solved.status);
-            match (&mut normal, &solved.normals) {
-                (NormalsOut::F32(out), Normals::F32(v)) => copy_rows(out, start, v),
-                (NormalsOut::F64(out), Normals::F64(v)) => copy_rows(out, start, v),
-                _ => {
-                    return Err(PyRuntimeError::new_err(
-                        "internal error in alhazen (please report it): the backend returned \
-                         normals of another element type than expected",
-                    ));
-                }
-            }
-            Ok(())
+        f(lent.as_mut().and_then(|l| l.gpu.as_mut()))
+    }
+
+    /// The GPU root finder named `name`, as `alhazen solve --solver` takes
+    /// it: one of the library's names, not a benchmark-only one (the
+    /// library's own check, made on a CPU solve of `setup`), and refused on
+    /// a Solver made with `backend="cpu"`, which always runs the f64
+    /// reference. With `backend="auto"` resolved to the CPU it is accepted
+    /// and does nothing, as with `alhazen solve --backend auto`.
+    fn root_finder(&self, setup: &Setup, name: Option<&str>) -> PyResult<Solver> {
+        let Some(name) = name else {
+            return Ok(Solver::default());
+        };
+        let solver =
+            Solver::parse(name).map_err(|e| PyValueError::new_err(format!("solver: {e}")))?;
+        PointSolve::new(setup, Backend::Cpu, None, solver)
+            .map_err(|e| PyValueError::new_err(format!("solver: {e}")))?;
+        if self.requested == Backend::Cpu {
+            return Err(PyValueError::new_err(format!(
+                "solver: solver={name:?} applies to the GPU kernel; backend=\"cpu\" always runs \
+                 the f64 reference (leave solver out, or use backend=\"gpu\")"
+            )));
+        }
+        Ok(solver)
+    }
+
+    /// Checks every row, as `alhazen solve` does before solving, then
+    /// solves them in chunks of [`CHUNK`] straight into `normal` and
+    /// `status`: a C-contiguous array's rows are read where they lie.
+    fn solve_rows<T: Coord>(
+        &self,
+        py: Python<'_>,
+        job: &Job<'_>,
+        rows: &ArrayView2<'_, T>,
+        mut normal: NormalsOut<'_>,
+        status: &mut [u8],
+    ) -> PyResult<()> {
+        let n = rows.nrows();
+        in_chunks(py, n, CHUNK, |range| match first_non_finite(rows, range) {
+            Some(i) => finite_row(Path::new(POINTS), i, row(rows, i))
+                .map(drop)
+                .map_err(py_err),
+            None => Ok(()),
+        })?;
+        let scratch_rows = if rows.is_standard_layout() {
+            0
+        } else {
+            CHUNK.min(n)
+        };
+        let mut scratch = reserve::<[T; 3]>(scratch_rows, "one chunk of points")?;
+        check_headroom(
+            CHUNK.min(n) * WORK_BYTES_PER_ROW,
+            "the working memory of one chunk",
+        )?;
+        self.with_gpu(py, |gpu| {
+            let mut solve =
+                PointSolve::new_in(job.setup, self.backend, gpu, job.solver, job.precision)
+                    .map_err(py_err)?
+                    .reading(Path::new(POINTS));
+            in_chunks(py, n, CHUNK, |range| {
+                let receivers = receivers(rows, range.clone(), &mut scratch);
+                solve
+                    .solve_into(receivers, normal.rows(range.clone()), &mut status[range])
+                    .map_err(py_err)
+            })
         })
     }
 }

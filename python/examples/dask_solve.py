@@ -1,0 +1,155 @@
+"""Past one machine: receivers in zarr, solved by dask workers, into zarr.
+
+The receivers are an (n, 3) float32 array in a zarr store, chunked by rows.
+``dask.array.map_blocks`` solves each chunk on a worker with that worker's
+own ``alhazen.Solver`` (opened once per worker process by a worker plugin,
+so the device and its pipelines stay warm from chunk to chunk), and the
+normals and statuses are stored into two more zarr arrays beside the input.
+Nothing but the task graph passes through the client.
+
+With ``--check`` (the default) the stored results are compared, bit for bit,
+with one ``Solver.solve`` of the whole array in this process.
+
+    python python/examples/dask_solve.py [--n 4000000] [--chunk 1048576]
+        [--backend gpu|cpu|auto] [--workers 2] [--scheduler tcp://HOST:8786]
+        [--store DIR] [--no-check]
+
+Without ``--scheduler`` it starts a ``dask.distributed.LocalCluster`` of
+``--workers`` processes; with one, it uses that cluster, whose workers must
+have alhazen installed and see ``--store`` at the same path (see
+docs/dask.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import dask.array as da
+import numpy as np
+import numpy.typing as npt
+import zarr
+from distributed import Client, LocalCluster, WorkerPlugin, get_worker
+
+import alhazen
+
+LIGHT = (3.0, 1.0, 7.5)
+SPHERE = ((0.0, 0.0, 0.0), 1.0)
+PLUGIN = "alhazen-solver"
+
+
+class SolverPlugin(WorkerPlugin):
+    """One ``alhazen.Solver`` per worker, opened when the worker starts."""
+
+    def __init__(self, backend: str) -> None:
+        self.backend = backend
+        self.solver: alhazen.Solver | None = None
+
+    def setup(self, worker: Any) -> None:
+        self.solver = alhazen.Solver(backend=self.backend)
+
+
+def solve_block(block: npt.NDArray[np.float32]) -> npt.NDArray[Any]:
+    """The normals of one chunk of rows, with the status as a fourth column
+    (0, 1 or 2: exact in any float type), so that one task gives both."""
+    plugin = get_worker().plugins[PLUGIN]
+    assert isinstance(plugin, SolverPlugin) and plugin.solver is not None
+    normal, status = plugin.solver.solve(block, LIGHT, sphere=SPHERE)
+    out = np.empty((len(block), 4), dtype=normal.dtype)
+    out[:, :3] = normal
+    out[:, 3] = status
+    return out
+
+
+def make_points(store: Path, n: int, chunk: int) -> zarr.Array:
+    """(n, 3) float32 receivers 0.5 to 6 radii from the unit sphere's
+    centre, written chunk by chunk into a zarr array."""
+    points = zarr.create_array(store=str(store / "points.zarr"), shape=(n, 3), chunks=(chunk, 3),
+                               dtype="float32", overwrite=True)
+    rng = np.random.default_rng(1)
+    for a in range(0, n, chunk):
+        b = min(n, a + chunk)
+        d = rng.normal(size=(b - a, 3))
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        points[a:b] = (d * rng.uniform(0.5, 6.0, size=(b - a, 1))).astype(np.float32)
+    return points
+
+
+def solve_zarr(client: Client, store: Path, backend: str) -> float:
+    """Solves ``store/points.zarr`` into ``normal.zarr`` and ``status.zarr``
+    on the client's workers; returns the wall time."""
+    points = da.from_zarr(str(store / "points.zarr"))
+    # The normals' dtype is the one Solver.solve gives on that backend.
+    dtype = np.float32 if backend == "gpu" else np.float64
+    t = time.perf_counter()
+    solved = points.map_blocks(solve_block, dtype=dtype, chunks=(points.chunks[0], (4,)))
+    normal = solved[:, :3]
+    status = solved[:, 3].astype(np.uint8)
+    n = points.shape[0]
+    rows = points.chunks[0][0]
+    out_n = zarr.create_array(store=str(store / "normal.zarr"), shape=(n, 3), chunks=(rows, 3),
+                              dtype=dtype, overwrite=True)
+    out_s = zarr.create_array(store=str(store / "status.zarr"), shape=(n,), chunks=(rows,),
+                              dtype="uint8", overwrite=True)
+    # One graph for both outputs: each chunk is solved once.
+    da.store([normal, status], [out_n, out_s], lock=False)
+    return time.perf_counter() - t
+
+
+def check(store: Path, solver: alhazen.Solver) -> None:
+    """The stored results against one Solver.solve of all the points, bit
+    for bit (NaN payloads included)."""
+    points = zarr.open_array(str(store / "points.zarr"), mode="r")[:]
+    normal, status = solver.solve(points, LIGHT, sphere=SPHERE)
+    got_n = zarr.open_array(str(store / "normal.zarr"), mode="r")[:]
+    got_s = zarr.open_array(str(store / "status.zarr"), mode="r")[:]
+    bits = np.uint32 if normal.dtype == np.float32 else np.uint64
+    same = (got_n.dtype == normal.dtype and got_s.dtype == status.dtype
+            and np.array_equal(got_n.view(bits), normal.view(bits)) and np.array_equal(got_s, status))
+    if not same:
+        raise SystemExit("dask result differs from one Solver.solve")
+    counts = np.bincount(status, minlength=3)
+    print(f"bit for bit one Solver.solve: {len(points)} receivers, "
+          f"{counts[0]} lit, {counts[1]} shadowed, {counts[2]} inside")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--n", type=int, default=4_000_000)
+    ap.add_argument("--chunk", type=int, default=1 << 20, help="rows per zarr chunk and per task")
+    ap.add_argument("--backend", default="auto", choices=["gpu", "cpu", "auto"])
+    ap.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes")
+    ap.add_argument("--scheduler", help="address of a running dask scheduler, instead of a LocalCluster")
+    ap.add_argument("--store", type=Path, help="directory of the zarr arrays (default: a temporary one)")
+    ap.add_argument("--no-check", dest="check", action="store_false",
+                    help="skip the comparison with one Solver.solve in this process")
+    args = ap.parse_args()
+
+    # Resolved here once (auto warns here, once), so that every worker runs
+    # the same backend as the check.
+    local = alhazen.Solver(backend=args.backend)
+    with tempfile.TemporaryDirectory(prefix="alhazen-dask-") as tmp:
+        store = args.store or Path(tmp)
+        make_points(store, args.n, args.chunk)
+        if args.scheduler:
+            client = Client(args.scheduler)
+        else:
+            cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+            client = Client(cluster)
+        with client:
+            client.register_plugin(SolverPlugin(local.backend), name=PLUGIN)
+            wall = solve_zarr(client, store, local.backend)
+            workers = len(client.scheduler_info()["workers"])
+            print(f"{args.n} receivers on {workers} workers ({local.backend}): {wall:.2f} s")
+            if not args.scheduler:
+                cluster.close()
+        if args.check:
+            check(store, local)
+
+
+if __name__ == "__main__":
+    main()
