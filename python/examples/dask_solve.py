@@ -23,10 +23,11 @@ docs/dask.md).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, cast
 
 import dask.array as da
 import numpy as np
@@ -39,12 +40,13 @@ import alhazen
 LIGHT = (3.0, 1.0, 7.5)
 SPHERE = ((0.0, 0.0, 0.0), 1.0)
 PLUGIN = "alhazen-solver"
+Backend = Literal["gpu", "cpu", "auto"]
 
 
 class SolverPlugin(WorkerPlugin):
     """One ``alhazen.Solver`` per worker, opened when the worker starts."""
 
-    def __init__(self, backend: str) -> None:
+    def __init__(self, backend: Backend) -> None:
         self.backend = backend
         self.solver: alhazen.Solver | None = None
 
@@ -64,7 +66,7 @@ def solve_block(block: npt.NDArray[np.float32]) -> npt.NDArray[Any]:
     return out
 
 
-def make_points(store: Path, n: int, chunk: int) -> zarr.Array:
+def make_points(store: Path, n: int, chunk: int) -> None:
     """(n, 3) float32 receivers 0.5 to 6 radii from the unit sphere's
     centre, written chunk by chunk into a zarr array."""
     points = zarr.create_array(store=str(store / "points.zarr"), shape=(n, 3), chunks=(chunk, 3),
@@ -75,13 +77,13 @@ def make_points(store: Path, n: int, chunk: int) -> zarr.Array:
         d = rng.normal(size=(b - a, 3))
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         points[a:b] = (d * rng.uniform(0.5, 6.0, size=(b - a, 1))).astype(np.float32)
-    return points
 
 
-def solve_zarr(client: Client, store: Path, backend: str) -> float:
+def solve_zarr(store: Path, backend: str) -> float:
     """Solves ``store/points.zarr`` into ``normal.zarr`` and ``status.zarr``
-    on the client's workers; returns the wall time."""
-    points = da.from_zarr(str(store / "points.zarr"))
+    on the current client's workers; returns the wall time."""
+    # (dask.array and distributed leave these functions unannotated.)
+    points = da.from_zarr(str(store / "points.zarr"))  # type: ignore[no-untyped-call]
     # The normals' dtype is the one Solver.solve gives on that backend.
     dtype = np.float32 if backend == "gpu" else np.float64
     t = time.perf_counter()
@@ -95,17 +97,19 @@ def solve_zarr(client: Client, store: Path, backend: str) -> float:
     out_s = zarr.create_array(store=str(store / "status.zarr"), shape=(n,), chunks=(rows,),
                               dtype="uint8", overwrite=True)
     # One graph for both outputs: each chunk is solved once.
-    da.store([normal, status], [out_n, out_s], lock=False)
+    da.store(cast(Any, [normal, status]), cast(Any, [out_n, out_s]), lock=False)
     return time.perf_counter() - t
 
 
 def check(store: Path, solver: alhazen.Solver) -> None:
     """The stored results against one Solver.solve of all the points, bit
     for bit (NaN payloads included)."""
-    points = zarr.open_array(str(store / "points.zarr"), mode="r")[:]
+    def read(name: str) -> npt.NDArray[Any]:
+        return np.asarray(zarr.open_array(str(store / name), mode="r")[:])
+
+    points = read("points.zarr")
     normal, status = solver.solve(points, LIGHT, sphere=SPHERE)
-    got_n = zarr.open_array(str(store / "normal.zarr"), mode="r")[:]
-    got_s = zarr.open_array(str(store / "status.zarr"), mode="r")[:]
+    got_n, got_s = read("normal.zarr"), read("status.zarr")
     bits = np.uint32 if normal.dtype == np.float32 else np.uint64
     same = (got_n.dtype == normal.dtype and got_s.dtype == status.dtype
             and np.array_equal(got_n.view(bits), normal.view(bits)) and np.array_equal(got_s, status))
@@ -130,23 +134,22 @@ def main() -> None:
 
     # Resolved here once (auto warns here, once), so that every worker runs
     # the same backend as the check.
-    local = alhazen.Solver(backend=args.backend)
+    local = alhazen.Solver(backend=cast(Backend, args.backend))
     with tempfile.TemporaryDirectory(prefix="alhazen-dask-") as tmp:
         store = args.store or Path(tmp)
         make_points(store, args.n, args.chunk)
-        if args.scheduler:
-            client = Client(args.scheduler)
-        else:
-            cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
-            client = Client(cluster)
-        with client:
+        with contextlib.ExitStack() as stack:
+            if args.scheduler:
+                address = args.scheduler
+            else:
+                cluster = LocalCluster(  # type: ignore[no-untyped-call]
+                    n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None)
+                address = stack.enter_context(cluster)
+            client = stack.enter_context(Client(address))  # type: ignore[no-untyped-call]
             client.register_plugin(SolverPlugin(local.backend), name=PLUGIN)
-            wall = solve_zarr(client, store, local.backend)
+            wall = solve_zarr(store, local.backend)
             workers = len(client.scheduler_info()["workers"])
             print(f"{args.n} receivers on {workers} workers ({local.backend}): {wall:.2f} s")
-            if not args.scheduler:
-                cluster.close()
         if args.check:
             check(store, local)
 
