@@ -11,8 +11,17 @@ Times, on the same 1,000,000 float32 receivers (unit sphere, point light):
   points, the process (adapter, pipeline, read, solve, write) and ``np.load``
   of both arrays.
 
+* ``alhazen solve`` alone on the same ``.npy`` file (the whole process,
+  wall clock, output to a file): the CLI's whole run.
+
 The rounds are interleaved (one run of each per round); the table gives
-the median, min and max. Then the peak RSS of a 10,000,000-point solve in a
+the median, min and max. With ``--report`` (a ``report.json`` of
+``alhazen report``, e.g. from ``alhazen report --quick --sizes 2048``), the
+warm ``Solver.solve`` is also divided by n times the points kernel's ns per
+receiver in it (``gpu robust (default)``, or ``cpu f64 fast rayon`` for
+``--backend cpu``, at the report's largest size): the issue's "Python at the
+kernel's speed" target (<= 1.5), beside "the CLI's whole run ÷ Solver.solve"
+(>= 3). Then the peak RSS of a 10,000,000-point solve in a
 fresh process (``VmHWM`` of ``/proc/self/status``), against the size of its input and
 output arrays.
 
@@ -20,6 +29,7 @@ Build first: ``cargo build --release --example solve_timing`` and
 ``cargo build --release`` at the repository root, ``pip install ./python``.
 
     python3 python/bench.py [--n 1000000] [--rounds 5] [--rss-n 10000000] [--backend gpu]
+        [--report target/report/report.json] [--no-rust]
 """
 
 from __future__ import annotations
@@ -84,6 +94,17 @@ json.dump({"n": n, "peak": peak, "before": base, "arrays": arrays, "solve_s": t,
 """
 
 
+def kernel_ns(report: Path, backend: str) -> tuple[str, float]:
+    """The points kernel's ns per receiver in ``report`` (a report.json):
+    the default GPU kernel, or the fast CPU backend, at the largest size."""
+    name = "cpu f64 fast rayon" if backend == "cpu" else "gpu robust (default)"
+    rows = [r for r in json.loads(report.read_text())["timing"] if r["name"] == name and r["receivers"] == "points"]
+    if not rows:
+        raise SystemExit(f"{report}: no points row named {name!r}")
+    row = max(rows, key=lambda r: r["size"])
+    return f"{name} at {row['size']}²", float(row["ns_per_receiver"])
+
+
 def stats(xs: list[float]) -> str:
     return f"{statistics.median(xs) * 1e3:.1f} ms ({min(xs) * 1e3:.1f} to {max(xs) * 1e3:.1f})"
 
@@ -97,7 +118,10 @@ def main() -> None:
     ap.add_argument("--bin", default=os.environ.get("ALHAZEN_BIN", REPO / "target/release/alhazen"))
     ap.add_argument("--example", default=REPO / "target/release/examples/solve_timing")
     ap.add_argument("--json", help="also write the measurements here")
+    ap.add_argument("--report", type=Path, help="report.json whose points kernel row is the basis of the kernel ratio")
+    ap.add_argument("--no-rust", dest="rust", action="store_false", help="skip the Rust solve() row")
     args = ap.parse_args()
+    kernel = kernel_ns(args.report, args.backend) if args.report else None
 
     tmp = Path(tempfile.mkdtemp(prefix="alhazen-bench-"))
     p = points(args.n)
@@ -105,15 +129,22 @@ def main() -> None:
     np.save(src, p)
     solver = alhazen.Solver(backend=args.backend)
     solver.solve(p, LIGHT)  # warm-up: compiles the pipeline
-    times: dict[str, list[float]] = {"python": [], "rust": [], "cli": []}
+    times: dict[str, list[float]] = {"python": [], "rust": [], "cli": [], "cli_run": []}
     for _ in range(args.rounds):
         t = time.perf_counter()
         solver.solve(p, LIGHT)
         times["python"].append(time.perf_counter() - t)
 
-        out = subprocess.run([str(args.example), str(src), "1", args.backend],
-                             capture_output=True, text=True, check=True).stdout
-        times["rust"].append(float(out.split()[-1]))
+        if args.rust:
+            out = subprocess.run([str(args.example), str(src), "1", args.backend],
+                                 capture_output=True, text=True, check=True).stdout
+            times["rust"].append(float(out.split()[-1]))
+
+        t = time.perf_counter()
+        subprocess.run([str(args.bin), "solve", "--light", ",".join(map(str, LIGHT)),
+                        "--points", str(src), "--out", str(tmp / "run.npz"),
+                        "--backend", args.backend], capture_output=True, check=True)
+        times["cli_run"].append(time.perf_counter() - t)
 
         t = time.perf_counter()
         np.save(tmp / "cli.npy", p)
@@ -124,19 +155,27 @@ def main() -> None:
             z["normal"], z["status"]
         times["cli"].append(time.perf_counter() - t)
 
-    med = {k: statistics.median(v) for k, v in times.items()}
+    med = {k: statistics.median(v) for k, v in times.items() if v}
     print(f"adapter: {solver.adapter}; {args.n} float32 points, {args.rounds} interleaved rounds")
     print()
     print("| way | time, median (min to max) | vs Solver.solve |")
     print("|---|---|---|")
     print(f"| `Solver.solve` (warm) | {stats(times['python'])} | 1.00 |")
-    print(f"| Rust `alhazen::solve()` (warm) | {stats(times['rust'])} | {med['rust'] / med['python']:.2f} |")
+    if args.rust:
+        print(f"| Rust `alhazen::solve()` (warm) | {stats(times['rust'])} | {med['rust'] / med['python']:.2f} |")
+    print(f"| `alhazen solve` on the .npy (whole run) | {stats(times['cli_run'])} | {med['cli_run'] / med['python']:.2f} |")
     print(f"| `alhazen solve` + .npy/.npz round trip | {stats(times['cli'])} | {med['cli'] / med['python']:.2f} |")
     print()
-    py_over_rust = med["python"] / med["rust"]
-    cli_over_py = med["cli"] / med["python"]
-    print(f"Solver.solve / Rust solve(): {py_over_rust:.2f} (target <= 1.5: {'met' if py_over_rust <= 1.5 else 'MISSED'})")
-    print(f"CLI round trip / Solver.solve: {cli_over_py:.2f} (target >= 3: {'met' if cli_over_py >= 3 else 'MISSED'})")
+    if args.rust:
+        py_over_rust = med["python"] / med["rust"]
+        print(f"Solver.solve / Rust solve(): {py_over_rust:.2f} (target <= 1.5: {'met' if py_over_rust <= 1.5 else 'MISSED'})")
+    if kernel is not None:
+        name, ns = kernel
+        py_over_kernel = med["python"] / (args.n * ns * 1e-9)
+        print(f"Solver.solve / ({args.n} x {ns:.2f} ns, {name!r} in {args.report}): {py_over_kernel:.2f} "
+              f"(target <= 1.5: {'met' if py_over_kernel <= 1.5 else 'MISSED'})")
+    cli_over_py = med["cli_run"] / med["python"]
+    print(f"CLI whole run / Solver.solve: {cli_over_py:.2f} (target >= 3: {'met' if cli_over_py >= 3 else 'MISSED'})")
 
     result = {"times": times, "adapter": solver.adapter, "n": args.n}
     if args.rss_n:

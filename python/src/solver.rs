@@ -150,16 +150,29 @@ fn row<T: Coord>(rows: &ArrayView2<'_, T>, i: usize) -> [f64; 3] {
     ]
 }
 
+/// Values that one task of [`first_non_finite`] checks: whole rows, many
+/// of them, so that the search's shared "found" flag is read per block and
+/// the check of a block compiles to vector code.
+const CHECK_BLOCK: usize = 3 * 4096;
+
 /// The first row of `range` with a coordinate that is not finite, read on
-/// all cores.
+/// all cores. (A float32 is finite exactly when its f64 widening is.)
 fn first_non_finite<T: Coord>(rows: &ArrayView2<'_, T>, range: Range<usize>) -> Option<usize> {
-    let finite = |r: [f64; 3]| r.iter().all(|x| x.is_finite());
+    let finite = |x: &T| Into::<f64>::into(*x).is_finite();
     match rows.as_slice() {
-        Some(flat) => flat[range.start * 3..range.end * 3]
-            .par_chunks_exact(3)
-            .position_first(|r| !finite([r[0].into(), r[1].into(), r[2].into()]))
-            .map(|i| range.start + i),
-        None => range.into_par_iter().find_first(|&i| !finite(row(rows, i))),
+        Some(flat) => {
+            let flat = &flat[range.start * 3..range.end * 3];
+            let block = flat
+                .par_chunks(CHECK_BLOCK)
+                .position_first(|b| !b.iter().fold(true, |ok, x| ok & finite(x)))?;
+            let start = block * CHECK_BLOCK;
+            let within = flat[start..].iter().position(|x| !finite(x))?;
+            Some(range.start + (start + within) / 3)
+        }
+        None => range
+            .into_par_iter()
+            .with_min_len(4096)
+            .find_first(|&i| !row(rows, i).iter().all(|x| x.is_finite())),
     }
 }
 
