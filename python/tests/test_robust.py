@@ -386,7 +386,9 @@ def thread_cpu():
     return out
 rng = np.random.default_rng(1)
 d = rng.normal(size=(chunk, 3))
-points = np.tile(d / np.linalg.norm(d, axis=1, keepdims=True) * 3.0, (4, 1))
+# 12 chunks: a CPU time of the pool well over the 0.1 s the test needs to
+# tell (4 chunks took 0.07 to 0.27 s once the rows were read in place).
+points = np.tile(d / np.linalg.norm(d, axis=1, keepdims=True) * 3.0, (12, 1))
 solver.solve(points[:chunk], light)
 me = threading.get_native_id()
 a = thread_cpu()
