@@ -46,7 +46,10 @@ from pathlib import Path
 
 import numpy as np
 
-import alhazen
+# The installed package, not python/alhazen beside this script (which has no
+# native module): Python puts the script's folder first on sys.path.
+sys.path = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+import alhazen  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 LIGHT = (3.0, 1.0, 7.5)  # the light of examples/solve_timing.rs
@@ -70,8 +73,8 @@ def points(n: int, seed: int = 1) -> np.ndarray:
 # ru_maxrss would carry over the parent's peak across fork and exec.
 RSS_CHILD = r"""
 import sys, time, json
-sys.path.insert(0, sys.argv[4])
 import alhazen
+sys.path.append(sys.argv[4])
 from bench import points
 
 def hwm():
