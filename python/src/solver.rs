@@ -3,12 +3,17 @@
 //! * The points are checked with the library's own checks
 //!   ([`check_shape`], [`dtype_error`], [`finite_row`]), naming the
 //!   argument `points` where the CLI names the file, before any is solved.
-//! * They are solved by one [`PointSolve`] in chunks of [`CHUNK`] rows, each
-//!   written straight into the preallocated numpy outputs, so that memory
-//!   stays at the input and output arrays plus one chunk. Ctrl-C is checked
-//!   between chunks ([`in_chunks`]).
-//! * A GPU Solver lends its device to one solve at a time ([`GpuTurn`]);
-//!   other threads wait their turn with the GIL released. A CPU Solver has
+//! * They are solved by one [`PointSolve`] in chunks of [`CHUNK`] rows
+//!   ([`PointSolve::solve_into`]): a C-contiguous array's rows are handed
+//!   over where they lie (other layouts are copied one chunk at a time),
+//!   and each result is written once into the preallocated numpy outputs,
+//!   so that memory stays at the input and output arrays. Ctrl-C is
+//!   checked between chunks ([`in_chunks`]).
+//! * `solver=` names the GPU root finder as `alhazen solve --solver` does
+//!   ([`Solver::parse`], the library's check of benchmark-only variants).
+//! * A GPU Solver lends its device, its compiled kernels and its tile
+//!   buffers to one solve or render at a time ([`GpuTurn`]); other threads
+//!   wait their turn with the GIL released. A CPU Solver has
 //!   no state to guard, and its solves run side by side.
 
 use std::ops::Range;
@@ -30,16 +35,19 @@ use crate::common::{
     borrowed, check_headroom, in_chunks, open_gpu, parse_backend, py_err, reserve, zeros,
 };
 
-/// Rows converted and solved at a time: 2²⁰ receivers, 24 MiB of f64
-/// points, whatever the length of the input.
+/// Rows solved at a time, between two checks of Ctrl-C: 2²⁰ receivers
+/// (and the most copied at once from an array that is not C-contiguous),
+/// whatever the length of the input.
 pub const CHUNK: usize = 1 << 20;
 
 /// Bytes per row that the library may hold at once while it solves a
-/// chunk (its copies of the points, the GPU's buffers, the results and
-/// their conversion), checked free before the first chunk. Measured as the
-/// peak address space of a 4-chunk solve beyond its inputs and outputs:
-/// 104 MiB a chunk on the CPU, 168 MiB on lavapipe in f32 and 274 MiB in
-/// f64 (`python/tests/test_robust.py` leaves less free, and expects
+/// chunk (the GPU's buffers, and a copy of the chunk for an array that is
+/// not C-contiguous), checked free before the first chunk. An upper bound:
+/// the peak address space of a 4-chunk solve beyond its inputs and outputs
+/// was 104 MiB a chunk on the CPU, 168 MiB on lavapipe in f32 and 274 MiB
+/// in f64 when every chunk was also converted to f64 points and its
+/// results copied out, which solves no longer do
+/// (`python/tests/test_robust.py` leaves less free, and expects
 /// `MemoryError`).
 const WORK_BYTES_PER_ROW: usize = 512;
 

@@ -16,7 +16,7 @@ import pytest
 import alhazen
 from conftest import REPO
 
-DOCUMENTED = (alhazen.solve, alhazen.Solver, alhazen.Solver.solve, alhazen.render)
+DOCUMENTED = (alhazen.solve, alhazen.Solver, alhazen.Solver.solve, alhazen.Solver.render, alhazen.render)
 
 
 def test_version_is_the_package_metadata_and_the_crate():
