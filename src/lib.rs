@@ -136,6 +136,8 @@ mod docs {
     mod browser {}
     #[doc = include_str!("../docs/cli.md")]
     mod cli {}
+    #[doc = include_str!("../docs/dask.md")]
+    mod dask {}
     #[doc = include_str!("../docs/embedding.md")]
     mod embedding {}
     #[doc = include_str!("../docs/gnss_r.md")]
