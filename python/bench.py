@@ -9,8 +9,7 @@ Times, on the same 1,000,000 float32 receivers (unit sphere, point light):
   before the timed one);
 * ``alhazen solve`` with the ``.npy``/``.npz`` round trip: ``np.save`` of the
   points, the process (adapter, pipeline, read, solve, write) and ``np.load``
-  of both arrays.
-
+  of both arrays;
 * ``alhazen solve`` alone on the same ``.npy`` file (the whole process,
   wall clock, output to a file): the CLI's whole run.
 
@@ -21,7 +20,9 @@ warm ``Solver.solve`` is also divided by n times the points kernel's ns per
 receiver in it (``gpu robust (default)``, or ``cpu f64 fast rayon`` for
 ``--backend cpu``, at the report's largest size): the issue's "Python at the
 kernel's speed" target (<= 1.5), beside "the CLI's whole run ÷ Solver.solve"
-(>= 3). Then the peak RSS of a 10,000,000-point solve in a
+(>= 3). On the GPU each solve's wall time is also divided by the kernel's
+own time in that solve (its passes' timestamps), which a loaded machine
+slows alike. Then the peak RSS of a 10,000,000-point solve in a
 fresh process (``VmHWM`` of ``/proc/self/status``), against the size of its input and
 output arrays.
 
@@ -132,11 +133,15 @@ def main() -> None:
     np.save(src, p)
     solver = alhazen.Solver(backend=args.backend)
     solver.solve(p, LIGHT)  # warm-up: compiles the pipeline
-    times: dict[str, list[float]] = {"python": [], "rust": [], "cli": [], "cli_run": []}
+    times: dict[str, list[float]] = {"python": [], "rust": [], "cli": [], "cli_run": [], "own_kernel": []}
     for _ in range(args.rounds):
         t = time.perf_counter()
         solver.solve(p, LIGHT)
         times["python"].append(time.perf_counter() - t)
+        # The kernel's own time in that solve (GPU timestamps), where there is one.
+        own = solver._native._last_kernel_s
+        if own:
+            times["own_kernel"].append(own)
 
         if args.rust:
             out = subprocess.run([str(args.example), str(src), "1", args.backend],
@@ -177,6 +182,11 @@ def main() -> None:
         py_over_kernel = med["python"] / (args.n * ns * 1e-9)
         print(f"Solver.solve / ({args.n} x {ns:.2f} ns, {name!r} in {args.report}): {py_over_kernel:.2f} "
               f"(target <= 1.5: {'met' if py_over_kernel <= 1.5 else 'MISSED'})")
+    if times["own_kernel"]:
+        per_round = [w / k for w, k in zip(times["python"], times["own_kernel"])]
+        print(f"Solver.solve / its own kernel time (GPU timestamps, {stats(times['own_kernel'])}): "
+              f"{statistics.median(per_round):.2f} ({min(per_round):.2f} to {max(per_round):.2f}), "
+              f"{statistics.median(times['own_kernel']) / args.n * 1e9:.2f} ns per receiver")
     cli_over_py = med["cli_run"] / med["python"]
     print(f"CLI whole run / Solver.solve: {cli_over_py:.2f} (target >= 3: {'met' if cli_over_py >= 3 else 'MISSED'})")
 

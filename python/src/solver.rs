@@ -221,6 +221,9 @@ pub struct PySolver {
     f64: bool,
     /// The GPU, for the GPU backend.
     gpu: Option<GpuTurn>,
+    /// The GPU time between the kernel passes' timestamps of the last
+    /// solve, where the adapter has timestamp queries.
+    last_kernel: Mutex<Option<Duration>>,
 }
 
 #[pymethods]
@@ -240,6 +243,7 @@ impl PySolver {
                     slot: Mutex::new(Some(gpu)),
                     returned: Condvar::new(),
                 }),
+                last_kernel: Mutex::new(None),
             },
             None => PySolver {
                 requested,
@@ -247,6 +251,7 @@ impl PySolver {
                 adapter: Backend::Cpu.name().to_string(),
                 f64: true,
                 gpu: None,
+                last_kernel: Mutex::new(None),
             },
         })
     }
@@ -274,6 +279,18 @@ impl PySolver {
             }
             None => Ok(0),
         }
+    }
+
+    /// The GPU kernel's time in the last solve on this Solver, in seconds
+    /// (the sum over its passes, between their timestamps): `None` on the
+    /// CPU, before a solve, or without timestamp queries. What
+    /// `python/bench.py` divides the solve's wall time by.
+    #[getter]
+    fn _last_kernel_s(&self) -> Option<f64> {
+        self.last_kernel
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .map(|d| d.as_secs_f64())
     }
 
     /// Solves `points`, an (n, 3) float32 or float64 numpy array of native
@@ -465,7 +482,12 @@ impl PySolver {
                 solve
                     .solve_into(receivers, normal.rows(range.clone()), &mut status[range])
                     .map_err(py_err)
-            })
+            })?;
+            *self
+                .last_kernel
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner) = solve.kernel_time();
+            Ok(())
         })
     }
 }

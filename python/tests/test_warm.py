@@ -125,3 +125,15 @@ def test_render_on_a_cpu_solver_is_the_cpu_render(cpu_solver):
     for key in ("wall", "env"):
         for name, array in theirs[key].items():
             assert same_bits(ours[key][name], array), (key, name)
+
+
+def test_the_last_solves_kernel_time(gpu_solver, cpu_solver):
+    """What python/bench.py divides a solve's wall time by: the GPU
+    kernel's own time in the last solve; none on the CPU."""
+    points = scattered_points(200_000, seed=6).astype(np.float32)
+    gpu_solver.solve(points, LIGHT)
+    kernel = gpu_solver._native._last_kernel_s
+    if kernel is not None:  # None without timestamp queries
+        assert 0 < kernel < 60
+    cpu_solver.solve(points, LIGHT)
+    assert cpu_solver._native._last_kernel_s is None
