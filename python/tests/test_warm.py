@@ -137,3 +137,11 @@ def test_the_last_solves_kernel_time(gpu_solver, cpu_solver):
         assert 0 < kernel < 60
     cpu_solver.solve(points, LIGHT)
     assert cpu_solver._native._last_kernel_s is None
+
+
+def test_render_on_a_solver_writes_into_out(cpu_solver, tmp_path):
+    result = cpu_solver.render(text=SCENE, out=tmp_path / "maps")
+    written = sorted(p.name for p in (tmp_path / "maps").iterdir())
+    assert "summary.json" in written and "wall.npz" in written
+    assert any(name.endswith(".png") for name in written)
+    assert result["summary"]["out_dir"]
