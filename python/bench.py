@@ -36,8 +36,10 @@ Build first: ``cargo build --release --example solve_timing`` and
 from __future__ import annotations
 
 import argparse
+import atexit
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -127,7 +129,9 @@ def main() -> None:
     args = ap.parse_args()
     kernel = kernel_ns(args.report, args.backend) if args.report else None
 
+    # The points and the CLI's outputs (under $TMPDIR), removed at exit.
     tmp = Path(tempfile.mkdtemp(prefix="alhazen-bench-"))
+    atexit.register(shutil.rmtree, tmp, ignore_errors=True)
     p = points(args.n)
     src = tmp / "points.npy"
     np.save(src, p)
