@@ -3,12 +3,17 @@
 //! * The points are checked with the library's own checks
 //!   ([`check_shape`], [`dtype_error`], [`finite_row`]), naming the
 //!   argument `points` where the CLI names the file, before any is solved.
-//! * They are solved by one [`PointSolve`] in chunks of [`CHUNK`] rows, each
-//!   written straight into the preallocated numpy outputs, so that memory
-//!   stays at the input and output arrays plus one chunk. Ctrl-C is checked
-//!   between chunks ([`in_chunks`]).
-//! * A GPU Solver lends its device to one solve at a time ([`GpuTurn`]);
-//!   other threads wait their turn with the GIL released. A CPU Solver has
+//! * They are solved by one [`PointSolve`] in chunks of [`CHUNK`] rows
+//!   ([`PointSolve::solve_into`]): a C-contiguous array's rows are handed
+//!   over where they lie (other layouts are copied one chunk at a time),
+//!   and each result is written once into the preallocated numpy outputs,
+//!   so that memory stays at the input and output arrays. Ctrl-C is
+//!   checked between chunks ([`in_chunks`]).
+//! * `solver=` names the GPU root finder as `alhazen solve --solver` does
+//!   ([`Solver::parse`], the library's check of benchmark-only variants).
+//! * A GPU Solver lends its device, its compiled kernels and its tile
+//!   buffers to one solve or render at a time ([`GpuTurn`]); other threads
+//!   wait their turn with the GIL released. A CPU Solver has
 //!   no state to guard, and its solves run side by side.
 
 use std::ops::Range;
@@ -17,8 +22,8 @@ use std::sync::{Condvar, Mutex, PoisonError};
 use std::time::Duration;
 
 use alhazen::io::{check_shape, dtype_error, finite_row};
-use alhazen::solve::{PointSolve, has_f64};
-use alhazen::{Backend, GpuSolver, Light, Normals, Precision, Setup, Solver, Sphere};
+use alhazen::solve::{NormalsMut, PointSolve, Receivers, has_f64};
+use alhazen::{Backend, GpuSolver, Light, Precision, Setup, Solver, Sphere};
 use glam::DVec3;
 use numpy::ndarray::ArrayView2;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
@@ -30,16 +35,19 @@ use crate::common::{
     borrowed, check_headroom, in_chunks, open_gpu, parse_backend, py_err, reserve, zeros,
 };
 
-/// Rows converted and solved at a time: 2²⁰ receivers, 24 MiB of f64
-/// points, whatever the length of the input.
+/// Rows solved at a time, between two checks of Ctrl-C: 2²⁰ receivers
+/// (and the most copied at once from an array that is not C-contiguous),
+/// whatever the length of the input.
 pub const CHUNK: usize = 1 << 20;
 
 /// Bytes per row that the library may hold at once while it solves a
-/// chunk (its copies of the points, the GPU's buffers, the results and
-/// their conversion), checked free before the first chunk. Measured as the
-/// peak address space of a 4-chunk solve beyond its inputs and outputs:
-/// 104 MiB a chunk on the CPU, 168 MiB on lavapipe in f32 and 274 MiB in
-/// f64 (`python/tests/test_robust.py` leaves less free, and expects
+/// chunk (the GPU's buffers, and a copy of the chunk for an array that is
+/// not C-contiguous), checked free before the first chunk. An upper bound:
+/// the peak address space of a 4-chunk solve beyond its inputs and outputs
+/// was 104 MiB a chunk on the CPU, 168 MiB on lavapipe in f32 and 274 MiB
+/// in f64 when every chunk was also converted to f64 points and its
+/// results copied out, which solves no longer do
+/// (`python/tests/test_robust.py` leaves less free, and expects
 /// `MemoryError`).
 const WORK_BYTES_PER_ROW: usize = 512;
 
@@ -112,64 +120,99 @@ enum NormalsOut<'a> {
     F64(&'a mut [f64]),
 }
 
-/// Receivers as f64 rows, from a float32 or float64 array of any layout
-/// (a C-contiguous one read as one slice), read on all cores.
-trait Rows: Sync {
-    fn len(&self) -> usize;
-    /// The first row of `rows` with a coordinate that is not finite.
-    fn first_non_finite(&self, rows: Range<usize>) -> Option<usize>;
-    fn row(&self, i: usize) -> [f64; 3];
-    /// Appends `rows` to `out` as points.
-    fn extend_points(&self, rows: Range<usize>, out: &mut Vec<DVec3>);
-}
-
-impl<T: Copy + Into<f64> + Sync> Rows for ArrayView2<'_, T> {
-    fn len(&self) -> usize {
-        self.nrows()
-    }
-
-    fn row(&self, i: usize) -> [f64; 3] {
-        [
-            self[[i, 0]].into(),
-            self[[i, 1]].into(),
-            self[[i, 2]].into(),
-        ]
-    }
-
-    fn first_non_finite(&self, rows: Range<usize>) -> Option<usize> {
-        let finite = |r: [f64; 3]| r.iter().all(|x| x.is_finite());
-        match self.as_slice() {
-            Some(flat) => flat[rows.start * 3..rows.end * 3]
-                .par_chunks_exact(3)
-                .position_first(|r| !finite([r[0].into(), r[1].into(), r[2].into()]))
-                .map(|i| rows.start + i),
-            None => rows.into_par_iter().find_first(|&i| !finite(self.row(i))),
-        }
-    }
-
-    fn extend_points(&self, rows: Range<usize>, out: &mut Vec<DVec3>) {
-        match self.as_slice() {
-            Some(flat) => out.par_extend(
-                flat[rows.start * 3..rows.end * 3]
-                    .par_chunks_exact(3)
-                    .map(|r| DVec3::new(r[0].into(), r[1].into(), r[2].into())),
-            ),
-            None => out.par_extend(rows.into_par_iter().map(|i| DVec3::from_array(self.row(i)))),
+impl NormalsOut<'_> {
+    /// Rows `rows` of the output, as [`PointSolve::solve_into`] writes them.
+    fn rows(&mut self, rows: Range<usize>) -> NormalsMut<'_> {
+        let flat = rows.start * 3..rows.end * 3;
+        match self {
+            NormalsOut::F32(out) => NormalsMut::F32(out[flat].as_chunks_mut::<3>().0),
+            NormalsOut::F64(out) => NormalsMut::F64(out[flat].as_chunks_mut::<3>().0),
         }
     }
 }
 
-/// Copies the rows of a solved chunk to `out`, from row `start` on.
-fn copy_rows<T: Copy + Send + Sync>(out: &mut [T], start: usize, rows: &[[T; 3]]) {
-    out[start * 3..(start + rows.len()) * 3]
-        .par_chunks_mut(3 * 4096)
-        .zip(rows.as_flattened().par_chunks(3 * 4096))
-        .for_each(|(dst, src)| dst.copy_from_slice(src));
+/// A coordinate type of the input arrays: float32 or float64, whose rows
+/// the library reads as they are ([`Receivers::F32`], [`Receivers::F64`]).
+trait Coord: Copy + Into<f64> + Send + Sync + numpy::Element {
+    fn receivers(rows: &[[Self; 3]]) -> Receivers<'_>;
 }
 
-/// The GPU device and its compiled pipelines, kept across solves.
+impl Coord for f32 {
+    fn receivers(rows: &[[f32; 3]]) -> Receivers<'_> {
+        Receivers::F32(rows)
+    }
+}
+
+impl Coord for f64 {
+    fn receivers(rows: &[[f64; 3]]) -> Receivers<'_> {
+        Receivers::F64(rows)
+    }
+}
+
+/// Row `i` of `rows`, in f64.
+fn row<T: Coord>(rows: &ArrayView2<'_, T>, i: usize) -> [f64; 3] {
+    [
+        rows[[i, 0]].into(),
+        rows[[i, 1]].into(),
+        rows[[i, 2]].into(),
+    ]
+}
+
+/// Values that one task of [`first_non_finite`] checks: whole rows, many
+/// of them, so that the search's shared "found" flag is read per block and
+/// the check of a block compiles to vector code.
+const CHECK_BLOCK: usize = 3 * 4096;
+
+/// The first row of `range` with a coordinate that is not finite, read on
+/// all cores. (A float32 is finite exactly when its f64 widening is.)
+fn first_non_finite<T: Coord>(rows: &ArrayView2<'_, T>, range: Range<usize>) -> Option<usize> {
+    let finite = |x: &T| Into::<f64>::into(*x).is_finite();
+    match rows.as_slice() {
+        Some(flat) => {
+            let flat = &flat[range.start * 3..range.end * 3];
+            let block = flat
+                .par_chunks(CHECK_BLOCK)
+                .position_first(|b| !b.iter().fold(true, |ok, x| ok & finite(x)))?;
+            let start = block * CHECK_BLOCK;
+            let within = flat[start..].iter().position(|x| !finite(x))?;
+            Some(range.start + (start + within) / 3)
+        }
+        None => range
+            .into_par_iter()
+            .with_min_len(4096)
+            .find_first(|&i| !row(rows, i).iter().all(|x| x.is_finite())),
+    }
+}
+
+/// Rows `range` of `rows` as the library reads them: a C-contiguous array
+/// lends its own memory; any other layout is copied into `scratch` (one
+/// chunk, reused), on all cores.
+fn receivers<'s, T: Coord>(
+    rows: &'s ArrayView2<'_, T>,
+    range: Range<usize>,
+    scratch: &'s mut Vec<[T; 3]>,
+) -> Receivers<'s> {
+    match rows.as_slice() {
+        Some(flat) => T::receivers(flat[range.start * 3..range.end * 3].as_chunks::<3>().0),
+        None => {
+            scratch.clear();
+            scratch.par_extend(
+                range
+                    .into_par_iter()
+                    .map(|i| [rows[[i, 0]], rows[[i, 1]], rows[[i, 2]]]),
+            );
+            T::receivers(scratch)
+        }
+    }
+}
+
+/// The GPU device and its compiled pipelines, kept across solves and
+/// renders.
 #[pyclass(name = "Solver", module = "alhazen._alhazen", frozen)]
 pub struct PySolver {
+    /// The backend asked for: `auto` stays `auto` (what [`PySolver::render`]
+    /// passes on, and what decides whether `solver=` is refused).
+    requested: Backend,
     /// The backend that runs: GPU or CPU (`auto` is resolved at creation).
     backend: Backend,
     /// The adapter's description, or "cpu".
@@ -178,6 +221,9 @@ pub struct PySolver {
     f64: bool,
     /// The GPU, for the GPU backend.
     gpu: Option<GpuTurn>,
+    /// The GPU time between the kernel passes' timestamps of the last
+    /// solve, where the adapter has timestamp queries.
+    last_kernel: Mutex<Option<Duration>>,
 }
 
 #[pymethods]
@@ -185,9 +231,11 @@ impl PySolver {
     #[new]
     #[pyo3(signature = (backend = "gpu"))]
     fn new(py: Python<'_>, backend: &str) -> PyResult<PySolver> {
-        let gpu = open_gpu(py, parse_backend(backend)?)?;
+        let requested = parse_backend(backend)?;
+        let gpu = open_gpu(py, requested)?;
         Ok(match gpu {
             Some(gpu) => PySolver {
+                requested,
                 backend: Backend::Gpu,
                 adapter: gpu.context.describe(),
                 f64: has_f64(&gpu),
@@ -195,12 +243,15 @@ impl PySolver {
                     slot: Mutex::new(Some(gpu)),
                     returned: Condvar::new(),
                 }),
+                last_kernel: Mutex::new(None),
             },
             None => PySolver {
+                requested,
                 backend: Backend::Cpu,
                 adapter: Backend::Cpu.name().to_string(),
                 f64: true,
                 gpu: None,
+                last_kernel: Mutex::new(None),
             },
         })
     }
@@ -217,9 +268,35 @@ impl PySolver {
         self.backend.name()
     }
 
+    /// The kernels compiled on this Solver's GPU so far (0 on the CPU):
+    /// what shows that solves and renders share one device.
+    #[getter]
+    fn _compiled_kernels(&self, py: Python<'_>) -> PyResult<usize> {
+        match &self.gpu {
+            Some(turn) => {
+                let lent = turn.take(py)?;
+                Ok(lent.gpu.as_ref().map_or(0, GpuSolver::cached_variants))
+            }
+            None => Ok(0),
+        }
+    }
+
+    /// The GPU kernel's time in the last solve on this Solver, in seconds
+    /// (the sum over its passes, between their timestamps): `None` on the
+    /// CPU, before a solve, or without timestamp queries. What
+    /// `python/bench.py` divides the solve's wall time by.
+    #[getter]
+    fn _last_kernel_s(&self) -> Option<f64> {
+        self.last_kernel
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .map(|d| d.as_secs_f64())
+    }
+
     /// Solves `points`, an (n, 3) float32 or float64 numpy array of native
-    /// byte order and any strides. Returns `(normal, status)`.
-    #[pyo3(signature = (points, light, centre, radius, directional, precision))]
+    /// byte order and any strides, with the GPU root finder `solver` (the
+    /// default one when `None`). Returns `(normal, status)`.
+    #[pyo3(signature = (points, light, centre, radius, directional, precision, solver))]
     #[expect(
         clippy::too_many_arguments,
         reason = "the Python keywords, checked by alhazen._checks"
@@ -233,6 +310,7 @@ impl PySolver {
         radius: f64,
         directional: bool,
         precision: &str,
+        solver: Option<&str>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyArray1<u8>>)> {
         let precision = match precision {
             "f32" => Precision::F32,
@@ -258,6 +336,7 @@ impl PySolver {
             Light::Point(light)
         };
         let setup = Setup::new(sphere, light).map_err(py_err)?;
+        let solver = self.root_finder(&setup, solver)?;
         let array = points
             .cast::<PyUntypedArray>()
             .map_err(|_| PyValueError::new_err("points: expected a numpy array"))?;
@@ -295,14 +374,19 @@ impl PySolver {
             NormalsOut::F64(f64_rw.as_slice_mut().map_err(borrowed)?)
         };
         let status_out = status_rw.as_slice_mut().map_err(borrowed)?;
+        let job = Job {
+            setup: &setup,
+            precision,
+            solver,
+        };
         match input {
             Input::F32(a) => {
                 let rows = a.try_readonly().map_err(borrowed)?;
-                self.solve_rows(py, &setup, precision, &rows.as_array(), out, status_out)?;
+                self.solve_rows(py, &job, &rows.as_array(), out, status_out)?;
             }
             Input::F64(a) => {
                 let rows = a.try_readonly().map_err(borrowed)?;
-                self.solve_rows(py, &setup, precision, &rows.as_array(), out, status_out)?;
+                self.solve_rows(py, &job, &rows.as_array(), out, status_out)?;
             }
         }
         drop(status_rw);
@@ -310,54 +394,99 @@ impl PySolver {
     }
 }
 
+/// What one solve solves: the problem, the precision and the root finder.
+struct Job<'a> {
+    setup: &'a Setup,
+    precision: Precision,
+    solver: Solver,
+}
+
 impl PySolver {
-    /// Checks every row, as `alhazen solve` does before solving, then
-    /// solves them in chunks of [`CHUNK`] into `normal` and `status`.
-    fn solve_rows(
+    /// The backend asked for at creation (`auto` unresolved).
+    pub fn requested(&self) -> Backend {
+        self.requested
+    }
+
+    /// Runs `f` with this Solver's GPU (none on the CPU), lent for the
+    /// duration: other solves and renders on the Solver wait their turn.
+    pub fn with_gpu<T>(
         &self,
         py: Python<'_>,
-        setup: &Setup,
-        precision: Precision,
-        rows: &dyn Rows,
-        mut normal: NormalsOut<'_>,
-        status: &mut [u8],
-    ) -> PyResult<()> {
-        let n = rows.len();
-        in_chunks(py, n, CHUNK, |range| match rows.first_non_finite(range) {
-            Some(row) => finite_row(Path::new(POINTS), row, rows.row(row))
-                .map(drop)
-                .map_err(py_err),
-            None => Ok(()),
-        })?;
-        let mut chunk = reserve::<DVec3>(CHUNK.min(n), "one chunk of points")?;
-        check_headroom(
-            CHUNK.min(n) * WORK_BYTES_PER_ROW,
-            "the working memory of one chunk",
-        )?;
+        f: impl FnOnce(Option<&mut GpuSolver>) -> PyResult<T>,
+    ) -> PyResult<T> {
         let mut lent = match &self.gpu {
             Some(turn) => Some(turn.take(py)?),
             None => None,
         };
-        let gpu = lent.as_mut().and_then(|l| l.gpu.as_mut());
-        let mut solve = PointSolve::new_in(setup, self.backend, gpu, Solver::default(), precision)
-            .map_err(py_err)?
-            .reading(Path::new(POINTS));
-        in_chunks(py, n, CHUNK, |range| {
-            let start = range.start;
-            chunk.clear();
-            rows.extend_points(range.clone(), &mut chunk);
-            let solved = solve.solve_chunk(&chunk).map_err(py_err)?;
-            status[range].copy_from_slice(&solved.status);
-            match (&mut normal, &solved.normals) {
-                (NormalsOut::F32(out), Normals::F32(v)) => copy_rows(out, start, v),
-                (NormalsOut::F64(out), Normals::F64(v)) => copy_rows(out, start, v),
-                _ => {
-                    return Err(PyRuntimeError::new_err(
-                        "internal error in alhazen (please report it): the backend returned \
-                         normals of another element type than expected",
-                    ));
-                }
-            }
+        f(lent.as_mut().and_then(|l| l.gpu.as_mut()))
+    }
+
+    /// The GPU root finder named `name`, as `alhazen solve --solver` takes
+    /// it: one of the library's names, not a benchmark-only one (the
+    /// library's own check, made on a CPU solve of `setup`), and refused on
+    /// a Solver made with `backend="cpu"`, which always runs the f64
+    /// reference. With `backend="auto"` resolved to the CPU it is accepted
+    /// and does nothing, as with `alhazen solve --backend auto`.
+    fn root_finder(&self, setup: &Setup, name: Option<&str>) -> PyResult<Solver> {
+        let Some(name) = name else {
+            return Ok(Solver::default());
+        };
+        let solver =
+            Solver::parse(name).map_err(|e| PyValueError::new_err(format!("solver: {e}")))?;
+        PointSolve::new(setup, Backend::Cpu, None, solver)
+            .map_err(|e| PyValueError::new_err(format!("solver: {e}")))?;
+        if self.requested == Backend::Cpu {
+            return Err(PyValueError::new_err(format!(
+                "solver: solver={name:?} applies to the GPU kernel; backend=\"cpu\" always runs \
+                 the f64 reference (leave solver out, or use backend=\"gpu\")"
+            )));
+        }
+        Ok(solver)
+    }
+
+    /// Checks every row, as `alhazen solve` does before solving, then
+    /// solves them in chunks of [`CHUNK`] straight into `normal` and
+    /// `status`: a C-contiguous array's rows are read where they lie.
+    fn solve_rows<T: Coord>(
+        &self,
+        py: Python<'_>,
+        job: &Job<'_>,
+        rows: &ArrayView2<'_, T>,
+        mut normal: NormalsOut<'_>,
+        status: &mut [u8],
+    ) -> PyResult<()> {
+        let n = rows.nrows();
+        in_chunks(py, n, CHUNK, |range| match first_non_finite(rows, range) {
+            Some(i) => finite_row(Path::new(POINTS), i, row(rows, i))
+                .map(drop)
+                .map_err(py_err),
+            None => Ok(()),
+        })?;
+        let scratch_rows = if rows.is_standard_layout() {
+            0
+        } else {
+            CHUNK.min(n)
+        };
+        let mut scratch = reserve::<[T; 3]>(scratch_rows, "one chunk of points")?;
+        check_headroom(
+            CHUNK.min(n) * WORK_BYTES_PER_ROW,
+            "the working memory of one chunk",
+        )?;
+        self.with_gpu(py, |gpu| {
+            let mut solve =
+                PointSolve::new_in(job.setup, self.backend, gpu, job.solver, job.precision)
+                    .map_err(py_err)?
+                    .reading(Path::new(POINTS));
+            in_chunks(py, n, CHUNK, |range| {
+                let receivers = receivers(rows, range.clone(), &mut scratch);
+                solve
+                    .solve_into(receivers, normal.rows(range.clone()), &mut status[range])
+                    .map_err(py_err)
+            })?;
+            *self
+                .last_kernel
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner) = solve.kernel_time();
             Ok(())
         })
     }
