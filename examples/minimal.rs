@@ -5,7 +5,7 @@
 //! non-zero when they disagree. It needs only the lean library
 //! (`default-features = false`).
 use alhazen::glam::{DVec3, Vec3};
-use alhazen::gpu::{download, output_buffer, pack_receivers, receivers_buffer};
+use alhazen::gpu::{download_pod, output_buffer, pack_receivers, receivers_buffer};
 use alhazen::{
     Backend, GpuContext, Kernel, KernelBindings, KernelParams, Light, Normals, Output,
     ReceiverKind, Setup, Sphere, Variant, WorldPoint,
@@ -29,7 +29,7 @@ fn main() -> anyhow::Result<()> {
     let mut encoder = gpu.device.create_command_encoder(&Default::default());
     kernel.record(&gpu.device, &mut encoder, &params, &bindings)?;
     gpu.queue.submit([encoder.finish()]); // your submit: the kernel never submits
-    let n: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&download(&gpu, &normals)?);
+    let n: Vec<[f32; 4]> = download_pod(&gpu.device, &gpu.queue, &normals)?;
     let n = Vec3::from_slice(&n[0][..3]).as_dvec3();
     println!("reflection point normal N = {n:?}");
 

@@ -31,8 +31,10 @@
 //! * [`Kernel`]: the compute kernel on your own `wgpu::Device`, recorded
 //!   into your encoder with your buffers ([`Kernel::record`]); the buffer
 //!   helpers and layouts are in [`gpu`].
-//! * [`shader::REFLECTION_WGSL`]: the WGSL functions alone, for your own
-//!   shaders (`reflection_point`).
+//! * [`shader::REFLECTION_MODULE_WGSL`]: the WGSL functions alone, for your
+//!   own shaders, as a naga_oil module (`#import
+//!   alhazen::reflection::reflection_point`), or as text to prepend
+//!   ([`shader::REFLECTION_WGSL`]).
 //! * [`grid::Grid`]: plane and environment grids generated in the shader.
 //! * [`math`]: the kernel's CPU twin ([`math::twin`]) and the fast f64
 //!   reference ([`math::reference`]).
@@ -54,6 +56,7 @@
 //! | `render` | with `cli` | `render`, `scene`, `io` (`.npy` in, `.npz` out, all-or-nothing writes), `batch`, the image files of [`probe`] | serde_json, toml, npyz, png, colorous, font8x8, tempfile, image, exr |
 //! | `eval` | with `cli` | `eval` (stress suite, report, charts), `math::truth`, `math::eberly`, `math::baseline`; implies `render` | roots, twofloat, plotters |
 //! | `web` | no | `web`, the generator of the browser page's files; implies `render` | – |
+//! | `naga_oil` | no | `shader::reflection_module`, the WGSL as a naga_oil composable module | naga_oil |
 //!
 //! With `default-features = false` the library is the kernel: the WGSL
 //! text, [`Kernel`], [`GpuSolver`], [`solve()`], the CPU twin and
@@ -70,8 +73,13 @@
 //!
 //! ## Embedding in an engine
 //!
+//! The chapter [`embedding`] covers the three levels: the WGSL module by
+//! naga_oil import, the kernel on your device, and the convenience solver
+//! ([`GpuSolver::from_device`] on your device). In short, for the kernel:
+//!
 //! 1. **Device.** Use your own `wgpu::Device`, or [`GpuContext::new`]
-//!    (Vulkan unless `ALHAZEN_BACKEND` says otherwise).
+//!    (wgpu's primary backends, Vulkan, Metal or DX12, unless
+//!    `WGPU_BACKEND` says otherwise).
 //! 2. **Variant.** Pick what the scene needs: receivers from a buffer or a
 //!    grid generated in the shader ([`ReceiverKind`]), the outputs
 //!    ([`Output`]), the light kind ([`LightKind`]). [`Kernel::new`]
@@ -88,7 +96,7 @@
 //!
 //! ```no_run
 //! use alhazen::glam::DVec3;
-//! use alhazen::gpu::{download, output_buffer, pack_receivers, receivers_buffer};
+//! use alhazen::gpu::{download_pod, output_buffer, pack_receivers, receivers_buffer};
 //! use alhazen::{GpuContext, Kernel, KernelBindings, KernelParams};
 //! use alhazen::{Light, Output, ReceiverKind, Setup, Sphere, Variant, WorldPoint};
 //!
@@ -109,7 +117,7 @@
 //! let mut encoder = gpu.device.create_command_encoder(&Default::default());
 //! kernel.record(&gpu.device, &mut encoder, &params, &bindings)?;
 //! gpu.queue.submit([encoder.finish()]);
-//! let status: Vec<u32> = bytemuck::pod_collect_to_vec(&download(&gpu, &mask)?);
+//! let status: Vec<u32> = download_pod(&gpu.device, &gpu.queue, &mask)?;
 //! assert_eq!(status, [0]); // lit
 //! # Ok(())
 //! # }
@@ -136,8 +144,6 @@ mod docs {
     mod browser {}
     #[doc = include_str!("../docs/cli.md")]
     mod cli {}
-    #[doc = include_str!("../docs/embedding.md")]
-    mod embedding {}
     #[doc = include_str!("../docs/gnss_r.md")]
     mod gnss_r {}
     #[doc = include_str!("../docs/performance.md")]
@@ -149,6 +155,8 @@ mod docs {
 
 #[cfg(feature = "render")]
 pub mod batch;
+#[doc = include_str!("../docs/embedding.md")]
+pub mod embedding {}
 mod error;
 #[cfg(feature = "eval")]
 pub mod eval;

@@ -27,7 +27,7 @@ static LIVE: LazyLock<Arc<LiveFiles>> = LazyLock::new(Arc::default);
 /// `--backend`: the CLI's mirror of [`Backend`], so that the library needs no clap.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum BackendArg {
-    /// The WGSL kernel in f32 on a GPU adapter (Vulkan unless ALHAZEN_BACKEND says otherwise).
+    /// The WGSL kernel in f32 on a GPU adapter (Vulkan, Metal or DX12 unless WGPU_BACKEND says otherwise).
     Gpu,
     /// The f64 reference on all CPU cores.
     Cpu,
@@ -509,7 +509,7 @@ fn hint_for(error: &alhazen::Error) -> Option<&'static str> {
     match error {
         alhazen::Error::NoAdapter { .. } => Some(
             "install a Vulkan driver (on Debian/Ubuntu: `apt-get install libvulkan1 \
-             mesa-vulkan-drivers` for lavapipe) or set ALHAZEN_BACKEND to another wgpu \
+             mesa-vulkan-drivers` for lavapipe) or set WGPU_BACKEND to another wgpu \
              backend; `solve`, `render` and `stress` also run on the CPU with `--backend cpu`",
         ),
         _ => None,

@@ -563,7 +563,7 @@ fn wgpu_probe(context: &alhazen::GpuContext) -> Vec<f32> {
         pass.dispatch_workgroups(1, 1, 1);
     }
     context.queue.submit([encoder.finish()]);
-    bytemuck::pod_collect_to_vec(&alhazen::gpu::download(context, &output).unwrap())
+    alhazen::gpu::download_pod(&context.device, &context.queue, &output).unwrap()
 }
 
 #[test]

@@ -272,7 +272,7 @@ fn missing_gpu_backend_exits_3_with_an_install_hint_and_auto_falls_back() {
         alhazen()
             .args(args)
             .args(extra)
-            .env("ALHAZEN_BACKEND", "metal")
+            .env("WGPU_BACKEND", "metal")
             .output()
             .unwrap()
     };

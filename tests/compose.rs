@@ -100,8 +100,7 @@ fn reflection_function_composes_into_an_engine_shader() {
         pass.dispatch_workgroups((probes.len() as u32).div_ceil(32), 1, 1);
     }
     queue.submit([encoder.finish()]);
-    let glints: Vec<[f32; 4]> =
-        bytemuck::pod_collect_to_vec(&alhazen::gpu::download(&gpu.context, &output).unwrap());
+    let glints: Vec<[f32; 4]> = alhazen::gpu::download_pod(device, queue, &output).unwrap();
 
     let local_light = LocalLight(light.as_vec4().as_dvec4());
     let mut lit = 0;

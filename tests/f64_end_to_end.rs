@@ -238,9 +238,9 @@ fn without_shader_f64_gpu_is_an_error_and_auto_falls_back() {
     }
     // The same adapter, opened without SHADER_F64.
     let open = || {
-        let backends = alhazen::gpu::requested_backends().unwrap();
         GpuSolver::new(
-            GpuContext::with_features(backends, wgpu::Features::TIMESTAMP_QUERY).unwrap(),
+            GpuContext::with_features(wgpu::Backends::VULKAN, wgpu::Features::TIMESTAMP_QUERY)
+                .unwrap(),
         )
     };
     let gpu = open();

@@ -64,8 +64,9 @@ STATUS_INSIDE = 2
 class Solver:
     """A solver that keeps the GPU device and its compiled pipelines.
 
-    ``Solver(backend="gpu")`` opens the GPU adapter once (Vulkan unless the
-    environment variable ``ALHAZEN_BACKEND`` names other wgpu backends);
+    ``Solver(backend="gpu")`` opens the GPU adapter once (wgpu's primary
+    backends, Vulkan, Metal or DX12, unless the environment variable
+    ``WGPU_BACKEND`` names others);
     every :meth:`solve` then reuses the device and the pipelines it has
     compiled. ``backend="cpu"`` runs the CPU f64 reference on all cores;
     ``backend="auto"`` takes the GPU if an adapter opens, else the CPU with a
@@ -82,7 +83,7 @@ class Solver:
         ``backend="gpu"`` and no GPU adapter opens (the message says how to
         install a Vulkan driver, or to use ``backend="cpu"``).
     ValueError
-        An unknown backend, or an unknown name in ``ALHAZEN_BACKEND`` (for
+        An unknown backend, or an unknown name in ``WGPU_BACKEND`` (for
         ``"auto"`` too).
     TypeError
         ``backend`` is not a ``str``.

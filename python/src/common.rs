@@ -17,7 +17,7 @@ use pyo3::types::PyTuple;
 
 /// What to do without a GPU adapter, in the package's words.
 pub const NO_ADAPTER_HINT: &str = "install a Vulkan driver (on Debian/Ubuntu: `apt-get install \
-     libvulkan1 mesa-vulkan-drivers` for lavapipe), set ALHAZEN_BACKEND to another wgpu backend, \
+     libvulkan1 mesa-vulkan-drivers` for lavapipe), set WGPU_BACKEND to another wgpu backend, \
      or use backend=\"cpu\"";
 
 /// A library error as a Python exception: `ValueError` for bad input,
@@ -153,7 +153,7 @@ pub fn parse_backend(backend: &str) -> PyResult<Backend> {
 /// ([`alhazen::solve::open_backend`], the library's one decision): none for
 /// the CPU; for `auto`, none (with a `RuntimeWarning` that says why) without
 /// a hardware GPU. An error that is not the GPU's absence, such as an
-/// unknown name in `ALHAZEN_BACKEND`, is raised for `auto` too.
+/// unknown name in `WGPU_BACKEND`, is raised for `auto` too.
 pub fn open_gpu(py: Python<'_>, backend: Backend) -> PyResult<Option<GpuSolver>> {
     let opened = py
         .detach(|| catch_unwind(|| alhazen::solve::open_backend(backend, alhazen::Precision::F32)));

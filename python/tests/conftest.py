@@ -33,7 +33,7 @@ def gpu_solver() -> alhazen.Solver:
         solver = alhazen.Solver(backend="gpu")
     except RuntimeError as e:
         pytest.fail(f"{e}\n{INSTALL_HINT}", pytrace=False)
-    if "ALHAZEN_BACKEND" not in os.environ and "Vulkan" not in solver.adapter:
+    if "WGPU_BACKEND" not in os.environ and "Vulkan" not in solver.adapter:
         pytest.fail(f"expected a Vulkan adapter, got {solver.adapter}\n{INSTALL_HINT}", pytrace=False)
     return solver
 

@@ -124,7 +124,7 @@ def test_malformed_arguments():
 
 def test_no_gpu_raises_runtime_error_with_the_hint(monkeypatch):
     """An adapter of a backend that is not there: RuntimeError with the hint."""
-    monkeypatch.setenv("ALHAZEN_BACKEND", "dx12")
+    monkeypatch.setenv("WGPU_BACKEND", "dx12")
     with pytest.raises(RuntimeError, match="apt-get install libvulkan1 mesa-vulkan-drivers"):
         alhazen.Solver(backend="gpu")
     with pytest.warns(RuntimeWarning, match="falling back to the CPU reference"):

@@ -322,7 +322,7 @@ def test_cpu_solves_run_side_by_side(cpu_solver):
 # --- the environment: messages and warnings in Python words -------------------------
 
 def test_no_gpu_message_speaks_python(monkeypatch):
-    monkeypatch.setenv("ALHAZEN_BACKEND", "dx12")
+    monkeypatch.setenv("WGPU_BACKEND", "dx12")
     with pytest.raises(RuntimeError) as e:
         alhazen.Solver(backend="gpu")
     assert 'backend="cpu"' in str(e.value) and "--backend" not in str(e.value)
@@ -332,7 +332,7 @@ def test_no_gpu_message_speaks_python(monkeypatch):
 
 
 def test_the_auto_fallback_warns_at_the_callers_line(monkeypatch, tmp_path):
-    monkeypatch.setenv("ALHAZEN_BACKEND", "dx12")
+    monkeypatch.setenv("WGPU_BACKEND", "dx12")
     with pytest.warns(RuntimeWarning, match="falling back to the CPU reference") as w:
         assert alhazen.Solver(backend="auto").backend == "cpu"
     assert w[0].filename == __file__ and 'backend="cpu"' in str(w[0].message)
@@ -346,9 +346,9 @@ def test_the_auto_fallback_warns_at_the_callers_line(monkeypatch, tmp_path):
 
 
 @pytest.mark.parametrize("backend", ["auto", "gpu"])
-def test_an_unknown_alhazen_backend_is_an_error(monkeypatch, backend):
-    monkeypatch.setenv("ALHAZEN_BACKEND", "bogus")
-    message = "^invalid input: ALHAZEN_BACKEND: unknown wgpu backend 'bogus'"
+def test_an_unknown_wgpu_backend_is_an_error(monkeypatch, backend):
+    monkeypatch.setenv("WGPU_BACKEND", "bogus")
+    message = "^invalid input: WGPU_BACKEND: unknown wgpu backend 'bogus'"
     with pytest.raises(ValueError, match=message):
         alhazen.Solver(backend=backend)
     with pytest.raises(ValueError, match=message):

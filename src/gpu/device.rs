@@ -1,17 +1,21 @@
 //! GPU device acquisition, kept apart from the work so that the CLI, the
-//! tests, the benchmarks and the examples share one path.
+//! tests, the benchmarks and the examples share one path, and the context
+//! of a device that an engine made itself ([`GpuContext::from_device`]).
 //!
-//! The Vulkan backend is asked for by default: without a Vulkan driver wgpu
-//! would otherwise fall back quietly to GL on llvmpipe. `ALHAZEN_BACKEND`
-//! (a wgpu backend list such as `vulkan`, `gl`, `metal`, `dx12` or `all`)
-//! overrides it.
+//! The backends are wgpu's: those that `WGPU_BACKEND` names
+//! ([`wgpu::Backends::from_env`]), otherwise wgpu's primary backends
+//! ([`wgpu::Backends::PRIMARY`]: Vulkan, Metal, DX12 and, in a browser,
+//! WebGPU). Not GL: without a Vulkan driver wgpu would otherwise fall back
+//! quietly to GL on llvmpipe.
 
 use std::time::Duration;
 
 use crate::error::{Error, Result};
 
-/// Environment variable that overrides the wgpu backends to try.
-pub const BACKEND_ENV: &str = "ALHAZEN_BACKEND";
+/// The environment variable of the wgpu backends to try, which
+/// [`wgpu::Backends::from_env`] reads: a comma-separated list such as
+/// `vulkan`, `metal`, `dx12` or `gl`.
+pub const BACKEND_ENV: &str = "WGPU_BACKEND";
 
 /// How long a blocking wait for the GPU may take before it is an error.
 pub const DEFAULT_POLL_TIMEOUT: Duration = Duration::from_secs(120);
@@ -21,53 +25,51 @@ pub const DEFAULT_POLL_TIMEOUT: Duration = Duration::from_secs(120);
 pub(crate) const USED_FEATURES: wgpu::Features =
     wgpu::Features::TIMESTAMP_QUERY.union(wgpu::Features::SHADER_F64);
 
-/// The names [`wgpu::Backends::from_comma_list`] knows (wgpu 30), checked
-/// here so that a typo is an error rather than a log line and no adapter.
-const BACKEND_NAMES: [&str; 11] = [
-    "vulkan", "vk", "dx12", "d3d12", "metal", "mtl", "opengl", "gles", "gl", "webgpu", "noop",
-];
-
-/// The backends to request: `ALHAZEN_BACKEND` if set, otherwise Vulkan. An
-/// unknown name in the variable is an error that names it.
+/// The backends to request: [`wgpu::Backends::from_env`] (`WGPU_BACKEND`)
+/// when it is set, otherwise [`wgpu::Backends::PRIMARY`]. A name in the
+/// variable that wgpu does not know (one that
+/// [`wgpu::Backends::from_comma_list`] maps to no backend) is an error that
+/// names it, rather than a log line and no adapter.
 ///
 /// ```
-/// // Without ALHAZEN_BACKEND in the environment:
-/// # if std::env::var_os("ALHAZEN_BACKEND").is_none() {
-/// assert_eq!(alhazen::gpu::requested_backends()?, wgpu::Backends::VULKAN);
+/// // Without WGPU_BACKEND in the environment:
+/// # if std::env::var_os("WGPU_BACKEND").is_none() {
+/// assert_eq!(alhazen::gpu::requested_backends()?, wgpu::Backends::PRIMARY);
 /// # }
 /// # Ok::<(), alhazen::Error>(())
 /// ```
 pub fn requested_backends() -> Result<wgpu::Backends> {
-    match std::env::var(BACKEND_ENV) {
-        Ok(list) if !list.trim().is_empty() => {
-            if let Some(bad) = list
-                .split(',')
-                .map(|name| name.trim().to_lowercase())
-                .filter(|name| !name.is_empty())
-                .find(|name| !BACKEND_NAMES.contains(&name.as_str()))
-            {
-                return Err(Error::InvalidInput(format!(
-                    "{BACKEND_ENV}: unknown wgpu backend '{bad}'; use a comma-separated \
-                     list of vulkan, gl, metal, dx12 or webgpu"
-                )));
-            }
-            Ok(wgpu::Backends::from_comma_list(&list))
-        }
-        _ => Ok(wgpu::Backends::VULKAN),
+    let Ok(list) = std::env::var(BACKEND_ENV) else {
+        return Ok(wgpu::Backends::PRIMARY);
+    };
+    if list.trim().is_empty() {
+        return Ok(wgpu::Backends::PRIMARY);
     }
+    if let Some(bad) = list
+        .split(',')
+        .map(str::trim)
+        .find(|name| !name.is_empty() && wgpu::Backends::from_comma_list(name).is_empty())
+    {
+        return Err(Error::InvalidInput(format!(
+            "{BACKEND_ENV}: unknown wgpu backend '{bad}'; use a comma-separated \
+             list of vulkan, metal, dx12, gl or webgpu"
+        )));
+    }
+    Ok(wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY))
 }
 
 /// An adapter, its device and queue, and what the crate learned about them.
 ///
 /// ```no_run
-/// let gpu = alhazen::GpuContext::new()?; // Vulkan unless ALHAZEN_BACKEND says otherwise
+/// let gpu = alhazen::GpuContext::new()?; // WGPU_BACKEND, or wgpu's primary backends
 /// println!("{}", gpu.describe());
 /// # Ok::<(), alhazen::Error>(())
 /// ```
 #[derive(Debug)]
 pub struct GpuContext {
-    /// The adapter the device was created on.
-    pub adapter: wgpu::Adapter,
+    /// The adapter the device was created on; `None` for a device the
+    /// caller made ([`GpuContext::from_device`]).
+    pub adapter: Option<wgpu::Adapter>,
     /// The device.
     pub device: wgpu::Device,
     /// Its queue.
@@ -111,14 +113,36 @@ impl GpuContext {
                 memory_hints: wgpu::MemoryHints::Performance,
                 trace: wgpu::Trace::Off,
             }))?;
-        let info = adapter.get_info();
-        Ok(GpuContext {
-            adapter,
+        let mut context = GpuContext::from_device(device, queue);
+        context.adapter = Some(adapter);
+        Ok(context)
+    }
+
+    /// The context of a device and queue that the caller made (an
+    /// engine's own; `wgpu::Device` and `wgpu::Queue` are handles, so pass
+    /// clones): the adapter's information from
+    /// [`wgpu::Device::adapter_info`], and the features and limits the
+    /// device was created with. The crate uses timestamp queries and f64
+    /// shaders only where the device has them.
+    ///
+    /// ```no_run
+    /// # fn main() -> alhazen::Result<()> {
+    /// # let engine = alhazen::GpuContext::new()?;
+    /// # let (device, queue) = (engine.device.clone(), engine.queue.clone());
+    /// // `device` and `queue`: your engine's.
+    /// let context = alhazen::GpuContext::from_device(device.clone(), queue.clone());
+    /// println!("{}", context.describe());
+    /// # Ok(())
+    /// # }
+    /// ```
+    pub fn from_device(device: wgpu::Device, queue: wgpu::Queue) -> GpuContext {
+        GpuContext {
+            adapter: None,
+            info: device.adapter_info(),
             device,
             queue,
-            info,
             poll_timeout: DEFAULT_POLL_TIMEOUT,
-        })
+        }
     }
 
     /// One line naming the adapter, e.g. `llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)`.
@@ -169,17 +193,7 @@ pub(crate) fn request_adapter(backends: wgpu::Backends) -> Result<wgpu::Adapter>
 }
 
 fn backend_names(backends: wgpu::Backends) -> String {
-    let names: Vec<&str> = [
-        (wgpu::Backends::VULKAN, "Vulkan"),
-        (wgpu::Backends::GL, "GL"),
-        (wgpu::Backends::METAL, "Metal"),
-        (wgpu::Backends::DX12, "DX12"),
-        (wgpu::Backends::BROWSER_WEBGPU, "WebGPU"),
-    ]
-    .into_iter()
-    .filter(|(flag, _)| backends.contains(*flag))
-    .map(|(_, name)| name)
-    .collect();
+    let names: Vec<&str> = backends.iter_names().map(|(name, _)| name).collect();
     if names.is_empty() {
         "(no backend)".into()
     } else {

@@ -121,7 +121,25 @@ impl Kernel {
     /// assert_eq!(kernel.binding(Output::Mask), Some(3));
     /// # Ok::<(), alhazen::Error>(())
     /// ```
+    ///
+    /// It blocks (on `pollster`) only for the device's validation result;
+    /// [`Kernel::new_async`] awaits it instead.
     pub fn new(device: &wgpu::Device, variant: &Variant) -> Result<Kernel> {
+        pollster::block_on(Self::new_async(device, variant))
+    }
+
+    /// [`Kernel::new`] without blocking: the future resolves when the
+    /// device has validated the pipeline, for async engines and the web,
+    /// where a thread cannot block on the GPU.
+    ///
+    /// ```no_run
+    /// use alhazen::{GpuContext, Kernel, Output, ReceiverKind, Variant};
+    /// # async fn make(gpu: &GpuContext) -> alhazen::Result<Kernel> {
+    /// let variant = Variant::new(ReceiverKind::Points, &[Output::Normal])?;
+    /// Kernel::new_async(&gpu.device, &variant).await
+    /// # }
+    /// ```
+    pub async fn new_async(device: &wgpu::Device, variant: &Variant) -> Result<Kernel> {
         variant.check()?;
         let wants_f64 = variant.solver == Solver::F64 || variant.precision == Precision::F64;
         if wants_f64 && !device.features().contains(wgpu::Features::SHADER_F64) {
@@ -174,7 +192,7 @@ impl Kernel {
             },
             cache: None,
         });
-        if let Some(error) = pollster::block_on(scope.pop()) {
+        if let Some(error) = scope.pop().await {
             return Err(Error::Gpu(format!("{label}: {error}")));
         }
         Ok(Kernel {

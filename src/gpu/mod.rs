@@ -35,11 +35,34 @@
 //!
 //! Only the bindings of the variant's outputs exist in its layout.
 //! [`Kernel::record`](crate::Kernel::record) refuses a binding too small for the dispatch.
+//!
+//! # Grid conventions
+//!
+//! A grid dispatch generates its receivers in the shader and numbers them
+//! row by row: receiver `i` (the index of every output) is column
+//! `i % width` of grid row `first_row + i / width`.
+//!
+//! * **Plane grid** ([`PlaneGrid`]): receiver (col, row) is at
+//!   `corner + (col + ½) step_u + (row + ½) step_v`.
+//! * **Environment grid** ([`EnvGrid`]): receiver (col, row) is at
+//!   `centre + cos(lat) (cos(lon) axes[0] + sin(lon) axes[1]) + sin(lat) axes[2]`,
+//!   `axes` being longitude 0, longitude +90° and up, times the map's
+//!   radius. The `grid_table` binding ([`env_grid_table`]) holds
+//!   (cos, sin) of each column's longitude, then of each row's latitude;
+//!   [`grid::Grid::environment`](crate::grid::Grid::environment) fills it
+//!   at cell centres, longitude −π + (col + ½)·2π/width (0 along the
+//!   forward axis, +90° towards up × forward) and latitude
+//!   π/2 − (row + ½)·π/height (row 0 at the top, towards up).
+//!
+//! [`grid::receiver_position`](crate::grid::receiver_position) is the f32
+//! twin of the shader's receiver positions, operation for operation: the
+//! sphere-local receiver that output `i` belongs to, for checks on the CPU.
 
 pub(crate) mod device;
 pub(crate) mod job;
 pub(crate) mod kernel;
 pub(crate) mod params;
+pub(crate) mod readback;
 pub(crate) mod runner;
 pub(crate) mod slots;
 
@@ -51,6 +74,7 @@ pub use kernel::{
     workgroup_grid,
 };
 pub use params::{EnvGrid, PlaneGrid, env_grid_table, env_grid_table_f64};
-pub use runner::{MAX_TILE_RECEIVERS, TILES_IN_FLIGHT, download};
+pub use readback::{download, download_pod};
+pub use runner::{MAX_TILE_RECEIVERS, TILES_IN_FLIGHT};
 
 pub(crate) use runner::GpuSolver;

@@ -210,6 +210,23 @@ impl GpuSolver {
         Ok(GpuSolver::new(GpuContext::new()?))
     }
 
+    /// A solver on a device and queue that the caller made (an engine's
+    /// own): [`GpuSolver::new`] on [`GpuContext::from_device`]. Its
+    /// buffers and pipelines live on that device, beside the engine's.
+    ///
+    /// ```no_run
+    /// # fn main() -> alhazen::Result<()> {
+    /// # let engine = alhazen::GpuContext::new()?;
+    /// # let (device, queue) = (&engine.device, &engine.queue);
+    /// // `device` and `queue`: your engine's `wgpu::Device` and `wgpu::Queue`.
+    /// let mut solver = alhazen::GpuSolver::from_device(device.clone(), queue.clone());
+    /// # Ok(())
+    /// # }
+    /// ```
+    pub fn from_device(device: wgpu::Device, queue: wgpu::Queue) -> GpuSolver {
+        GpuSolver::new(GpuContext::from_device(device, queue))
+    }
+
     /// The kernel for `variant`, compiled on first use; returns the compile
     /// time when it was compiled now.
     pub fn kernel(&mut self, variant: &Variant) -> Result<(&Kernel, Option<Duration>)> {
@@ -514,51 +531,4 @@ fn pipeline(
         slots[(k + j) % n].finish(ctx, read)?;
     }
     Ok(k)
-}
-
-fn staging(device: &wgpu::Device, label: &str, size: u64) -> wgpu::Buffer {
-    device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some(label),
-        size: size.next_multiple_of(4),
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    })
-}
-
-/// Maps the first `len` bytes of a staging buffer, copies them out and unmaps.
-fn read_buffer(ctx: &GpuContext, buffer: &wgpu::Buffer, len: u64) -> Result<Vec<u8>> {
-    if len == 0 {
-        return Ok(Vec::new());
-    }
-    let slice = buffer.slice(..len);
-    let (tx, rx) = std::sync::mpsc::channel();
-    slice.map_async(wgpu::MapMode::Read, move |r| {
-        let _ = tx.send(r);
-    });
-    ctx.wait()?;
-    rx.recv()
-        .map_err(|e| Error::Readback(e.to_string()))?
-        .map_err(|e| Error::Readback(e.to_string()))?;
-    let bytes = slice
-        .get_mapped_range()
-        .map_err(|e| Error::Readback(e.to_string()))?
-        .to_vec();
-    buffer.unmap();
-    Ok(bytes)
-}
-
-/// Copies a whole `COPY_SRC` buffer back to the host: one submit and a
-/// blocking wait. A convenience for examples and tests; [`Kernel::record`]
-/// itself never reads back.
-pub fn download(context: &GpuContext, buffer: &wgpu::Buffer) -> Result<Vec<u8>> {
-    let size = buffer.size();
-    let stage = staging(&context.device, "alhazen download", size);
-    let mut encoder = context
-        .device
-        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("alhazen download"),
-        });
-    encoder.copy_buffer_to_buffer(buffer, 0, &stage, 0, size);
-    context.queue.submit([encoder.finish()]);
-    read_buffer(context, &stage, size)
 }

@@ -2,8 +2,8 @@
 //! `backend` and the Python package's `backend=` resolve to.
 //!
 //! * [`Backend::Cpu`]: the fast CPU backend; no GPU is opened.
-//! * [`Backend::Gpu`]: the GPU adapter (Vulkan unless `ALHAZEN_BACKEND`
-//!   says otherwise), whatever it is, software ones such as lavapipe
+//! * [`Backend::Gpu`]: the GPU adapter (wgpu's primary backends, Vulkan, Metal or
+//!   DX12, unless `WGPU_BACKEND` says otherwise), whatever it is, software ones such as lavapipe
 //!   included. No adapter, or one without `SHADER_F64` for
 //!   [`Precision::F64`], is an error.
 //! * [`Backend::Auto`]: the faster of the two. A hardware GPU runs; a
@@ -12,7 +12,7 @@
 //!   faster there, so the CPU runs, without opening a device. No adapter, or
 //!   one without `SHADER_F64` for [`Precision::F64`], falls back to the CPU
 //!   too. Each of these choices comes with one note that says why. An error
-//!   that is not the GPU's absence (an unknown name in `ALHAZEN_BACKEND`) is
+//!   that is not the GPU's absence (an unknown name in `WGPU_BACKEND`) is
 //!   an error for `auto` as for `gpu`.
 
 use crate::error::{Error, ErrorCategory, Result};
@@ -80,7 +80,7 @@ pub fn open_backend(backend: Backend, precision: Precision) -> Result<OpenedBack
         Backend::Auto => match open_auto(precision) {
             Ok(opened) => Ok(opened),
             // No usable GPU: the CPU runs. Anything else (an unknown name in
-            // ALHAZEN_BACKEND, a GPU failure) is an error for `auto` too.
+            // WGPU_BACKEND, a GPU failure) is an error for `auto` too.
             Err(e) if e.category() == ErrorCategory::NoGpu => Ok(OpenedBackend::cpu(
                 Some(format!("{e}; falling back to the CPU reference")),
                 Some(e),

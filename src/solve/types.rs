@@ -192,8 +192,9 @@ impl NormalsMut<'_> {
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum Backend {
-    /// The WGSL kernel on a GPU adapter (Vulkan unless ALHAZEN_BACKEND says
-    /// otherwise), in f32 or f64 ([`Precision`]).
+    /// The WGSL kernel on a GPU adapter (wgpu's primary backends, Vulkan,
+    /// Metal or DX12, unless WGPU_BACKEND says otherwise), in f32 or f64
+    /// ([`Precision`]).
     #[default]
     Gpu,
     /// The f64 reference on all CPU cores.

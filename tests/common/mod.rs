@@ -4,7 +4,7 @@
 
 use std::sync::{Mutex, MutexGuard, OnceLock};
 
-use alhazen::GpuSolver;
+use alhazen::{GpuContext, GpuSolver};
 
 /// Set to 1 to skip GPU tests (they print that they were skipped).
 pub const SKIP_ENV: &str = "ALHAZEN_SKIP_GPU_TESTS";
@@ -12,19 +12,22 @@ pub const SKIP_ENV: &str = "ALHAZEN_SKIP_GPU_TESTS";
 static GPU: OnceLock<Option<Mutex<GpuSolver>>> = OnceLock::new();
 
 /// The shared GPU solver, or `None` (with a message) when GPU tests are
-/// skipped. Panics with an install hint when no Vulkan adapter opens.
+/// skipped. The tests pin Vulkan (lavapipe here), whatever `WGPU_BACKEND`
+/// or the default backends say. Panics with an install hint when no Vulkan
+/// adapter opens.
 pub fn gpu(test: &str) -> Option<MutexGuard<'static, GpuSolver>> {
     let slot = GPU.get_or_init(|| {
         if std::env::var(SKIP_ENV).is_ok_and(|v| v == "1") {
             return None;
         }
-        let solver = GpuSolver::open().unwrap_or_else(|e| {
+        let context = GpuContext::with_backends(wgpu::Backends::VULKAN).unwrap_or_else(|e| {
             panic!(
                 "GPU tests need a Vulkan adapter: {e}\n\
                  Install lavapipe with `apt-get install libvulkan1 mesa-vulkan-drivers`, \
                  or set {SKIP_ENV}=1 to skip GPU tests."
             )
         });
+        let solver = GpuSolver::new(context);
         assert_eq!(
             solver.context.info.backend,
             wgpu::Backend::Vulkan,
