@@ -10,7 +10,7 @@ use alhazen::math::compare::angle_between;
 use alhazen::math::real::{V3, V4};
 use alhazen::math::{reference, twin};
 use alhazen::shader::{REFLECTION_F64_INTERFACE, REFLECTION_INTERFACE, reflection_module};
-use alhazen::{Precision, Status};
+use alhazen::{LocalLight, Precision, Status};
 use glam::Vec3;
 use naga_oil::compose::{Composer, NagaModuleDescriptor};
 use wgpu::util::DeviceExt;
@@ -19,25 +19,31 @@ use wgpu::util::DeviceExt;
 /// among them names that the module uses internally (`two_sum`,
 /// `BodyTerms`, `MAX_NEWTON_STEPS`), which must not clash with the import.
 const USER_SHADER: &str = r#"
-#import alhazen::reflection::{reflection_point, Reflection, STATUS_LIT}
+#import alhazen::reflection::{reflection_point, reflection_point_prepared, prepared_light, Reflection, STATUS_LIT}
 
 struct BodyTerms { weight: f32 }
 const MAX_NEWTON_STEPS: u32 = 3u;
 fn two_sum(a: f32, b: f32) -> f32 { return a + b; }
 
-struct UserLight { position: vec4<f32> }
+// The light as given, and as the host prepared it in f64.
+struct UserLight { position: vec4<f32>, dir: vec4<f32>, u: vec4<f32>, terms: vec4<f32> }
 @group(0) @binding(0) var<uniform> user_light: UserLight;
 @group(0) @binding(1) var<storage, read> probes: array<vec4<f32>>;
+// Per receiver: reflection_point's normal and status, then
+// reflection_point_prepared's on the host-prepared light.
 @group(0) @binding(2) var<storage, read_write> glints: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read_write> lit: array<u32>;
 
 @compute @workgroup_size(32)
 fn shade(@builtin(global_invocation_id) id: vec3<u32>) {
     if id.x >= arrayLength(&probes) { return; }
-    let r: Reflection = reflection_point(probes[id.x].xyz, user_light.position);
+    let s = probes[id.x].xyz;
+    let r: Reflection = reflection_point(s, user_light.position);
     let unused = BodyTerms(two_sum(1.0, f32(MAX_NEWTON_STEPS)));
-    glints[id.x] = vec4<f32>(r.normal, unused.weight * 0.0);
-    lit[id.x] = select(r.status + 10u, 0u, r.status == STATUS_LIT);
+    let lit = r.status == STATUS_LIT;
+    glints[2u * id.x] = vec4<f32>(r.normal, f32(r.status) + unused.weight * 0.0);
+    let prepared = prepared_light(user_light.dir.xyz, user_light.u.xyz, user_light.terms);
+    let p = reflection_point_prepared(s, prepared);
+    glints[2u * id.x + 1u] = vec4<f32>(p.normal, f32(p.status));
 }
 "#;
 
@@ -135,6 +141,7 @@ fn every_interface_item_imports() {
             point,
             prepared,
             prepare,
+            host_prepared,
             status,
             status_prepared,
             reflection,
@@ -151,9 +158,10 @@ fn main() {{
     let s = vec3<{ty}>(2.0, 0.0, 2.0);
     let l = vec4<{ty}>(0.0, 0.0, 3.0, 1.0);
     let p: {light_type} = {prepare}(l);
+    let q: {light_type} = {host_prepared}(p.dir, p.u, vec4<{ty}>(0.0, 1.0, 1.0, 0.0));
     let a: {reflection} = {point}(s, l);
     let b: {reflection} = {prepared}(s, p);
-    out[0] = a.status + b.status + {status}(s, l) + {status_prepared}(s, p);
+    out[0] = a.status + b.status + {status}(s, l) + {status_prepared}(s, q);
     out[1] = {lit} + {shadowed} + {inside};
 }}",
             items.join(", ")
@@ -169,14 +177,15 @@ fn main() {{
     }
 }
 
-/// The composed shader's results on `receivers` with one light: (normal,
-/// status) per receiver.
+/// The composed shader's results on `receivers` with one light: per
+/// receiver, (normal, status) of `reflection_point` and of
+/// `reflection_point_prepared` on the host-prepared light.
 fn run_composed(
     gpu: &alhazen::GpuContext,
     wgsl: &str,
     receivers: &[Vec3],
-    light: [f32; 4],
-) -> Vec<(Vec3, u32)> {
+    light: &LocalLight,
+) -> Vec<[(Vec3, u32); 2]> {
     let device = &gpu.device;
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("user shader (naga_oil)"),
@@ -190,6 +199,19 @@ fn run_composed(
         compilation_options: Default::default(),
         cache: None,
     });
+    let p = reference::prepared_f32(light);
+    let t = p.terms;
+    let uniform: [[f32; 4]; 4] = [
+        light.0.as_vec4().to_array(),
+        [p.dir.x, p.dir.y, p.dir.z, 0.0],
+        [p.u.x, p.u.y, p.u.z, 0.0],
+        [
+            t.inv,
+            t.one_minus_inv,
+            t.tan_half_cap,
+            t.one_minus_tan_half_cap,
+        ],
+    ];
     let probes: Vec<[f32; 4]> = receivers.iter().map(|s| [s.x, s.y, s.z, 0.0]).collect();
     let init = |label: &str, contents: &[u8], usage| {
         device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -200,7 +222,7 @@ fn run_composed(
     };
     let uniform = init(
         "user light",
-        bytemuck::cast_slice(&light),
+        bytemuck::cast_slice(&uniform),
         wgpu::BufferUsages::UNIFORM,
     );
     let input = init(
@@ -208,21 +230,17 @@ fn run_composed(
         bytemuck::cast_slice(&probes),
         wgpu::BufferUsages::STORAGE,
     );
-    let output = |label: &str, size: u64| {
-        device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some(label),
-            size,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-            mapped_at_creation: false,
-        })
-    };
     let n = receivers.len() as u64;
-    let glints = output("user glints", n * 16);
-    let lit = output("user status", n * 4);
+    let glints = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("user glints"),
+        size: n * 32,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
     let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("user bind group"),
         layout: &pipeline.get_bind_group_layout(0),
-        entries: &[&uniform, &input, &glints, &lit]
+        entries: &[&uniform, &input, &glints]
             .iter()
             .enumerate()
             .map(|(i, b)| wgpu::BindGroupEntry {
@@ -239,19 +257,21 @@ fn run_composed(
         pass.dispatch_workgroups((n as u32).div_ceil(32), 1, 1);
     }
     gpu.queue.submit([encoder.finish()]);
-    let normals: Vec<[f32; 4]> =
-        alhazen::gpu::download_pod(&gpu.device, &gpu.queue, &glints).unwrap();
-    let status: Vec<u32> = alhazen::gpu::download_pod(&gpu.device, &gpu.queue, &lit).unwrap();
-    normals
-        .iter()
-        .zip(status)
-        .map(|(g, s)| (Vec3::new(g[0], g[1], g[2]), if s == 0 { 0 } else { s - 10 }))
+    let out: Vec<[f32; 4]> = alhazen::gpu::download_pod(&gpu.device, &gpu.queue, &glints).unwrap();
+    let one = |g: &[f32; 4]| (Vec3::new(g[0], g[1], g[2]), g[3] as u32);
+    out.chunks_exact(2)
+        .map(|pair| [one(&pair[0]), one(&pair[1])])
         .collect()
 }
 
-/// Bit for bit against the f32 twin, wherever the crate's kernel is; and
-/// the same statuses as the kernel and normals within the kernel's own
-/// bound (1e-6 rad against its twin, `tests/gpu_vs_cpu.rs`) of its normals.
+/// On the stress suite, with the light as the kernel gets it (prepared on
+/// the host: `reflection_point_prepared` and `prepared_light`), the composed
+/// shader gives the kernel's statuses and lit normals bit for bit, so it
+/// equals the kernel's f32 twin bit for bit on every lit receiver where the
+/// kernel does. With the light
+/// prepared in f32 on the GPU (`reflection_point`), its statuses are its
+/// twin's but in the boundary band, and its normals are within
+/// `MAX_F32_PREPARED_ANGLE` of the kernel's.
 #[test]
 fn the_composed_shader_matches_the_f32_twin_where_the_kernel_does() {
     let Some(mut gpu) =
@@ -261,54 +281,77 @@ fn the_composed_shader_matches_the_f32_twin_where_the_kernel_does() {
     };
     let (_, wgsl) = composed();
     let suite = stress::suite().unwrap();
-    let (mut lit, mut kernel_equal, mut composed_equal, mut both) = (0, 0, 0, 0);
+    let (mut lit, mut kernel_equal, mut prepared_equal, mut own_equal, mut band) = (0, 0, 0, 0, 0);
     let mut worst = 0.0f64;
     for case in &suite {
         let receivers: Vec<Vec3> = case.receivers.iter().map(|s| s.as_vec3()).collect();
         let light = case.light.rounded_to_f32();
-        let light_f32 = light.0.as_vec4();
+        let l = light.0.as_vec4();
         let kernel = stress::gpu_solve(&mut gpu, &case.receivers, &light).unwrap();
-        let composed = run_composed(&gpu.context, &wgsl, &receivers, light_f32.to_array());
-        let l = V4::new(light_f32.x, light_f32.y, light_f32.z, light_f32.w);
+        let composed = run_composed(&gpu.context, &wgsl, &receivers, &light);
         for (i, s) in receivers.iter().enumerate() {
-            // The composed shader prepares the light in f32, as its twin
-            // `twin::reflection_point` does; the kernel gets it prepared on
-            // the host (`reference::reflection_point_f32`).
-            let own_twin = twin::reflection_point(V3::from(*s), l);
-            let (kernel_twin, kernel_twin_status) = reference::reflection_point_f32(*s, &light);
+            let [(c_normal, c_status), (p_normal, p_status)] = composed[i];
             let (k_normal, k_status) = kernel[i];
-            let (c_normal, c_status) = composed[i];
+            let what = format!("case {:?} receiver {s}", case.category);
             assert_eq!(
-                c_status,
-                own_twin.status.code() as u32,
-                "case {:?} receiver {s}: status against the twin",
-                case.category
+                p_status,
+                k_status.code() as u32,
+                "{what}: status against the kernel"
             );
+            // reflection_point prepares the light itself in f32, as its
+            // twin `twin::reflection_point` does.
+            let own_twin = twin::reflection_point(V3::from(*s), V4::new(l.x, l.y, l.z, l.w));
+            if c_status != own_twin.status.code() as u32 {
+                // As for the kernel (tests/gpu_vs_cpu.rs): only in the
+                // boundary band, where the status changes within 64
+                // rounding units of the inputs.
+                let c = stress::condition(s.as_dvec3(), &light).unwrap();
+                assert!(
+                    c.in_status_band,
+                    "{what}: status {c_status}, its twin's {:?}",
+                    own_twin.status
+                );
+                band += 1;
+            }
+            let (kernel_twin, kernel_twin_status) = reference::reflection_point_f32(*s, &light);
             if k_status != Status::Lit || kernel_twin_status != Status::Lit {
                 continue;
             }
             lit += 1;
             let bits = |v: Vec3| v.to_array().map(f32::to_bits);
             let k_eq = bits(k_normal.as_vec3()) == bits(kernel_twin);
-            let c_eq = bits(c_normal) == bits(Vec3::from(own_twin.normal));
-            kernel_equal += k_eq as usize;
-            composed_equal += c_eq as usize;
-            both += (k_eq && c_eq) as usize;
-            assert!(
-                !k_eq || c_eq,
-                "case {:?} receiver {s}: the kernel equals its twin bit for bit, the composed shader \
-                 gives {c_normal} against its twin's {:?}",
-                case.category,
-                Vec3::from(own_twin.normal)
+            let p_eq = bits(p_normal) == bits(kernel_twin);
+            assert_eq!(
+                bits(p_normal),
+                bits(k_normal.as_vec3()),
+                "{what}: the composed shader on the host-prepared light against the kernel"
             );
-            worst = worst.max(angle_between(c_normal.as_dvec3(), k_normal));
+            kernel_equal += k_eq as usize;
+            prepared_equal += p_eq as usize;
+            assert!(
+                !k_eq || p_eq,
+                "{what}: the kernel equals its twin {kernel_twin} bit for bit, the composed shader gives {p_normal}"
+            );
+            if c_status == 0 {
+                own_equal += (bits(c_normal) == bits(Vec3::from(own_twin.normal))) as usize;
+                worst = worst.max(angle_between(c_normal.as_dvec3(), k_normal));
+            }
         }
     }
     eprintln!(
-        "{lit} lit stress receivers: the kernel equals its f32 twin bit for bit on {kernel_equal}, \
-         the composed shader its own on {composed_equal} (both {both}); composed vs kernel at most \
-         {worst:e} rad"
+        "{lit} lit stress receivers; bit for bit with the kernel's f32 twin: the kernel {kernel_equal}, \
+         the composed shader on the host-prepared light {prepared_equal}; reflection_point (light \
+         prepared in f32 on the GPU) equals its own twin on {own_equal}, is within {worst:e} rad of \
+         the kernel, and has {band} status mismatches in the boundary band"
     );
     assert!(lit > 1000, "the suite needs lit receivers, got {lit}");
-    assert!(worst <= 1e-6, "composed vs kernel {worst:e} rad");
+    assert!(
+        worst <= MAX_F32_PREPARED_ANGLE,
+        "reflection_point vs kernel {worst:e} rad"
+    );
 }
+
+/// `reflection_point` with the light prepared in f32 on the GPU against the
+/// kernel (light prepared on the host in f64), over the stress suite's lit
+/// receivers: measured 1.8e-6 rad on lavapipe (light near the surface).
+const MAX_F32_PREPARED_ANGLE: f64 = 5e-6;

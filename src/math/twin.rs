@@ -36,6 +36,7 @@
 //! | `difference_of_products`, `cross_accurate`, `norm2_minus_one` | same names, same contract | exact with a fused multiply-add (Rust's `mul_add` is always fused) instead of 12-bit splits; `reflection_f64.wgsl` (which takes f64 receivers, f64 end to end) uses the same algorithms with WGSL's `fma`, which is exact where the driver fuses it |
 //! | `split_f32`, `two_sum` | none | the shader's way to exact products without a guaranteed fma; the twin does not need it |
 //! | `nan_f32` | none | [`Real::nan`] |
+//! | `prepared_light` | none | a [`PreparedLight`] made on the host ([`crate::math::reference::prepared_f32`]), which the WGSL function only assembles |
 //!
 //! The other WGSL files: `receiver_position` in `kernel.wgsl` has its f32
 //! twin in [`crate::grid::receiver_position`], and the kernel's world outputs
@@ -281,8 +282,8 @@ pub fn prepare_light<T: Real>(light: V4<T>) -> PreparedLight<T> {
 pub struct SigmaFrame<T> {
     /// S' × L' of the scaled S' and L', exact when S is nearly (anti)parallel to L.
     pub w: V3<T>,
-    /// |w|².
-    pub w2: T,
+    /// |w|² (`w_dot_w` in the WGSL too).
+    pub w_dot_w: T,
     /// |S'||L'| (1 + cos σ, sin σ); 0 only for σ = π exactly.
     pub h: (T, T),
 }
@@ -306,7 +307,7 @@ pub fn sigma_frame<T: Real>(s: V3<T>, light: &PreparedLight<T>) -> SigmaFrame<T>
     let hx = select(norms + c, w2 / (norms - c), c.lt(T::ZERO));
     SigmaFrame {
         w,
-        w2,
+        w_dot_w: w2,
         h: (hx, w2.sqrt()),
     }
 }

@@ -14,6 +14,7 @@
 //! | `struct Reflection { normal: vec3<f32>, status: u32 }` | its result: N (NaN unless lit) and the status |
 //! | `const STATUS_LIT`, `STATUS_SHADOWED`, `STATUS_INSIDE: u32` | 0, 1 and 2, the codes of [`Status`](crate::Status) |
 //! | `fn prepare_light(light: vec4<f32>) -> PreparedLight` | what depends on the light alone, once for many receivers |
+//! | `fn prepared_light(dir: vec3<f32>, u: vec3<f32>, terms: vec4<f32>) -> PreparedLight` | a light prepared on the host in f64, as the crate's kernel gets it: the fields of [`reference::prepared_f32`](crate::math::reference::prepared_f32) (`terms` = inv, one_minus_inv, tan_half_cap, one_minus_tan_half_cap); more accurate than `prepare_light` in f32 for a light near the surface |
 //! | `fn reflection_point_prepared(s: vec3<f32>, light: PreparedLight) -> Reflection` | `reflection_point` on a prepared light |
 //! | `fn receiver_status(s, light) -> u32`, `receiver_status_prepared(s, prepared) -> u32` | the status alone, without the solve |
 //! | `struct PreparedLight` | the prepared light (opaque: pass it on) |
@@ -98,10 +99,11 @@ pub const REFLECTION_F64_MODULE_WGSL: &str = concat!(
 /// assert!(module.functions.iter().any(|(_, f)| f.name.as_deref() == Some(REFLECTION_INTERFACE[0])));
 /// # Ok::<(), alhazen::Error>(())
 /// ```
-pub const REFLECTION_INTERFACE: [&str; 10] = [
+pub const REFLECTION_INTERFACE: [&str; 11] = [
     "reflection_point",
     "reflection_point_prepared",
     "prepare_light",
+    "prepared_light",
     "receiver_status",
     "receiver_status_prepared",
     "Reflection",
@@ -113,10 +115,11 @@ pub const REFLECTION_INTERFACE: [&str; 10] = [
 
 /// [`REFLECTION_INTERFACE`] of the f64 module: the same names with the
 /// suffix [`SUFFIX`](crate::shader::SUFFIX).
-pub const REFLECTION_F64_INTERFACE: [&str; 10] = [
+pub const REFLECTION_F64_INTERFACE: [&str; 11] = [
     "reflection_point_f64",
     "reflection_point_prepared_f64",
     "prepare_light_f64",
+    "prepared_light_f64",
     "receiver_status_f64",
     "receiver_status_prepared_f64",
     "Reflection_f64",
