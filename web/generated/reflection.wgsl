@@ -227,6 +227,15 @@ fn prepare_light(light: vec4<f32>) -> PreparedLight {
     return PreparedLight(dir, normalize(dir), light_terms(light));
 }
 
+// A light prepared on the host, as the crate's kernel receives it: `dir`
+// and `u` as above and the distance terms (1/d, 1 - 1/d, tan(alpha/2),
+// 1 - tan(alpha/2)) of `alhazen::math::reference::prepared_f32`, prepared in
+// f64 and rounded. It keeps the accuracy for a light just above the surface
+// that `prepare_light` in f32 loses.
+fn prepared_light(dir: vec3<f32>, u: vec3<f32>, terms: vec4<f32>) -> PreparedLight {
+    return PreparedLight(dir, u, BodyTerms(terms.x, terms.y, terms.z, terms.w, false));
+}
+
 // The angle sigma between S and the light as h = |S'| |L'| (1 + cos(sigma),
 // sin(sigma)) for the scaled S' and L': proportional to (cos(sigma/2),
 // sin(sigma/2)), which is all the shadow test needs (it is homogeneous in
@@ -235,8 +244,9 @@ fn prepare_light(light: vec4<f32>) -> PreparedLight {
 struct SigmaFrame {
     // S' x L', exact when S is nearly (anti)parallel to L.
     w: vec3<f32>,
-    // |w|^2.
-    w2: f32,
+    // |w|^2 (named without a final digit: naga's WGSL writer renames such
+    // struct members, which naga_oil refuses in a module).
+    w_dot_w: f32,
     // Unnormalised half-angle vector; 0 only for sigma = pi exactly.
     h: vec2<f32>,
 }
