@@ -295,6 +295,38 @@ fn missing_gpu_backend_exits_3_with_an_install_hint_and_auto_falls_back() {
     assert_eq!(npz_dtype(&out, "normal").unwrap(), "<f8");
 }
 
+/// A backend name that wgpu does not know in `WGPU_BACKEND` is an error
+/// that names it, for `auto` too, not a log line and no adapter.
+#[test]
+fn an_unknown_wgpu_backend_is_an_error_naming_it() {
+    let tmp = temp_dir("badbackend");
+    let dir = tmp.path().to_path_buf();
+    let input = points_file(&dir, &[DVec3::new(2.0, 0.0, 2.0)]);
+    let out = dir.join("out.npz");
+    for backend in ["gpu", "auto"] {
+        let run = alhazen()
+            .args([
+                "solve",
+                "--light",
+                "3,0,0",
+                "--backend",
+                backend,
+                "--points",
+            ])
+            .args([input.to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .env("WGPU_BACKEND", "vulkan, bogus")
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success(), "{backend}: {stderr}");
+        assert!(
+            stderr.contains("WGPU_BACKEND: unknown wgpu backend 'bogus'"),
+            "{backend}: {stderr}"
+        );
+        assert!(!out.exists());
+    }
+}
+
 /// `--backend auto` on a software adapter (lavapipe) runs the CPU backend
 /// and says so in one note; `--backend gpu` runs on the adapter. On a
 /// hardware GPU, `auto` runs the kernel and says nothing. The f64 backends
