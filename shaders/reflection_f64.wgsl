@@ -188,8 +188,7 @@ fn prepared_light_f64(dir: vec3<f64>, u: vec3<f64>, terms: vec4<f64>) -> Prepare
 struct SigmaFrame_f64 {
     // S' x L', exact when S is nearly (anti)parallel to L.
     w: vec3<f64>,
-    // |w|^2 (named without a final digit: naga's WGSL writer renames such
-    // struct members, which naga_oil refuses in a module).
+    // |w|^2 (no final digit in a member's name: see the header).
     w_dot_w: f64,
     // Unnormalised half-angle vector; 0 only for sigma = pi exactly.
     h: vec2<f64>,

@@ -4,6 +4,17 @@
 // (`kernel.wgsl`) is appended to it, and engines can prepend it to their own
 // shaders: it is exported as `alhazen::shader::REFLECTION_WGSL`. Its f64
 // version, `reflection_f64.wgsl`, is generated from it (src/shader/precision.rs).
+// As a naga_oil module it is `alhazen::reflection`
+// (`alhazen::shader::REFLECTION_MODULE_WGSL`: this text under
+// `#define_import_path`).
+//
+// Interface (`alhazen::shader::REFLECTION_INTERFACE`): `reflection_point`,
+// `reflection_point_prepared`, `prepare_light`, `prepared_light`,
+// `receiver_status`, `receiver_status_prepared`, the structs `Reflection`
+// and `PreparedLight`, and `STATUS_LIT`, `STATUS_SHADOWED`, `STATUS_INSIDE`.
+// Everything else here is internal and may change. Struct members must not
+// end in a digit: naga's WGSL writer would rename them, which naga_oil
+// refuses in a module.
 //
 // CPU twins: `src/math/twin.rs` has a function of the same name and the same
 // stages for every function here but `split_f32`, `two_sum` and `nan_f32`,
@@ -244,8 +255,7 @@ fn prepared_light(dir: vec3<f32>, u: vec3<f32>, terms: vec4<f32>) -> PreparedLig
 struct SigmaFrame {
     // S' x L', exact when S is nearly (anti)parallel to L.
     w: vec3<f32>,
-    // |w|^2 (named without a final digit: naga's WGSL writer renames such
-    // struct members, which naga_oil refuses in a module).
+    // |w|^2 (no final digit in a member's name: see the header).
     w_dot_w: f32,
     // Unnormalised half-angle vector; 0 only for sigma = pi exactly.
     h: vec2<f32>,
