@@ -4,7 +4,7 @@
 
 mod common;
 
-use alhazen::gpu::{download, download_pod, output_buffer};
+use alhazen::gpu::{download, download_pod};
 use alhazen::{Backend, GpuContext, GpuSolver, Kernel, Light, Output, ReceiverKind, Setup, Sphere};
 use alhazen::{Normals, Variant};
 use glam::DVec3;
@@ -82,12 +82,14 @@ fn the_async_kernel_and_the_readback_helpers_work_on_device_and_queue() {
         contents: bytemuck::cast_slice(&[7u32, 8, 9]),
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
     });
-    // The whole buffer, whatever its size (an empty output is padded).
-    let empty = output_buffer(device, Output::Mask, 0);
-    assert_eq!(
-        download(device, queue, &empty).unwrap().len() as u64,
-        empty.size()
-    );
+    // The whole buffer, whatever its size.
+    let odd = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("test odd buffer"),
+        size: 20,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    assert_eq!(download(device, queue, &odd).unwrap().len(), 20);
     assert_eq!(
         download_pod::<u32>(device, queue, &mask).unwrap(),
         [7, 8, 9]

@@ -14,7 +14,12 @@ use crate::gpu::device::DEFAULT_POLL_TIMEOUT;
 /// ```no_run
 /// # fn main() -> alhazen::Result<()> {
 /// let gpu = alhazen::GpuContext::new()?; // or your engine's device and queue
-/// let buffer = alhazen::gpu::output_buffer(&gpu.device, alhazen::Output::Mask, 4);
+/// let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+///     label: Some("my output"),
+///     size: 16,
+///     usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+///     mapped_at_creation: false,
+/// });
 /// let bytes = alhazen::gpu::download(&gpu.device, &gpu.queue, &buffer)?;
 /// assert_eq!(bytes.len(), 16);
 /// # Ok(())
@@ -68,7 +73,12 @@ pub fn download(
 /// ```no_run
 /// # fn main() -> alhazen::Result<()> {
 /// let gpu = alhazen::GpuContext::new()?;
-/// let buffer = alhazen::gpu::output_buffer(&gpu.device, alhazen::Output::Normal, 4);
+/// let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+///     label: Some("my normals"),
+///     size: 4 * 16,
+///     usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+///     mapped_at_creation: false,
+/// });
 /// let normals: Vec<[f32; 4]> = alhazen::gpu::download_pod(&gpu.device, &gpu.queue, &buffer)?;
 /// assert_eq!(normals.len(), 4);
 /// # Ok(())
