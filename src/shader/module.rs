@@ -179,3 +179,42 @@ pub fn reflection_module(
         ..Default::default()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shader::{SUFFIX, validate_wgsl};
+
+    /// The f64 interface is the f32 one with the suffix, and every item of
+    /// both is defined by its file (a function, a struct or a constant).
+    #[test]
+    fn the_interfaces_name_items_of_their_files() {
+        for (f32_name, f64_name) in REFLECTION_INTERFACE.iter().zip(REFLECTION_F64_INTERFACE) {
+            assert_eq!(format!("{f32_name}{SUFFIX}"), f64_name);
+        }
+        for precision in [Precision::F32, Precision::F64] {
+            let (text, path) = reflection_module_source(precision);
+            let body = text
+                .strip_prefix(&format!("#define_import_path {path}\n"))
+                .expect("the directive first");
+            let module = validate_wgsl(path, body).unwrap();
+            let items = match precision {
+                Precision::F32 => REFLECTION_INTERFACE,
+                Precision::F64 => REFLECTION_F64_INTERFACE,
+            };
+            for item in items {
+                let name = Some(item);
+                let defined = module
+                    .functions
+                    .iter()
+                    .any(|(_, f)| f.name.as_deref() == name)
+                    || module.types.iter().any(|(_, t)| t.name.as_deref() == name)
+                    || module
+                        .constants
+                        .iter()
+                        .any(|(_, c)| c.name.as_deref() == name);
+                assert!(defined, "{path}: `{item}` is not defined");
+            }
+        }
+    }
+}
