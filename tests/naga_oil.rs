@@ -199,19 +199,8 @@ fn run_composed(
         compilation_options: Default::default(),
         cache: None,
     });
-    let p = reference::prepared_f32(light);
-    let t = p.terms;
-    let uniform: [[f32; 4]; 4] = [
-        light.0.as_vec4().to_array(),
-        [p.dir.x, p.dir.y, p.dir.z, 0.0],
-        [p.u.x, p.u.y, p.u.z, 0.0],
-        [
-            t.inv,
-            t.one_minus_inv,
-            t.tan_half_cap,
-            t.one_minus_tan_half_cap,
-        ],
-    ];
+    let [dir, u, terms] = reference::prepared_light_uniform(light);
+    let uniform: [[f32; 4]; 4] = [light.0.as_vec4().to_array(), dir, u, terms];
     let probes: Vec<[f32; 4]> = receivers.iter().map(|s| [s.x, s.y, s.z, 0.0]).collect();
     let init = |label: &str, contents: &[u8], usage| {
         device.create_buffer_init(&wgpu::util::BufferInitDescriptor {

@@ -239,6 +239,34 @@ pub fn prepared_f32(light: &LocalLight) -> PreparedLight<f32> {
     prepared(&light.rounded_to_f32()).splat::<f32>()
 }
 
+/// [`prepared_f32`] as three `vec4<f32>` for a shader's uniform: `dir` and
+/// `u` in xyz (w = 0), then the distance terms (1/d, 1 − 1/d, tan(α/2),
+/// 1 − tan(α/2)). The WGSL module's `prepared_light(dir.xyz, u.xyz, terms)`
+/// turns them back into a `PreparedLight`, the light as the crate's kernel
+/// gets it (see `alhazen::shader::REFLECTION_INTERFACE`).
+///
+/// ```
+/// use alhazen::LocalLight;
+/// use glam::DVec4;
+/// let [dir, u, terms] = alhazen::math::reference::prepared_light_uniform(&LocalLight(DVec4::new(0.0, 0.0, 3.0, 1.0)));
+/// assert_eq!((dir, u), ([0.0, 0.0, 0.75, 0.0], [0.0, 0.0, 1.0, 0.0]));
+/// assert_eq!(terms[0], 1.0 / 3.0);
+/// ```
+pub fn prepared_light_uniform(light: &LocalLight) -> [[f32; 4]; 3] {
+    let p = prepared_f32(light);
+    let t = p.terms;
+    [
+        [p.dir.x, p.dir.y, p.dir.z, 0.0],
+        [p.u.x, p.u.y, p.u.z, 0.0],
+        [
+            t.inv,
+            t.one_minus_inv,
+            t.tan_half_cap,
+            t.one_minus_tan_half_cap,
+        ],
+    ]
+}
+
 /// The f32 twin of the crate's kernel for one receiver: what the GPU
 /// computes from the same f32 inputs, up to the few ulp of `inverseSqrt`
 /// and fused multiply-adds (see [`crate::math::twin`]).

@@ -14,7 +14,7 @@
 //! | `struct Reflection { normal: vec3<f32>, status: u32 }` | its result: N (NaN unless lit) and the status |
 //! | `const STATUS_LIT`, `STATUS_SHADOWED`, `STATUS_INSIDE: u32` | 0, 1 and 2, the codes of [`Status`](crate::Status) |
 //! | `fn prepare_light(light: vec4<f32>) -> PreparedLight` | what depends on the light alone, once for many receivers |
-//! | `fn prepared_light(dir: vec3<f32>, u: vec3<f32>, terms: vec4<f32>) -> PreparedLight` | a light prepared on the host in f64, as the crate's kernel gets it: the fields of [`reference::prepared_f32`](crate::math::reference::prepared_f32) (`terms` = inv, one_minus_inv, tan_half_cap, one_minus_tan_half_cap); more accurate than `prepare_light` in f32 for a light near the surface |
+//! | `fn prepared_light(dir: vec3<f32>, u: vec3<f32>, terms: vec4<f32>) -> PreparedLight` | a light prepared on the host in f64, as the crate's kernel gets it: the three `vec4<f32>` of [`prepared_light_uniform`](crate::math::reference::prepared_light_uniform); more accurate than `prepare_light` in f32 for a light near the surface |
 //! | `fn reflection_point_prepared(s: vec3<f32>, light: PreparedLight) -> Reflection` | `reflection_point` on a prepared light |
 //! | `fn receiver_status(s, light) -> u32`, `receiver_status_prepared(s, prepared) -> u32` | the status alone, without the solve |
 //! | `struct PreparedLight` | the prepared light (opaque: pass it on) |
