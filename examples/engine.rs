@@ -8,7 +8,10 @@
 //!    texture on the floor quad, with no copy and no readback;
 //! 2. the renderer's own camera shader prepends [`alhazen::shader::REFLECTION_WGSL`]
 //!    and calls `reflection_point` for the camera itself, which puts the point
-//!    light's glint on the ball exactly where the law of reflection says.
+//!    light's glint on the ball exactly where the law of reflection says;
+//! 3. a [`alhazen::GpuSolver`] made on the same device
+//!    ([`alhazen::GpuSolver::from_device`]) answers one query on the host:
+//!    where the camera sees the glint, printed in world coordinates.
 //!
 //! Only the final image is read back, to write the PNG.
 //!
@@ -24,8 +27,8 @@ use wgpu::util::DeviceExt;
 use alhazen::KernelBindings;
 use alhazen::gpu::PlaneGrid;
 use alhazen::{
-    Kernel, KernelParams, Light, MapTextures, Output, ReceiverKind, Setup, Sphere, Variant,
-    WorldPoint,
+    Backend, GpuSolver, Kernel, KernelParams, Light, MapTextures, Normals, Output, ReceiverKind,
+    Setup, Sphere, Variant, WorldPoint,
 };
 
 /// Floor grid resolution for the reflected-light texture.
@@ -226,6 +229,17 @@ fn main() -> Result<()> {
         floor: [FLOOR_HALF, FLOOR_RES as f32, 1.0, 0.0],
         size: [width, height, 0, 0],
     };
+    // 3. The convenience solver on our device, for one host-side query: the
+    // glint's world point, C + R·N for the camera as the receiver.
+    let mut solver = GpuSolver::from_device(device.clone(), queue.clone());
+    let solved = alhazen::solve(&setup, &[eye.as_dvec3()], Backend::Gpu, Some(&mut solver))?;
+    match (&solved.normals, solved.status[0]) {
+        (Normals::F32(n), 0) => {
+            let glint = sphere.centre + sphere.radius * Vec3::from(n[0]).as_dvec3();
+            println!("the camera sees the glint at {glint:.4}");
+        }
+        (_, status) => println!("the camera sees no glint (status {status})"),
+    }
     let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some("engine camera uniform"),
         contents: bytemuck::bytes_of(&camera),
