@@ -1,18 +1,28 @@
 """Past one machine: receivers in zarr, solved by dask workers, into zarr.
 
-The receivers are an (n, 3) float32 array in a zarr store, chunked by rows.
-``dask.array.map_blocks`` solves each chunk on a worker with that worker's
-own ``alhazen.Solver`` (opened once per worker process by a worker plugin,
-so the device and its pipelines stay warm from chunk to chunk), and the
-normals and statuses are stored into two more zarr arrays beside the input.
-Nothing but the task graph passes through the client.
+The receivers are an (n, 3) float32 or float64 array, ``STORE/points.zarr``,
+chunked by rows. ``dask.array.map_blocks`` solves each chunk on a worker
+with that worker's own ``alhazen.Solver`` (opened once per worker process by
+a worker plugin, so the device and its pipelines stay warm from chunk to
+chunk), and the normals and statuses are stored into ``STORE/normal.zarr``
+and ``STORE/status.zarr`` beside the input (replacing any there). While it
+solves, only the task graph passes through the client: the workers read the
+points from the store and write the results to it.
+
+The input is never written over. ``--generate N`` first makes N random
+receivers in a store that has no ``points.zarr`` yet, written from the
+client chunk by chunk (a way to try the example, not to feed a cluster);
+without ``--store`` the example does that in a temporary directory, with
+N = 4,000,000 unless told otherwise. With ``--store`` and no
+``--generate``, it solves the ``points.zarr`` already there, n rows, in its
+own chunks.
 
 With ``--check`` (the default) the stored results are compared, bit for bit,
 with one ``Solver.solve`` of the whole array in this process.
 
-    python python/examples/dask_solve.py [--n 4000000] [--chunk 1048576]
-        [--backend gpu|cpu|auto] [--workers 2] [--scheduler tcp://HOST:8786]
-        [--store DIR] [--no-check]
+    python python/examples/dask_solve.py [--store DIR] [--generate N]
+        [--chunk 1048576] [--backend gpu|cpu|auto] [--workers 2]
+        [--scheduler tcp://HOST:8786] [--no-check]
 
 Without ``--scheduler`` it starts a ``dask.distributed.LocalCluster`` of
 ``--workers`` processes; with one, it uses that cluster, whose workers must
@@ -68,9 +78,10 @@ def solve_block(block: npt.NDArray[np.float32]) -> npt.NDArray[Any]:
 
 def make_points(store: Path, n: int, chunk: int) -> None:
     """(n, 3) float32 receivers 0.5 to 6 radii from the unit sphere's
-    centre, written chunk by chunk into a zarr array."""
+    centre, written chunk by chunk into a new zarr array (zarr refuses to
+    replace one that exists)."""
     points = zarr.create_array(store=str(store / "points.zarr"), shape=(n, 3), chunks=(chunk, 3),
-                               dtype="float32", overwrite=True)
+                               dtype="float32", overwrite=False)
     rng = np.random.default_rng(1)
     for a in range(0, n, chunk):
         b = min(n, a + chunk)
@@ -79,11 +90,39 @@ def make_points(store: Path, n: int, chunk: int) -> None:
         points[a:b] = (d * rng.uniform(0.5, 6.0, size=(b - a, 1))).astype(np.float32)
 
 
+def open_points(store: Path, generate: int | None, chunk: int | None) -> int:
+    """The number of receivers in ``store/points.zarr``, made first with
+    ``generate`` rows in chunks of ``chunk`` (default 2**20) when that is
+    given; the input is never written over."""
+    path = store / "points.zarr"
+    if generate is None and chunk is not None:
+        raise SystemExit("--chunk: applies to --generate; a stored array is solved in its own chunks")
+    if generate is not None:
+        chunk = 1 << 20 if chunk is None else chunk
+        if generate < 1 or chunk < 1:
+            raise SystemExit("--generate and --chunk: expected positive numbers of rows")
+        if path.exists():
+            raise SystemExit(f"{path} exists: --generate writes only where there are no receivers yet "
+                             "(leave --generate out to solve that array)")
+        make_points(store, generate, chunk)
+    elif not path.exists():
+        raise SystemExit(f"{path}: no such array; write the receivers there (an (n, 3) float32 or "
+                         "float64 zarr array chunked by rows), or pass --generate N for N random ones")
+    points = zarr.open_array(str(path), mode="r")
+    shape = tuple(points.shape)
+    if len(shape) != 2 or shape[1] != 3 or shape[0] == 0 or points.dtype not in (np.float32, np.float64):
+        raise SystemExit(f"{path}: expected an (n, 3) float32 or float64 array with n > 0, "
+                         f"got shape {shape} of {points.dtype}")
+    return int(shape[0])
+
+
 def solve_zarr(store: Path, backend: str) -> float:
     """Solves ``store/points.zarr`` into ``normal.zarr`` and ``status.zarr``
     on the current client's workers; returns the wall time."""
     # (dask.array and distributed leave these functions unannotated.)
     points = da.from_zarr(str(store / "points.zarr"))  # type: ignore[no-untyped-call]
+    # One task per chunk of whole rows, as the store chunks its rows.
+    points = points.rechunk({1: -1})
     # The normals' dtype is the one Solver.solve gives on that backend.
     dtype = np.float32 if backend == "gpu" else np.float64
     t = time.perf_counter()
@@ -122,12 +161,18 @@ def check(store: Path, solver: alhazen.Solver) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--n", type=int, default=4_000_000)
-    ap.add_argument("--chunk", type=int, default=1 << 20, help="rows per zarr chunk and per task")
+    ap.add_argument("--store", type=Path,
+                    help="directory of the zarr arrays, whose points.zarr is solved as it is "
+                         "(default: a temporary one, with --generate receivers made in it)")
+    ap.add_argument("--generate", type=int, metavar="N",
+                    help="first make N random receivers in STORE/points.zarr, which must not exist "
+                         "(default without --store: 4000000)")
+    ap.add_argument("--chunk", type=int,
+                    help="rows per zarr chunk (and per task) of the receivers --generate makes "
+                         "(default 1048576); a stored array is solved in its own chunks")
     ap.add_argument("--backend", default="auto", choices=["gpu", "cpu", "auto"])
     ap.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes")
     ap.add_argument("--scheduler", help="address of a running dask scheduler, instead of a LocalCluster")
-    ap.add_argument("--store", type=Path, help="directory of the zarr arrays (default: a temporary one)")
     ap.add_argument("--no-check", dest="check", action="store_false",
                     help="skip the comparison with one Solver.solve in this process")
     args = ap.parse_args()
@@ -137,7 +182,8 @@ def main() -> None:
     local = alhazen.Solver(backend=cast(Backend, args.backend))
     with tempfile.TemporaryDirectory(prefix="alhazen-dask-") as tmp:
         store = args.store or Path(tmp)
-        make_points(store, args.n, args.chunk)
+        generate = 4_000_000 if args.store is None and args.generate is None else args.generate
+        n = open_points(store, generate, args.chunk)
         with contextlib.ExitStack() as stack:
             if args.scheduler:
                 address = args.scheduler
@@ -149,7 +195,7 @@ def main() -> None:
             client.register_plugin(SolverPlugin(local.backend), name=PLUGIN)
             wall = solve_zarr(store, local.backend)
             workers = len(client.scheduler_info()["workers"])
-            print(f"{args.n} receivers on {workers} workers ({local.backend}): {wall:.2f} s")
+            print(f"{n} receivers on {workers} workers ({local.backend}): {wall:.2f} s")
         if args.check:
             check(store, local)
 
