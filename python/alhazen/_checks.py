@@ -137,21 +137,29 @@ def sphere(value: Any) -> tuple[list[float], float]:
 def points(value: Any) -> npt.NDArray[Any]:
     """Receivers as an ndarray that the native side reads.
 
-    An ndarray of float32 or float64 is passed on in native byte order; one
-    of another dtype or shape is passed on unchanged, for the native side to
-    refuse with the command line's message. Other array-likes (lists) must
-    hold numbers and are converted to float64; an empty one is n = 0.
+    An ndarray of float32 or float64 is passed on in native byte order and
+    aligned (an unaligned one, e.g. from ``np.frombuffer`` at an odd offset,
+    is copied: the native side reads an array's rows where they lie, which
+    needs its elements aligned); one of another dtype or shape is passed on
+    unchanged, for the native side to refuse with the command line's
+    message. Other array-likes (lists) must hold numbers and are converted
+    to float64; an empty one is n = 0.
     """
     _refuse_masked(value, "points")
     if isinstance(value, np.ndarray):
-        if value.dtype.kind == "f" and not value.dtype.isnative:
+        array = value
+        if array.dtype.kind == "f" and not array.dtype.isnative:
             # The CLI reads big- and little-endian files alike.
-            return value.astype(value.dtype.newbyteorder("="))
-        return value
-    array = _numbers(value, "points", "an array of shape (n, 3)")
-    if array.shape == (0,):
-        return np.empty((0, 3))
-    return array.astype(np.float64, copy=False)
+            array = array.astype(array.dtype.newbyteorder("="))
+    else:
+        array = _numbers(value, "points", "an array of shape (n, 3)")
+        if array.shape == (0,):
+            return np.empty((0, 3))
+        array = array.astype(np.float64, copy=False)
+    if array.dtype.kind == "f" and not array.flags.aligned:
+        # (np.ascontiguousarray keeps a contiguous array unaligned.)
+        array = array.copy()
+    return array
 
 
 def resolution(value: Any) -> list[int] | None:

@@ -32,7 +32,8 @@ def _optional_number(value: Any, name: str) -> float | None:
 
 
 def _image(value: Any, name: str) -> np.ndarray:
-    """A (height, width, 3 or 4) float array as C-contiguous float32."""
+    """A (height, width, 3 or 4) float array as C-contiguous, aligned
+    float32 (the native side reads its pixels where they lie)."""
     if value is None or isinstance(value, (bool, str, bytes)):
         raise TypeError(f"{name}: expected a float array of shape (height, width, 3 or 4), got {type(value).__name__}")
     array = np.asarray(value)
@@ -42,7 +43,9 @@ def _image(value: Any, name: str) -> np.ndarray:
         )
     if array.ndim != 3 or array.shape[2] not in (3, 4):
         raise ValueError(f"{name}: expected shape (height, width, 3 or 4), got {array.shape}")
-    return np.ascontiguousarray(array, dtype=np.float32)
+    array = np.ascontiguousarray(array, dtype=np.float32)
+    # np.ascontiguousarray keeps a contiguous array unaligned.
+    return array if array.flags.aligned else array.copy()
 
 
 def _size(value: Any, name: str) -> tuple[int, int]:

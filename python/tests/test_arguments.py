@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 import alhazen
-from conftest import run_cli, same_bits
+from alhazen import _checks
+from conftest import run_cli, same_bits, scattered_points
 
 GOOD = np.array([[2.0, 0.0, 2.0], [0.0, 0.0, -3.0]])
 LIGHT = (0.0, 0.0, 3.0)
@@ -138,6 +139,34 @@ def test_a_bad_dtype_is_refused_before_the_outputs_are_made():
     huge = np.broadcast_to(np.zeros(3, dtype=np.int64), (10**10, 3))
     with pytest.raises(ValueError, match="^points: expected float32 or float64, found dtype '<i8'$"):
         solve_cpu(huge)
+
+
+# --- unaligned arrays are read as their aligned copies ---------------------------
+
+def unaligned(array: np.ndarray) -> np.ndarray:
+    """``array``'s values in a read-only array whose elements are not
+    aligned, as ``np.frombuffer`` gives from a buffer at an odd offset."""
+    raw = b"\0" + array.tobytes()
+    out = np.frombuffer(raw, dtype=array.dtype, offset=1).reshape(array.shape)
+    assert not out.flags.aligned and out.flags.c_contiguous
+    return out
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_an_unaligned_array_is_solved_as_its_aligned_copy(solver, dtype):
+    points = scattered_points(3000, seed=9).astype(dtype)
+    odd = unaligned(points)
+    # What reaches the native side is aligned (reading an unaligned one
+    # there would be undefined behaviour, however its results came out).
+    assert _checks.points(odd).flags.aligned and _checks.points(odd[::2]).flags.aligned
+    n, s = solver.solve(odd, LIGHT)
+    n0, s0 = solver.solve(points, LIGHT)
+    assert same_bits(n, n0) and same_bits(s, s0)
+    assert np.bincount(s0, minlength=3).min() > 0  # lit, shadowed and inside rows
+    # Strided and big-endian unaligned arrays too.
+    assert same_bits(solver.solve(odd[::2], LIGHT)[0], n0[::2])
+    swapped = unaligned(points.astype(points.dtype.newbyteorder(">")))
+    assert same_bits(solver.solve(swapped, LIGHT)[0], n0)
 
 
 # --- an empty list is n = 0 ---------------------------------------------------

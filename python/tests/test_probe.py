@@ -151,3 +151,15 @@ def test_photos_must_be_float_images() -> None:
         alhazen.ball(np.zeros((8, 16, 3), np.float32), True, FOCAL, (20, 20))
     with pytest.raises(ValueError, match="distance"):
         alhazen.ball(np.zeros((8, 16, 3), np.float32), 0.5, FOCAL, (20, 20))
+
+
+def test_unaligned_images_are_read_as_their_aligned_copies(env: np.ndarray) -> None:
+    def unaligned(image: np.ndarray) -> np.ndarray:
+        out = np.frombuffer(b"\0" + image.tobytes(), dtype=image.dtype, offset=1).reshape(image.shape)
+        assert not out.flags.aligned and out.flags.c_contiguous
+        return out
+
+    photo = alhazen.ball(env, 4.0, FOCAL, (200, 200))
+    assert same_bits(alhazen.ball(unaligned(env), 4.0, FOCAL, (200, 200)), photo)
+    mine = alhazen.unwrap(photo, BALL, FOCAL, (128, 64), backend="cpu")
+    assert same_bits(alhazen.unwrap(unaligned(photo), BALL, FOCAL, (128, 64), backend="cpu"), mine)
