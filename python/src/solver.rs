@@ -283,8 +283,8 @@ impl PySolver {
 
     /// The GPU kernel's time in the last solve on this Solver, in seconds
     /// (the sum over its passes, between their timestamps): `None` on the
-    /// CPU, before a solve, or without timestamp queries. What
-    /// `python/bench.py` divides the solve's wall time by.
+    /// CPU, before a solve, after one that failed, or without timestamp
+    /// queries. What `python/bench.py` divides the solve's wall time by.
     #[getter]
     fn _last_kernel_s(&self) -> Option<f64> {
         self.last_kernel
@@ -312,86 +312,54 @@ impl PySolver {
         precision: &str,
         solver: Option<&str>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyArray1<u8>>)> {
-        let precision = match precision {
-            "f32" => Precision::F32,
-            "f64" => Precision::F64,
-            other => {
-                return Err(PyValueError::new_err(format!(
-                    "precision must be \"f32\" or \"f64\", not {other:?}"
-                )));
-            }
-        };
-        if precision == Precision::F64 && !self.f64 {
-            return Err(PyRuntimeError::new_err(format!(
-                "the GPU adapter lacks SHADER_F64, which precision=\"f64\" on the GPU needs ({}); \
-                 use backend=\"cpu\" for the f64 reference",
-                self.adapter
-            )));
-        }
-        let sphere = Sphere::new(DVec3::from_array(centre), radius).map_err(py_err)?;
-        let light = DVec3::from_array(light);
-        let light = if directional {
-            Light::Directional(light)
-        } else {
-            Light::Point(light)
-        };
-        let setup = Setup::new(sphere, light).map_err(py_err)?;
+        // A solve that fails leaves no kernel time of an earlier one.
+        *self
+            .last_kernel
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner) = None;
+        let precision = self.precision(precision)?;
+        let setup = problem(light, centre, radius, directional)?;
         let solver = self.root_finder(&setup, solver)?;
-        let array = points
-            .cast::<PyUntypedArray>()
-            .map_err(|_| PyValueError::new_err("points: expected a numpy array"))?;
-        let shape: Vec<u64> = array.shape().iter().map(|&d| d as u64).collect();
-        let n = check_shape(Path::new(POINTS), &shape).map_err(py_err)? as usize;
-        let input = if let Ok(a) = array.cast::<PyArray2<f32>>() {
-            Input::F32(a)
-        } else if let Ok(a) = array.cast::<PyArray2<f64>>() {
-            Input::F64(a)
-        } else {
-            // The numpy type string, e.g. '<i8', as the CLI names it.
-            let type_str: String = array.dtype().getattr("str")?.extract()?;
-            return Err(py_err(dtype_error(Path::new(POINTS), &type_str)));
-        };
-        let f32_normals = self.backend == Backend::Gpu && precision == Precision::F32;
-        let status = zeros::<u8, 1>(py, [n])?;
-        let normal = if f32_normals {
-            zeros::<f32, 2>(py, [n, 3])?.into_any()
-        } else {
-            zeros::<f64, 2>(py, [n, 3])?.into_any()
-        };
-        let mut status_rw = status.try_readwrite().map_err(borrowed)?;
-        let (mut f32_rw, mut f64_rw);
-        let out = if f32_normals {
-            f32_rw = normal
-                .cast::<PyArray2<f32>>()?
-                .try_readwrite()
-                .map_err(borrowed)?;
-            NormalsOut::F32(f32_rw.as_slice_mut().map_err(borrowed)?)
-        } else {
-            f64_rw = normal
-                .cast::<PyArray2<f64>>()?
-                .try_readwrite()
-                .map_err(borrowed)?;
-            NormalsOut::F64(f64_rw.as_slice_mut().map_err(borrowed)?)
-        };
-        let status_out = status_rw.as_slice_mut().map_err(borrowed)?;
+        let (n, input) = input(points)?;
         let job = Job {
             setup: &setup,
             precision,
             solver,
         };
-        match input {
-            Input::F32(a) => {
-                let rows = a.try_readonly().map_err(borrowed)?;
-                self.solve_rows(py, &job, &rows.as_array(), out, status_out)?;
-            }
-            Input::F64(a) => {
-                let rows = a.try_readonly().map_err(borrowed)?;
-                self.solve_rows(py, &job, &rows.as_array(), out, status_out)?;
-            }
-        }
-        drop(status_rw);
-        Ok((normal, status))
+        self.solve_input(py, &job, input, n)
     }
+}
+
+/// The sphere and the light of one solve, checked by the library.
+fn problem(light: [f64; 3], centre: [f64; 3], radius: f64, directional: bool) -> PyResult<Setup> {
+    let sphere = Sphere::new(DVec3::from_array(centre), radius).map_err(py_err)?;
+    let light = DVec3::from_array(light);
+    let light = if directional {
+        Light::Directional(light)
+    } else {
+        Light::Point(light)
+    };
+    Setup::new(sphere, light).map_err(py_err)
+}
+
+/// The number of rows of `points` and the array itself, float32 or
+/// float64, with the CLI's messages for another shape or dtype.
+fn input<'a, 'py>(points: &'a Bound<'py, PyAny>) -> PyResult<(usize, Input<'a, 'py>)> {
+    let array = points
+        .cast::<PyUntypedArray>()
+        .map_err(|_| PyValueError::new_err("points: expected a numpy array"))?;
+    let shape: Vec<u64> = array.shape().iter().map(|&d| d as u64).collect();
+    let n = check_shape(Path::new(POINTS), &shape).map_err(py_err)? as usize;
+    let input = if let Ok(a) = points.cast::<PyArray2<f32>>() {
+        Input::F32(a)
+    } else if let Ok(a) = points.cast::<PyArray2<f64>>() {
+        Input::F64(a)
+    } else {
+        // The numpy type string, e.g. '<i8', as the CLI names it.
+        let type_str: String = array.dtype().getattr("str")?.extract()?;
+        return Err(py_err(dtype_error(Path::new(POINTS), &type_str)));
+    };
+    Ok((n, input))
 }
 
 /// What one solve solves: the problem, the precision and the root finder.
@@ -442,6 +410,75 @@ impl PySolver {
             )));
         }
         Ok(solver)
+    }
+
+    /// The precision named `name`, refused in f64 on a GPU without
+    /// `SHADER_F64`.
+    fn precision(&self, name: &str) -> PyResult<Precision> {
+        let precision = match name {
+            "f32" => Precision::F32,
+            "f64" => Precision::F64,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "precision must be \"f32\" or \"f64\", not {other:?}"
+                )));
+            }
+        };
+        if precision == Precision::F64 && !self.f64 {
+            return Err(PyRuntimeError::new_err(format!(
+                "the GPU adapter lacks SHADER_F64, which precision=\"f64\" on the GPU needs ({}); \
+                 use backend=\"cpu\" for the f64 reference",
+                self.adapter
+            )));
+        }
+        Ok(precision)
+    }
+
+    /// Solves the `n` rows of `input` into new numpy outputs, returned as
+    /// `(normal, status)`: float32 normals from the GPU in f32, float64
+    /// otherwise.
+    fn solve_input<'py>(
+        &self,
+        py: Python<'py>,
+        job: &Job<'_>,
+        input: Input<'_, 'py>,
+        n: usize,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyArray1<u8>>)> {
+        let f32_normals = self.backend == Backend::Gpu && job.precision == Precision::F32;
+        let status = zeros::<u8, 1>(py, [n])?;
+        let normal = if f32_normals {
+            zeros::<f32, 2>(py, [n, 3])?.into_any()
+        } else {
+            zeros::<f64, 2>(py, [n, 3])?.into_any()
+        };
+        let mut status_rw = status.try_readwrite().map_err(borrowed)?;
+        let (mut f32_rw, mut f64_rw);
+        let out = if f32_normals {
+            f32_rw = normal
+                .cast::<PyArray2<f32>>()?
+                .try_readwrite()
+                .map_err(borrowed)?;
+            NormalsOut::F32(f32_rw.as_slice_mut().map_err(borrowed)?)
+        } else {
+            f64_rw = normal
+                .cast::<PyArray2<f64>>()?
+                .try_readwrite()
+                .map_err(borrowed)?;
+            NormalsOut::F64(f64_rw.as_slice_mut().map_err(borrowed)?)
+        };
+        let status_out = status_rw.as_slice_mut().map_err(borrowed)?;
+        match input {
+            Input::F32(a) => {
+                let rows = a.try_readonly().map_err(borrowed)?;
+                self.solve_rows(py, job, &rows.as_array(), out, status_out)?;
+            }
+            Input::F64(a) => {
+                let rows = a.try_readonly().map_err(borrowed)?;
+                self.solve_rows(py, job, &rows.as_array(), out, status_out)?;
+            }
+        }
+        drop(status_rw);
+        Ok((normal, status))
     }
 
     /// Checks every row, as `alhazen solve` does before solving, then

@@ -139,6 +139,18 @@ def test_the_last_solves_kernel_time(gpu_solver, cpu_solver):
     assert cpu_solver._native._last_kernel_s is None
 
 
+def test_a_failed_solve_leaves_no_kernel_time(gpu_solver):
+    """A solve that fails does not leave the kernel time of the one before
+    it for python/bench.py to divide by."""
+    points = scattered_points(200_000, seed=7).astype(np.float32)
+    gpu_solver.solve(points, LIGHT)
+    before = gpu_solver._native._last_kernel_s  # a time where the adapter has timestamp queries
+    points[123] = np.nan
+    with pytest.raises(ValueError, match="points"):
+        gpu_solver.solve(points, LIGHT)
+    assert gpu_solver._native._last_kernel_s is None, before
+
+
 def test_render_on_a_solver_writes_into_out(cpu_solver, tmp_path):
     result = cpu_solver.render(text=SCENE, out=tmp_path / "maps")
     written = sorted(p.name for p in (tmp_path / "maps").iterdir())
