@@ -173,9 +173,10 @@ fn prepare_light_f64(light: vec4<f64>) -> PreparedLight_f64 {
 
 // A light prepared on the host, as the crate's kernel receives it: `dir`
 // and `u` as above and the distance terms (1/d, 1 - 1/d, tan(alpha/2),
-// 1 - tan(alpha/2)) of `alhazen::math::reference::prepared_f32`, prepared in
-// f64 and rounded. It keeps the accuracy for a light just above the surface
-// that `prepare_light_f64` in f64 loses.
+// 1 - tan(alpha/2)). For the f64 kernel the host prepares them in f64 and
+// rounds them (`alhazen::math::reference::prepared_light_uniform`), which
+// keeps the accuracy for a light just above the surface that
+// `prepare_light_f64` in f64 loses.
 fn prepared_light_f64(dir: vec3<f64>, u: vec3<f64>, terms: vec4<f64>) -> PreparedLight_f64 {
     return PreparedLight_f64(dir, u, BodyTerms_f64(terms.x, terms.y, terms.z, terms.w, false));
 }

@@ -91,10 +91,11 @@
 //!    [`gpu`] module docs; [`gpu::receivers_buffer`] and
 //!    [`gpu::output_buffer`] create them with the right usages.
 //! 4. **Record.** [`Kernel::record`] adds one compute pass to your encoder.
-//!    It never submits, never blocks, and keeps no global state. An engine
-//!    that dispatches every frame binds its buffers once ([`Kernel::bind`])
-//!    and dispatches the [`KernelBindGroup`] into its own compute pass,
-//!    which writes the parameters through the queue and creates nothing. World
+//!    It never submits, never waits for the GPU, and keeps no global state.
+//!    An engine that dispatches every frame binds its buffers once
+//!    ([`Kernel::bind`]) and dispatches the [`KernelBindGroup`] into its own
+//!    compute pass, which writes the parameters through the queue and makes
+//!    no buffer or bind group of its own. World
 //!    points ([`WorldPoint`]) become sphere-local ([`LocalPoint`]) through
 //!    [`Sphere::local`] in f64 first; the receivers buffer takes only the
 //!    local type.

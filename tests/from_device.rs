@@ -82,14 +82,32 @@ fn the_async_kernel_and_the_readback_helpers_work_on_device_and_queue() {
         contents: bytemuck::cast_slice(&[7u32, 8, 9]),
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
     });
-    // The whole buffer, whatever its size.
-    let odd = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("test odd buffer"),
+    // The whole buffer, 20 bytes (not a whole number of vec4).
+    let twenty = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("test 20-byte buffer"),
         size: 20,
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
         mapped_at_creation: false,
     });
-    assert_eq!(download(device, queue, &odd).unwrap().len(), 20);
+    assert_eq!(download(device, queue, &twenty).unwrap().len(), 20);
+    // What wgpu cannot copy is an error, not a validation panic: a size
+    // that is not a multiple of 4, and a buffer without COPY_SRC.
+    let odd = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("test 6-byte buffer"),
+        size: 6,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let e = download(device, queue, &odd).unwrap_err();
+    assert!(e.to_string().contains("6 bytes"), "{e}");
+    let no_copy = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("test buffer without COPY_SRC"),
+        size: 16,
+        usage: wgpu::BufferUsages::STORAGE,
+        mapped_at_creation: false,
+    });
+    let e = download(device, queue, &no_copy).unwrap_err();
+    assert!(e.to_string().contains("COPY_SRC"), "{e}");
     assert_eq!(
         download_pod::<u32>(device, queue, &mask).unwrap(),
         [7, 8, 9]

@@ -370,6 +370,12 @@ fn the_gpu_solver_reads_packed_normals_back() {
             lit += 1;
             assert!(angle_between(*n, p) <= PACKED_NORMAL_BOUND);
         }
+        // NaN exactly where not lit, as the unpacked normals.
+        assert_eq!(p.is_nan(), *m != 0, "{p} with status {m}");
     }
     assert!(lit > 1000, "{lit} lit");
+    assert!(
+        lit < local.len(),
+        "no receiver is unlit: the NaN check is empty"
+    );
 }

@@ -34,7 +34,9 @@ struct Bound {
 /// variant has, offset alignment, ranges, at least one element per binding,
 /// buffer usages) is checked when it is made; a dispatch checks only that
 /// the bindings hold its receivers and that its light is the kind the
-/// pipeline was compiled for, and creates nothing on the device.
+/// pipeline was compiled for, and makes no buffer or bind group (the
+/// queue's write of the parameters stages their bytes, as every
+/// `Queue::write_buffer` does).
 #[derive(Debug)]
 pub struct KernelBindGroup {
     label: String,

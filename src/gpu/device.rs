@@ -193,7 +193,12 @@ pub(crate) fn request_adapter(backends: wgpu::Backends) -> Result<wgpu::Adapter>
 }
 
 fn backend_names(backends: wgpu::Backends) -> String {
-    let names: Vec<&str> = backends.iter_names().map(|(name, _)| name).collect();
+    // wgpu's own names ("vulkan", "metal", …), as WGPU_BACKEND takes them.
+    let names: Vec<&str> = wgpu::Backend::ALL
+        .into_iter()
+        .filter(|&b| backends.contains(b.into()))
+        .map(wgpu::Backend::to_str)
+        .collect();
     if names.is_empty() {
         "(no backend)".into()
     } else {

@@ -60,12 +60,17 @@ impl OutputData {
     }
 
     /// The normals in f64: widened exactly from f32, the f64 ones of an f64
-    /// end-to-end run, or the packed ones decoded (unit vectors, also where
-    /// not lit).
+    /// end-to-end run, or the packed ones decoded. Packed normals carry no
+    /// NaN: they decode to NaN where the run also has the mask and the
+    /// receiver is not lit, and to unit vectors everywhere without it.
     pub fn normals(&self) -> Vec<DVec3> {
         if !self.packed_normal.is_empty() {
-            let unpack = |&p: &u32| glam::Vec3::from(unpack_normal(p)).as_dvec3();
-            return self.packed_normal.iter().map(unpack).collect();
+            let lit = |k: usize| self.mask.get(k).is_none_or(|&m| m == Status::Lit as u32);
+            let unpack = |(k, &p): (usize, &u32)| match lit(k) {
+                true => glam::Vec3::from(unpack_normal(p)).as_dvec3(),
+                false => DVec3::NAN,
+            };
+            return self.packed_normal.iter().enumerate().map(unpack).collect();
         }
         if !self.wide.normal.is_empty() {
             return self

@@ -4,7 +4,9 @@
 //! [`Kernel`] is the embedding API. It is built on a `wgpu::Device` that the
 //! caller owns and records dispatches into the caller's `CommandEncoder`,
 //! reading receivers from and writing results to the caller's buffers. It
-//! never submits, never blocks and holds no global state. Readback and tiling
+//! never submits, never waits for the GPU and holds no global state (the
+//! validation of its bind group is read from an error scope, which wgpu's
+//! native backends answer at once). Readback and tiling
 //! over many receivers are a convenience layer on top, in `runner.rs`
 //! ([`GpuSolver`](crate::GpuSolver)). The buffer layouts are in the
 //! [`crate::gpu`] module docs.
@@ -94,6 +96,14 @@ pub(crate) fn output_index(output: Output) -> usize {
 }
 
 /// A compiled kernel variant on a caller's device.
+///
+/// Receiver `i` of a dispatch is the `i`-th row of the receivers buffer
+/// (points), or a receiver the shader generates (grids: column
+/// `i % width` of row `first_row + i / width`); the grids' geometry and the
+/// environment map's longitude and latitude are in
+/// [the `gpu` module's grid conventions](crate::gpu#grid-conventions), and
+/// [`grid::receiver_position`](crate::grid::receiver_position) is their
+/// CPU twin.
 #[derive(Debug)]
 pub struct Kernel {
     variant: Variant,

@@ -19,7 +19,7 @@
 //!
 //! | binding | name            | element            | stride | content |
 //! |---------|-----------------|--------------------|--------|---------|
-//! | 0       | params          | [`KernelParams`](crate::KernelParams) | 160    | uniform |
+//! | 0       | params          | WGSL `Params`      | 160    | uniform, written from [`KernelParams`](crate::KernelParams) ([`KernelParams::uniform_size`](crate::KernelParams::uniform_size)) |
 //! | 1       | receivers       | `vec4<f32>`        | 16     | sphere-local S in xyz, w ignored (points mode) |
 //! | 1       | grid_table      | `vec2<f32>`        | 8      | (cos, sin) of each column's longitude, then of each row's latitude (environment grid) |
 //! | 2       | out_normal      | `vec4<f32>`        | 16     | N in xyz (NaN unless lit), w = 0 |

@@ -41,6 +41,8 @@ pub fn pack_normal(n: [f32; 3]) -> u32 {
     } else {
         (px, py)
     };
-    let snorm = |v: f32| ((v.clamp(-1.0, 1.0) * 32767.0).round() as i16 as u16) as u32;
+    // WGSL's pack2x16snorm: ⌊0.5 + 32767 · clamp(v, −1, 1)⌋ (not Rust's
+    // round, which takes negative halves away from zero).
+    let snorm = |v: f32| ((0.5 + 32767.0 * v.clamp(-1.0, 1.0)).floor() as i16 as u16) as u32;
     snorm(fx) | (snorm(fy) << 16)
 }

@@ -9,7 +9,7 @@ use bytemuck::{Pod, Zeroable};
 use glam::DVec3;
 
 use crate::error::Result;
-use crate::math::reference::{self, prepared_f32};
+use crate::math::reference;
 use crate::problem::{LocalLight, Setup, Sphere, WorldPoint};
 use crate::shader::variant::Precision;
 
@@ -311,17 +311,8 @@ impl KernelParams {
             t.tan_half_cap,
             t.one_minus_tan_half_cap,
         ];
-        let p = prepared_f32(light);
-        let t = p.terms;
         self.light = light.to_f32();
-        self.light_dir = [p.dir.x, p.dir.y, p.dir.z, 0.0];
-        self.light_u = [p.u.x, p.u.y, p.u.z, 0.0];
-        self.light_terms = [
-            t.inv,
-            t.one_minus_inv,
-            t.tan_half_cap,
-            t.one_minus_tan_half_cap,
-        ];
+        [self.light_dir, self.light_u, self.light_terms] = reference::prepared_light_uniform(light);
     }
 
     /// Bytes of the kernel's uniform (`struct Params`) in `precision`: 160

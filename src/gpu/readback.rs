@@ -9,7 +9,9 @@ use crate::gpu::device::DEFAULT_POLL_TIMEOUT;
 /// Copies a whole `COPY_SRC` buffer back to the host: one copy into a new
 /// staging buffer, one submit on `queue`, and a blocking wait of at most
 /// [`DEFAULT_POLL_TIMEOUT`]. The bytes are the buffer's as the GPU left them
-/// after the work submitted before.
+/// after the work submitted before. A buffer without `COPY_SRC`, or whose
+/// size is not a multiple of [`wgpu::COPY_BUFFER_ALIGNMENT`] (which wgpu
+/// cannot copy), is an [`Error::Readback`].
 ///
 /// ```no_run
 /// # fn main() -> alhazen::Result<()> {
@@ -31,9 +33,20 @@ pub fn download(
     buffer: &wgpu::Buffer,
 ) -> Result<Vec<u8>> {
     let size = buffer.size();
+    if !buffer.usage().contains(wgpu::BufferUsages::COPY_SRC) {
+        return Err(Error::Readback(
+            "the buffer has no COPY_SRC usage, so it cannot be copied back".into(),
+        ));
+    }
+    if !size.is_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT) {
+        return Err(Error::Readback(format!(
+            "the buffer's size, {size} bytes, is not a multiple of {}, so it cannot be copied back",
+            wgpu::COPY_BUFFER_ALIGNMENT
+        )));
+    }
     let stage = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("alhazen download"),
-        size: size.next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT),
+        size,
         usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });

@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use crate::error::{Error, Result};
 use crate::gpu::device::GpuContext;
 use crate::gpu::job::{Job, OutputData, RunStats, Tile, check_job};
-use crate::gpu::kernel::{Kernel, MAX_WORKGROUPS_PER_DIMENSION};
+use crate::gpu::kernel::{Kernel, MAX_WORKGROUPS_PER_DIMENSION, output_index};
 use crate::gpu::params::KernelParams;
 use crate::gpu::slots::{InFlight, ReadLayout, ReadTile, Slot};
 use crate::shader::variant::{Output, Precision, ReceiverKind, Variant};
@@ -102,7 +102,7 @@ pub(crate) struct TileBytes<'a> {
 impl TileBytes<'_> {
     /// The bytes of `output` (empty if the variant lacks it).
     pub fn output(&self, output: Output) -> &[u8] {
-        let i = Output::ALL.iter().position(|&o| o == output).unwrap_or(0);
+        let i = output_index(output);
         match self.layout.range(i, self.count as u64) {
             Some(r) => &self.bytes[r.start as usize..r.end as usize],
             None => &[],
@@ -272,7 +272,8 @@ impl GpuSolver {
 
     /// Receivers per tile of a run of `total` receivers of `variant` on
     /// grids of `width` columns: within the binding limit at the variant's
-    /// widest stride and [`GpuSolver::tile_receivers`], and cut so that a
+    /// widest stride, the buffer limit for the readback of all its outputs
+    /// and [`GpuSolver::tile_receivers`], and cut so that a
     /// large run has several tiles in flight; whole rows for grids.
     pub fn tile_len(&self, variant: &Variant, width: u32, total: u64) -> u64 {
         let limits = self.context.device.limits();
@@ -288,6 +289,7 @@ impl GpuSolver {
             .max()
             .unwrap_or(16);
         let cap = (max_binding / stride)
+            .min(ReadLayout::max_capacity(variant, limits.max_buffer_size))
             .min(self.tile_receivers as u64)
             .min(MAX_TILE_RECEIVERS as u64)
             .max(1);

@@ -64,6 +64,16 @@ impl ReadLayout {
         }
     }
 
+    /// The most receivers per tile whose layout fits in a buffer of
+    /// `max_size` bytes: every region but the first adds its receivers'
+    /// bytes and at most `REGION_ALIGN` of rounding.
+    pub(crate) fn max_capacity(variant: &Variant, max_size: u64) -> u64 {
+        let outputs = Output::ALL.iter().filter(|&&o| variant.has(o));
+        let stride: u64 = outputs.clone().map(|&o| variant.stride(o)).sum();
+        let regions = 1 + outputs.count() as u64;
+        max_size.saturating_sub(regions * REGION_ALIGN) / stride.max(1)
+    }
+
     /// The byte range of output `i` for a tile of `count` receivers.
     pub(crate) fn range(&self, i: usize, count: u64) -> Option<std::ops::Range<u64>> {
         self.offsets[i].map(|o| o..o + count * self.strides[i])
@@ -457,5 +467,33 @@ fn settle(ctx: &GpuContext, wait: &MapWait) -> Result<()> {
     match wait.get() {
         Some(r) => r.clone().map_err(|e| Error::Readback(e.to_string())),
         None => Err(Error::Readback("a buffer map did not complete".into())),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_largest_readback_fits_its_limit() {
+        let every = Output::ALL;
+        for precision in [Precision::F32, Precision::F64] {
+            for outputs in [&every[..1], &every[1..2], &every[..]] {
+                let variant = Variant::new(ReceiverKind::Points, outputs)
+                    .unwrap()
+                    .with_precision(precision);
+                for max in [1 << 20, 256 << 20, (1 << 30) + 17] {
+                    let cap = ReadLayout::max_capacity(&variant, max);
+                    assert!(
+                        ReadLayout::new(&variant, cap).size <= max,
+                        "{variant:?} {max}"
+                    );
+                    assert!(
+                        ReadLayout::new(&variant, cap + 128).size > max,
+                        "{variant:?} {max}"
+                    );
+                }
+            }
+        }
     }
 }

@@ -17,7 +17,10 @@
 //! entry when it does not.
 //!
 //! On systems or file systems without `flock` the lock is not taken and no
-//! sweeper can take it either, so nothing is swept there.
+//! sweeper can take it either, so nothing is swept there. Linux's NFS client
+//! emulates `flock` with POSIX record locks, which belong to a process, not
+//! to an open file: there a sweep in the same process as a live run could
+//! take that run's lock; output directories on NFS are not tested.
 
 use std::fs::File;
 use std::path::Path;

@@ -297,8 +297,8 @@ pub struct Variant {
 /// The storage-texture formats of a texture-output variant: texel (col,
 /// row) of each map is grid receiver (col, row). The normal is N in rgb
 /// (NaN unless lit) with a = 0; the irradiance is in r (0 unless lit), with
-/// g = b = 0 and a = 1; the mask is an `r32uint` texture of statuses (0
-/// lit, 1 shadowed, 2 inside).
+/// g = b = 0 and a = 1; the mask is an `r32uint` texture of status codes
+/// ([`Status`](crate::Status)).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum MapTextures {
     /// `rgba16float` normal and irradiance (the format rounds to 11

@@ -240,9 +240,10 @@ fn prepare_light(light: vec4<f32>) -> PreparedLight {
 
 // A light prepared on the host, as the crate's kernel receives it: `dir`
 // and `u` as above and the distance terms (1/d, 1 - 1/d, tan(alpha/2),
-// 1 - tan(alpha/2)) of `alhazen::math::reference::prepared_f32`, prepared in
-// f64 and rounded. It keeps the accuracy for a light just above the surface
-// that `prepare_light` in f32 loses.
+// 1 - tan(alpha/2)). For the f32 kernel the host prepares them in f64 and
+// rounds them (`alhazen::math::reference::prepared_light_uniform`), which
+// keeps the accuracy for a light just above the surface that
+// `prepare_light` in f32 loses.
 fn prepared_light(dir: vec3<f32>, u: vec3<f32>, terms: vec4<f32>) -> PreparedLight {
     return PreparedLight(dir, u, BodyTerms(terms.x, terms.y, terms.z, terms.w, false));
 }
