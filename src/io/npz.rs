@@ -212,10 +212,16 @@ pub fn write_npz(path: &Path, live: &Arc<LiveFiles>, arrays: Vec<NpyStream>) -> 
         .map_err(err)?;
     write_atomic(path, live, |w| {
         let mut zip = Zip::new(w);
-        for (name, temp, _held) in &finished {
-            let size = std::fs::metadata(temp)?.len();
+        // Each array is read back through the handle that holds its lock
+        // (a second handle could not read a file locked on Windows, where
+        // the lock is mandatory); it shares the writer's offset, so it
+        // seeks back to the start.
+        for (name, _temp, (lock, _listed)) in &finished {
+            let mut file: &File = lock;
+            let size = file.metadata()?.len();
             zip.start(name, size, false)?;
-            std::io::copy(&mut File::open(temp)?, &mut zip)?;
+            file.seek(std::io::SeekFrom::Start(0))?;
+            std::io::copy(&mut file, &mut zip)?;
         }
         zip.finish()
     })
