@@ -8,6 +8,7 @@ use rayon::prelude::*;
 
 use crate::error::Result;
 use crate::gpu::GpuSolver;
+use crate::gpu::packed::unpack_normal;
 use crate::gpu::params::local_f32x4;
 use crate::gpu::runner::{TileBytes, UploadRows};
 use crate::grid::Band;
@@ -23,6 +24,7 @@ pub struct GpuBands<'a> {
     gpu: &'a mut GpuSolver,
     solver: Solver,
     precision: Precision,
+    packed_normals: bool,
     /// GPU time between the kernel passes' timestamps, summed; `None`
     /// without timestamp queries or before any band.
     pub kernel_time: Option<Duration>,
@@ -37,6 +39,7 @@ impl<'a> GpuBands<'a> {
             gpu,
             solver,
             precision: Precision::F32,
+            packed_normals: false,
             kernel_time: None,
             wall_time: Duration::ZERO,
         }
@@ -50,6 +53,14 @@ impl GpuBands<'_> {
         self.precision = precision;
         self
     }
+
+    /// The same bands with normals packed into 4 bytes
+    /// ([`Variant::with_packed_normals`]), decoded on the host (NaN where
+    /// the receiver is not lit, as unpacked normals are).
+    pub fn with_packed_normals(mut self) -> Self {
+        self.packed_normals = true;
+        self
+    }
 }
 
 impl BandSolver for GpuBands<'_> {
@@ -59,10 +70,13 @@ impl BandSolver for GpuBands<'_> {
         light: &BandLight,
         wanted: Wanted,
     ) -> Result<BandResults> {
-        let variant = Variant::new(band.kind, &wanted.outputs())?
+        let mut variant = Variant::new(band.kind, &wanted.outputs())?
             .with_light(LightKind::of(&light.light))
             .with_solver(self.solver)
             .with_precision(self.precision);
+        if self.packed_normals {
+            variant = variant.with_packed_normals();
+        }
         let n = band.len();
         let mut r = BandResults {
             status: Vec::with_capacity(n),
@@ -85,7 +99,8 @@ impl BandSolver for GpuBands<'_> {
             }
             Ok(())
         };
-        let mut read = |tile: TileBytes<'_>| read_tile(&tile, wide, &mut r);
+        let packed = self.packed_normals;
+        let mut read = |tile: TileBytes<'_>| read_tile(&tile, wide, packed, &mut r);
         let params = band.params(&light.light, &light.sphere, light.intensity);
         let stats = self
             .gpu
@@ -115,9 +130,19 @@ impl BandSolver for GpuBands<'_> {
 }
 
 /// Appends one tile's outputs to `r`, widened to f64 from the f32 kernel.
-fn read_tile(tile: &TileBytes<'_>, wide: bool, r: &mut BandResults) -> Result<()> {
+fn read_tile(tile: &TileBytes<'_>, wide: bool, packed: bool, r: &mut BandResults) -> Result<()> {
+    let first = r.status.len();
     for b in tile.output(Output::Mask).as_chunks::<4>().0 {
         r.status.push(Status::try_from(u32::from_ne_bytes(*b))?);
+    }
+    if packed {
+        let rows = tile.output(Output::Normal).as_chunks::<4>().0;
+        r.normal.extend(rows.iter().enumerate().map(|(k, b)| {
+            match r.status.get(first + k).is_none_or(|&s| s == Status::Lit) {
+                true => glam::Vec3::from(unpack_normal(u32::from_ne_bytes(*b))).as_dvec3(),
+                false => DVec3::NAN,
+            }
+        }));
     }
     let vec3 = |bytes: &[u8], out: &mut Vec<DVec3>| {
         if wide {
@@ -134,7 +159,9 @@ fn read_tile(tile: &TileBytes<'_>, wide: bool, r: &mut BandResults) -> Result<()
             }));
         }
     };
-    vec3(tile.output(Output::Normal), &mut r.normal);
+    if !packed {
+        vec3(tile.output(Output::Normal), &mut r.normal);
+    }
     vec3(tile.output(Output::Point), &mut r.point);
     let scalar = |bytes: &[u8], out: &mut Vec<f64>| {
         if wide {

@@ -33,16 +33,16 @@ fn compare_all(
     let reference = pairs(&reference::reflection_points(local, light));
     let mut rows = Vec::new();
     for (name, solver, outputs, precision, packed) in variants {
-        // The normal + mask rows of each solver; the others are the same
-        // solver with other outputs or packing (which the timing rows show).
-        if *solver == Solver::StoreOnly
-            || *packed
-            || !outputs.contains(&Output::Normal)
-            || outputs.len() != 2
+        // The normal + mask rows of each solver, packed or not; the others
+        // are the same solver with other outputs (which the timing rows show).
+        if *solver == Solver::StoreOnly || !outputs.contains(&Output::Normal) || outputs.len() != 2
         {
             continue;
         }
         let mut bands = GpuBands::new(gpu, *solver).with_precision(*precision);
+        if *packed {
+            bands = bands.with_packed_normals();
+        }
         let result = solve_local(&mut bands, local, light)?;
         let candidate = match precision {
             Precision::F64 => Candidate::GpuF64,

@@ -14,8 +14,9 @@
 //! every GPU row is also given as a ratio to it. The rows with normals
 //! packed into 4 bytes (`, packed normals`) take the unpacked floor of the
 //! same outputs as theirs, so the packed floor's ratio is the speedup that
-//! packing gives the floor; their errors are not in the error rows (the
-//! packing's own error is bounded in `tests/textures.rs`).
+//! packing gives the floor; the packed robust kernel has error rows of its
+//! own, its normals decoded on the host (the packing's error is also
+//! bounded in `tests/textures.rs`).
 //!
 //! Jobs: the whole solve of world points ([`crate::solve::PointSolve`])
 //! on the GPU in f32 and in f64 and on the CPU, at 2048² receivers, against
