@@ -45,13 +45,7 @@ fn readback(
 }
 
 fn read_buffer(device: &wgpu::Device, queue: &wgpu::Queue, buffer: &wgpu::Buffer) -> Vec<u8> {
-    let size = buffer.size();
-    readback(
-        device,
-        queue,
-        |e, s| e.copy_buffer_to_buffer(buffer, 0, s, 0, size),
-        size,
-    )
+    gpu::download(device, queue, buffer).unwrap()
 }
 
 /// The texels of a `WIDTH` × `HEIGHT` texture, rows packed.
