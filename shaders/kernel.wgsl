@@ -242,12 +242,7 @@ fn main(
 //#if precision_f64
     let wide = params.wide;
     let light = vec4<f64>(wide.light.xyz, f64(LIGHT_W));
-    let terms = wide.light_terms;
-    let prepared = PreparedLight_f64(
-        wide.light_dir.xyz,
-        wide.light_u.xyz,
-        BodyTerms_f64(terms.x, terms.y, terms.z, terms.w, false),
-    );
+    let prepared = prepared_light_f64(wide.light_dir.xyz, wide.light_u.xyz, wide.light_terms);
     let light_u = wide.light_u.xyz;
     let sphere_centre = wide.sphere.xyz;
     let sphere_radius = wide.sphere.w;
@@ -261,12 +256,7 @@ fn main(
 //#endif
 //#else
     let light = vec4<f32>(params.light.xyz, LIGHT_W);
-    let terms = params.light_terms;
-    let prepared = PreparedLight(
-        params.light_dir.xyz,
-        params.light_u.xyz,
-        BodyTerms(terms.x, terms.y, terms.z, terms.w, false),
-    );
+    let prepared = prepared_light(params.light_dir.xyz, params.light_u.xyz, params.light_terms);
     let light_u = params.light_u.xyz;
     let sphere_centre = params.sphere.xyz;
     let sphere_radius = params.sphere.w;

@@ -143,7 +143,7 @@ fn warm_chunks_allocate_nothing_of_their_size() {
     };
     let saved = gpu.tile_receivers;
     let mut precisions = vec![Precision::F32];
-    if alhazen::solve::has_f64(&gpu) {
+    if gpu.context.has_f64() {
         precisions.push(Precision::F64);
     }
     // Four tiles per chunk, two in flight, for chunks of n and 4n rows:

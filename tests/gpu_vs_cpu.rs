@@ -226,11 +226,7 @@ fn each_solver_variant_meets_its_own_bound() {
     let mut rng = Rng(5);
     let (local, light) = rounded_scene(&mut rng, DVec4::new(2.0, -3.0, 1.5, 1.0), 4000, 10.0);
     let reference = reference_pairs(&local, &light);
-    let has_f64 = gpu
-        .context
-        .device
-        .features()
-        .contains(wgpu::Features::SHADER_F64);
+    let has_f64 = gpu.context.has_f64();
     for (solver, max, p99) in BOUNDS {
         if solver == Solver::F64 && !has_f64 {
             eprintln!("adapter has no SHADER_F64: f64 kernel not tested");

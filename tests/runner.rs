@@ -9,7 +9,7 @@ mod common;
 use alhazen::gpu::{Job, pack_receivers};
 use alhazen::grid::Grid;
 use alhazen::math::reference::reflection_point;
-use alhazen::solve::{NormalsMut, PointSolve, Receivers, has_f64};
+use alhazen::solve::{NormalsMut, PointSolve, Receivers};
 use alhazen::{
     Backend, GpuSolver, KernelParams, Light, LightKind, Normals, Output, Precision, ReceiverKind,
     Setup, Solver, Sphere, Variant,
@@ -81,7 +81,7 @@ fn tiles_in_flight_give_the_bits_of_one_tile() {
         .into_iter()
         .map(|p| setup.sphere.local(alhazen::WorldPoint(p)))
         .collect();
-    let precisions: &[Precision] = if has_f64(&gpu) {
+    let precisions: &[Precision] = if gpu.context.has_f64() {
         &[Precision::F32, Precision::F64]
     } else {
         &[Precision::F32]
@@ -152,7 +152,7 @@ fn buffers_are_kept_from_run_to_run_and_grow_only_when_needed() {
         first.0 <= slots * (30_000 * per_receiver + 4096),
         "{first:?}"
     );
-    if has_f64(&gpu) {
+    if gpu.context.has_f64() {
         // The f64 kernel's tiles need twice the bytes: the buffers grow.
         let variant = Variant::new(ReceiverKind::Points, &[Output::Normal, Output::Mask])
             .unwrap()
@@ -269,7 +269,7 @@ fn gpu_chunks_that_do_not_divide_the_points_give_the_bits_of_one_solve() {
     let saved = gpu.tile_receivers;
     // Small tiles, so that a chunk is several tiles and tiles straddle chunks' ends.
     gpu.tile_receivers = 1_501;
-    let precisions = if has_f64(&gpu) { 2 } else { 1 };
+    let precisions = if gpu.context.has_f64() { 2 } else { 1 };
     for precision in [Precision::F32, Precision::F64]
         .into_iter()
         .take(precisions)
@@ -372,7 +372,7 @@ fn the_gpu_refuses_1e35_radii_in_f32_and_takes_them_in_f64() {
     let far = far_receivers(&setup);
     let e = alhazen::solve(&setup, &far, Backend::Gpu, Some(&mut gpu)).unwrap_err();
     assert!(e.to_string().contains("beyond f32 range"), "{e}");
-    if !has_f64(&gpu) {
+    if !gpu.context.has_f64() {
         return;
     }
     let cpu = alhazen::solve(&setup, &far, Backend::Cpu, None).unwrap();
@@ -403,7 +403,7 @@ fn the_f64_kernel_agrees_with_the_cpu_at_any_finite_distance() {
     let Some(mut gpu) = gpu("the_f64_kernel_agrees_with_the_cpu_at_any_finite_distance") else {
         return;
     };
-    if !has_f64(&gpu) {
+    if !gpu.context.has_f64() {
         eprintln!("adapter has no SHADER_F64: f64 kernel not tested");
         return;
     }

@@ -230,11 +230,7 @@ fn gpu_normals_are_unit_near_sigma_pi_and_everywhere() {
     let Some(mut gpu) = gpu("gpu_normals_are_unit_near_sigma_pi_and_everywhere") else {
         return;
     };
-    let has_f64 = gpu
-        .context
-        .device
-        .features()
-        .contains(wgpu::Features::SHADER_F64);
+    let has_f64 = gpu.context.has_f64();
     // (solver, precision, bound): the f32 kernel, the f64 solve with f32
     // in and out, and the kernel f64 end to end (f64 normals).
     let mut solvers = vec![(Solver::Robust, Precision::F32, F32_BOUND)];

@@ -22,7 +22,7 @@ use std::sync::{Condvar, Mutex, PoisonError};
 use std::time::Duration;
 
 use alhazen::io::{check_shape, dtype_error, finite_row};
-use alhazen::solve::{NormalsMut, PointSolve, Receivers, has_f64};
+use alhazen::solve::{NormalsMut, PointSolve, Receivers};
 use alhazen::{Backend, GpuSolver, Light, Precision, Setup, Solver, Sphere};
 use glam::DVec3;
 use numpy::ndarray::ArrayView2;
@@ -238,7 +238,7 @@ impl PySolver {
                 requested,
                 backend: Backend::Gpu,
                 adapter: gpu.context.describe(),
-                f64: has_f64(&gpu),
+                f64: gpu.context.has_f64(),
                 gpu: Some(GpuTurn {
                     slot: Mutex::new(Some(gpu)),
                     returned: Condvar::new(),

@@ -158,6 +158,12 @@ impl GpuContext {
         )
     }
 
+    /// True when the device has `SHADER_F64`, which the f64 kernels
+    /// ([`Precision::F64`](crate::Precision::F64) and `Solver::F64`) need.
+    pub fn has_f64(&self) -> bool {
+        self.device.features().contains(wgpu::Features::SHADER_F64)
+    }
+
     /// True when the device has timestamp queries.
     pub fn has_timestamps(&self) -> bool {
         self.device

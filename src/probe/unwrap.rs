@@ -25,7 +25,7 @@ use crate::probe::silhouette::Silhouette;
 use crate::problem::{Light, Setup, Status};
 use crate::shader::variant::{Precision, Solver};
 use crate::solve::types::Backend;
-use crate::solve::{BandLight, BandSolver, CpuBands, GpuBands, Wanted, has_f64};
+use crate::solve::{BandLight, BandSolver, CpuBands, GpuBands, Wanted};
 
 /// Distance of the map's receivers from the ball, in radii.
 pub const FAR: f64 = 1e20;
@@ -234,12 +234,12 @@ pub fn unwrap_in(
         .collect::<Result<_>>()?;
     let mut solver: Box<dyn BandSolver + '_> = match (backend, gpu) {
         (Backend::Gpu | Backend::Auto, Some(gpu)) => {
-            let precision = precision.unwrap_or(if has_f64(gpu) {
+            let precision = precision.unwrap_or(if gpu.context.has_f64() {
                 Precision::F64
             } else {
                 Precision::F32
             });
-            if precision == Precision::F64 && !has_f64(gpu) {
+            if precision == Precision::F64 && !gpu.context.has_f64() {
                 return Err(Error::MissingFeature(format!(
                     "SHADER_F64, which the f64 kernel needs ({})",
                     gpu.context.describe()

@@ -19,7 +19,7 @@ use crate::error::{Error, ErrorCategory, Result};
 use crate::gpu::GpuSolver;
 use crate::gpu::device::{GpuContext, USED_FEATURES, request_adapter, requested_backends};
 use crate::shader::variant::Precision;
-use crate::solve::points::{gpu_for_precision, has_f64, missing_f64};
+use crate::solve::points::{gpu_for_precision, missing_f64};
 use crate::solve::types::Backend;
 
 /// What [`open_backend`] chose.
@@ -97,7 +97,7 @@ fn open_auto(precision: Precision) -> Result<OpenedBackend> {
         return Ok(OpenedBackend::cpu(Some(software_note(&info)), None));
     }
     let gpu = GpuSolver::new(GpuContext::on_adapter(adapter, USED_FEATURES)?);
-    if precision == Precision::F64 && !has_f64(&gpu) {
+    if precision == Precision::F64 && !gpu.context.has_f64() {
         return Err(missing_f64(&gpu));
     }
     Ok(OpenedBackend {

@@ -21,5 +21,5 @@ pub(crate) mod types;
 pub use backend::{OpenedBackend, open_backend};
 pub use bands::{CpuBands, GpuBands};
 pub use local::{reference_at_kernel_inputs, solve_local};
-pub use points::{PointSolve, SolvedChunk, gpu_for_precision, has_f64, solve_in, solve_with};
+pub use points::{PointSolve, SolvedChunk, gpu_for_precision, solve_in, solve_with};
 pub use types::{BandLight, BandResults, BandSolver, NormalsMut, Receivers, SolveTimes, Wanted};

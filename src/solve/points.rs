@@ -332,14 +332,6 @@ pub fn solve_with(
     solve_in(setup, points, backend, gpu, solver, Precision::F32)
 }
 
-/// True when the GPU has `SHADER_F64`, which [`Precision::F64`] needs.
-pub fn has_f64(gpu: &GpuSolver) -> bool {
-    gpu.context
-        .device
-        .features()
-        .contains(wgpu::Features::SHADER_F64)
-}
-
 /// The error of an f64 solve on a GPU without `SHADER_F64`.
 pub(crate) fn missing_f64(gpu: &GpuSolver) -> Error {
     Error::MissingFeature(format!(
@@ -358,7 +350,7 @@ pub fn gpu_for_precision(
     precision: Precision,
 ) -> Result<(Option<GpuSolver>, Option<Error>)> {
     match gpu {
-        Some(g) if precision == Precision::F64 && !has_f64(&g) => {
+        Some(g) if precision == Precision::F64 && !g.context.has_f64() => {
             let missing = missing_f64(&g);
             if backend == Backend::Auto {
                 Ok((None, Some(missing)))

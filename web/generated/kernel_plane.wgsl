@@ -560,12 +560,7 @@ fn main(
     let row = params.first + wg.y;
     let s = receiver_position(i, col, row);
     let light = vec4<f32>(params.light.xyz, LIGHT_W);
-    let terms = params.light_terms;
-    let prepared = PreparedLight(
-        params.light_dir.xyz,
-        params.light_u.xyz,
-        BodyTerms(terms.x, terms.y, terms.z, terms.w, false),
-    );
+    let prepared = prepared_light(params.light_dir.xyz, params.light_u.xyz, params.light_terms);
     let light_u = params.light_u.xyz;
     let sphere_centre = params.sphere.xyz;
     let sphere_radius = params.sphere.w;

@@ -58,11 +58,7 @@ pub fn run_report(
     steps: &dyn crate::progress::Progress,
 ) -> Result<Report> {
     let light = Workload::default_scene(2, 1)?.setup.local_light()?;
-    let has_f64 = gpu
-        .context
-        .device
-        .features()
-        .contains(wgpu::Features::SHADER_F64);
+    let has_f64 = gpu.context.has_f64();
     let mut not_available = Vec::new();
     if !has_f64 {
         not_available.push("gpu f64, gpu f64 end to end: adapter lacks SHADER_F64".to_string());

@@ -84,14 +84,6 @@ pub fn gpu_solve_with(
     solve_local(&mut GpuBands::new(gpu, solver), local, light)
 }
 
-/// True when the adapter has `SHADER_F64` (the f64 kernels).
-pub fn has_f64(gpu: &GpuSolver) -> bool {
-    gpu.context
-        .device
-        .features()
-        .contains(wgpu::Features::SHADER_F64)
-}
-
 /// Every scene on the GPU's default kernel in `precision`.
 fn gpu_run(
     gpu: &mut GpuSolver,
@@ -148,7 +140,7 @@ pub fn run_scenes_with(
     let adapter = gpu.as_ref().map(|g| g.context.describe());
     if let Some(gpu) = gpu {
         gpu_results = Some(gpu_run(gpu, scenes, Precision::F32)?);
-        if has_f64(gpu) {
+        if gpu.context.has_f64() {
             gpu_f64_results = Some(gpu_run(gpu, scenes, Precision::F64)?);
         }
     }
