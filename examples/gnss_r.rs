@@ -62,11 +62,7 @@ fn main() -> anyhow::Result<()> {
     let setup = Setup::new(earth, Light::Point(sat))?;
     let light = setup.local_light()?;
     let mut gpu = GpuSolver::open()?;
-    let has_f64 = gpu
-        .context
-        .device
-        .features()
-        .contains(wgpu::Features::SHADER_F64);
+    let has_f64 = gpu.context.has_f64();
     println!(
         "GNSS-R on a spherical Earth (R = {EARTH_RADIUS:e} m), satellite at {GPS_ORBIT:e} m, 40° from zenith"
     );

@@ -82,12 +82,7 @@ fn gpu_f64_end_to_end_agrees_with_the_cpu_twin_on_random_scenes() {
     let Some(mut gpu) = gpu("gpu_f64_end_to_end_agrees_with_the_cpu_twin_on_random_scenes") else {
         return;
     };
-    if !gpu
-        .context
-        .device
-        .features()
-        .contains(wgpu::Features::SHADER_F64)
-    {
+    if !gpu.context.has_f64() {
         panic!("lavapipe has SHADER_F64; this adapter does not");
     }
     let mut rng = Rng(64);
@@ -244,12 +239,7 @@ fn without_shader_f64_gpu_is_an_error_and_auto_falls_back() {
         )
     };
     let gpu = open();
-    assert!(
-        !gpu.context
-            .device
-            .features()
-            .contains(wgpu::Features::SHADER_F64)
-    );
+    assert!(!gpu.context.has_f64());
     let f64_points = Variant::new(ReceiverKind::Points, &[Output::Normal])
         .unwrap()
         .with_precision(Precision::F64);

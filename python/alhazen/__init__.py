@@ -199,7 +199,8 @@ class Solver:
         Every row is checked before any is solved. The points are then
         solved in chunks of ``alhazen._alhazen.CHUNK_ROWS`` rows, with the
         GIL released: a C-contiguous float32 or float64 array is read where
-        it lies (other layouts are copied one chunk at a time), and each
+        it lies (other layouts are copied one chunk at a time, and an
+        unaligned array whole, first), and each
         result is written once, straight into the returned arrays.
         """
         points = _checks.points(points)

@@ -144,7 +144,9 @@ def test_a_failed_solve_leaves_no_kernel_time(gpu_solver):
     it for python/bench.py to divide by."""
     points = scattered_points(200_000, seed=7).astype(np.float32)
     gpu_solver.solve(points, LIGHT)
-    before = gpu_solver._native._last_kernel_s  # a time where the adapter has timestamp queries
+    before = gpu_solver._native._last_kernel_s
+    if before is None:
+        pytest.skip("the adapter has no timestamp queries: no kernel time to leave behind")
     points[123] = np.nan
     with pytest.raises(ValueError, match="points"):
         gpu_solver.solve(points, LIGHT)

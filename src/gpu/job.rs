@@ -7,7 +7,7 @@ use glam::DVec3;
 
 use crate::error::{Error, Result};
 use crate::gpu::kernel::PackedReceivers;
-use crate::gpu::packed::unpack_normal;
+use crate::gpu::packed::decode_normal;
 use crate::gpu::params::KernelParams;
 use crate::problem::Status;
 use crate::shader::variant::{Output, Precision, ReceiverKind, Variant};
@@ -66,11 +66,8 @@ impl OutputData {
     pub fn normals(&self) -> Vec<DVec3> {
         if !self.packed_normal.is_empty() {
             let lit = |k: usize| self.mask.get(k).is_none_or(|&m| m == Status::Lit as u32);
-            let unpack = |(k, &p): (usize, &u32)| match lit(k) {
-                true => glam::Vec3::from(unpack_normal(p)).as_dvec3(),
-                false => DVec3::NAN,
-            };
-            return self.packed_normal.iter().enumerate().map(unpack).collect();
+            let decode = |(k, &p): (usize, &u32)| decode_normal(p, lit(k));
+            return self.packed_normal.iter().enumerate().map(decode).collect();
         }
         if !self.wide.normal.is_empty() {
             return self

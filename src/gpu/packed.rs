@@ -29,9 +29,19 @@ pub fn unpack_normal(packed: u32) -> [f32; 3] {
     [x / len, y / len, z / len]
 }
 
-/// Packs a normal as the kernel does (`pack_normal` in
-/// `shaders/kernel.wgsl`): the CPU twin of the encoder, for tests and for
-/// data an engine packs itself.
+/// A packed normal as the unpacked outputs give normals: decoded where the
+/// receiver is lit, NaN where it is not (the packing stores no NaN).
+pub(crate) fn decode_normal(packed: u32, lit: bool) -> glam::DVec3 {
+    match lit {
+        true => glam::Vec3::from(unpack_normal(packed)).as_dvec3(),
+        false => glam::DVec3::NAN,
+    }
+}
+
+/// Packs a normal as `pack_normal` in `shaders/kernel.wgsl` does by the
+/// WGSL spec's `pack2x16snorm` (⌊0.5 + 32767·v⌋): the CPU twin of the
+/// encoder, for tests and for data an engine packs itself. A GPU's own
+/// rounding of exact halves may differ from the spec's by one step.
 pub fn pack_normal(n: [f32; 3]) -> u32 {
     let l1 = n[0].abs() + n[1].abs() + n[2].abs();
     let (px, py) = (n[0] / l1, n[1] / l1);

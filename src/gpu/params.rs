@@ -296,7 +296,7 @@ impl KernelParams {
     }
 
     /// Sets the light and its terms, prepared on the host in f64 from the
-    /// f32-rounded light ([`prepared_f32`]) and rounded to f32, and for the
+    /// f32-rounded light ([`reference::prepared_light_uniform`]) and rounded to f32, and for the
     /// f64 end-to-end kernel prepared in f64 from the light as given.
     pub(crate) fn set_light(&mut self, light: &LocalLight) {
         let w = reference::prepared(light);

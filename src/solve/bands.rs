@@ -8,7 +8,7 @@ use rayon::prelude::*;
 
 use crate::error::Result;
 use crate::gpu::GpuSolver;
-use crate::gpu::packed::unpack_normal;
+use crate::gpu::packed::decode_normal;
 use crate::gpu::params::local_f32x4;
 use crate::gpu::runner::{TileBytes, UploadRows};
 use crate::grid::Band;
@@ -56,7 +56,8 @@ impl GpuBands<'_> {
 
     /// The same bands with normals packed into 4 bytes
     /// ([`Variant::with_packed_normals`]), decoded on the host (NaN where
-    /// the receiver is not lit, as unpacked normals are).
+    /// the receiver is not lit, as unpacked normals are). The f32 kernel
+    /// only: an f64 variant with packed normals is refused when it runs.
     pub fn with_packed_normals(mut self) -> Self {
         self.packed_normals = true;
         self
@@ -137,12 +138,12 @@ fn read_tile(tile: &TileBytes<'_>, wide: bool, packed: bool, r: &mut BandResults
     }
     if packed {
         let rows = tile.output(Output::Normal).as_chunks::<4>().0;
-        r.normal.extend(rows.iter().enumerate().map(|(k, b)| {
-            match r.status.get(first + k).is_none_or(|&s| s == Status::Lit) {
-                true => glam::Vec3::from(unpack_normal(u32::from_ne_bytes(*b))).as_dvec3(),
-                false => DVec3::NAN,
-            }
-        }));
+        let statuses = &r.status[first..];
+        r.normal.extend(
+            rows.iter()
+                .zip(statuses)
+                .map(|(b, &s)| decode_normal(u32::from_ne_bytes(*b), s == Status::Lit)),
+        );
     }
     let vec3 = |bytes: &[u8], out: &mut Vec<DVec3>| {
         if wide {

@@ -23,13 +23,14 @@ fn pairs(results: &[Reflection]) -> Vec<(DVec3, Status)> {
 }
 
 /// Every compared solver on one workload, against the reference, with the
-/// stress suite's tolerance it is judged by.
+/// stress suite's tolerance it is judged by: none for packed normals, whose
+/// packing error (bounded in `tests/textures.rs`) does not scale with κ.
 fn compare_all(
     gpu: &mut GpuSolver,
     variants: &[GpuVariant],
     local: &[DVec3],
     light: &LocalLight,
-) -> Result<Vec<(String, Comparison, Candidate)>> {
+) -> Result<Vec<(String, Comparison, Option<Candidate>)>> {
     let reference = pairs(&reference::reflection_points(local, light));
     let mut rows = Vec::new();
     for (name, solver, outputs, precision, packed) in variants {
@@ -44,9 +45,10 @@ fn compare_all(
             bands = bands.with_packed_normals();
         }
         let result = solve_local(&mut bands, local, light)?;
-        let candidate = match precision {
-            Precision::F64 => Candidate::GpuF64,
-            Precision::F32 => Candidate::Gpu,
+        let candidate = match (precision, packed) {
+            (_, true) => None,
+            (Precision::F64, false) => Some(Candidate::GpuF64),
+            (Precision::F32, false) => Some(Candidate::Gpu),
         };
         rows.push((
             name.clone(),
@@ -58,14 +60,14 @@ fn compare_all(
     rows.push((
         "cpu f64 eberly quartic rayon".into(),
         Comparison::new(&quartic, &reference),
-        Candidate::Reference,
+        Some(Candidate::Reference),
     ));
     if !light.is_directional() {
         let baseline = pairs(&roots_baseline(local, light));
         rows.push((
             "cpu roots baseline rayon".into(),
             Comparison::new(&baseline, &reference),
-            Candidate::Reference,
+            Some(Candidate::Reference),
         ));
     }
     Ok(rows)
@@ -76,8 +78,9 @@ struct Pooled {
     name: String,
     /// Errors at the receivers both call lit, radians.
     errors: Vec<f64>,
-    /// The largest error ÷ its tolerance at the receiver's κ.
-    worst_over_tolerance: f64,
+    /// The largest error ÷ its tolerance at the receiver's κ (none for a
+    /// solver without a κ tolerance).
+    worst_over_tolerance: Option<f64>,
     mismatches: usize,
 }
 
@@ -121,7 +124,7 @@ pub(super) fn error_rows(
                     pooled.push(Pooled {
                         name,
                         errors: Vec::new(),
-                        worst_over_tolerance: 0.0,
+                        worst_over_tolerance: candidate.map(|_| 0.0),
                         mismatches: 0,
                     });
                     let last = pooled.len() - 1;
@@ -133,9 +136,10 @@ pub(super) fn error_rows(
                     continue;
                 }
                 entry.errors.push(e);
-                if k.is_finite() {
-                    let ratio = e / candidate.tolerance(k);
-                    entry.worst_over_tolerance = entry.worst_over_tolerance.max(ratio);
+                if let (Some(c), Some(worst)) = (candidate, &mut entry.worst_over_tolerance)
+                    && k.is_finite()
+                {
+                    *worst = worst.max(e / c.tolerance(k));
                 }
             }
             entry.mismatches += cmp.status_mismatches;
@@ -147,7 +151,7 @@ pub(super) fn error_rows(
             name: p.name,
             workload: "stress suite".into(),
             error: ErrorStats::from_values(&p.errors),
-            worst_over_tolerance: Some(p.worst_over_tolerance),
+            worst_over_tolerance: p.worst_over_tolerance,
             status_mismatches: p.mismatches,
         });
     }
