@@ -107,14 +107,19 @@ fn leftovers(dir: &Path) -> Vec<String> {
 }
 
 /// A first, good render into `out`: the outputs every later case must keep.
-fn good_render(dir: &Path, out: &Path) -> BTreeMap<PathBuf, (usize, u64)> {
-    probes(dir);
-    let scene = scene(dir, "probes.npy", 64);
-    let run = alhazen()
+/// `alhazen render SCENE --npz --out OUT`.
+fn render_npz(scene: &Path, out: &Path) -> std::process::Output {
+    alhazen()
         .args(["render", scene.to_str().unwrap(), "--npz", "--out"])
         .arg(out)
         .output()
-        .unwrap();
+        .unwrap()
+}
+
+fn good_render(dir: &Path, out: &Path) -> BTreeMap<PathBuf, (usize, u64)> {
+    probes(dir);
+    let scene = scene(dir, "probes.npy", 64);
+    let run = render_npz(&scene, out);
     assert!(
         run.status.success(),
         "{}",
@@ -131,11 +136,7 @@ fn a_missing_points_file_in_the_last_set_writes_nothing() {
     let out = tmp.path().join("out");
     let before = good_render(tmp.path(), &out);
     let scene = scene(tmp.path(), "missing.npy", 64);
-    let run = alhazen()
-        .args(["render", scene.to_str().unwrap(), "--npz", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let run = render_npz(&scene, &out);
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert_eq!(run.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("receivers[2].path"), "{stderr}");
@@ -671,11 +672,7 @@ fn a_commit_that_fails_halfway_puts_the_earlier_outputs_back() {
     std::fs::write(blocked.join("mine.txt"), b"mine").unwrap();
     let before = snapshot(&out);
     let scene = scene(tmp.path(), "probes.npy", 128);
-    let run = alhazen()
-        .args(["render", scene.to_str().unwrap(), "--npz", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let run = render_npz(&scene, &out);
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert_eq!(run.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("wall.mask.png"), "{stderr}");
